@@ -1,0 +1,16 @@
+"""dp3_cp: drill pattern planning for fleets of autonomous blast-hole drill rigs.
+
+Data flows one way: instance -> motion oracle -> model (CP-SAT or search) ->
+plan -> verify -> STN -> executive. This module re-exports the public API.
+"""
+from .errors import ExitCode, InfeasibleError, InputError, OutputExistsError
+from .instance import Instance, Pose, Rig, RigModel, Rules, Settings, Target, load_instance, load_rig_model, save_instance
+from .plan import Activity, Move, Plan, RigPlan, load_plan, save_plan
+from .result import Result
+
+__all__ = [
+    "ExitCode", "InfeasibleError", "InputError", "OutputExistsError",
+    "Instance", "Pose", "Rig", "RigModel", "Rules", "Settings", "Target",
+    "load_instance", "load_rig_model", "save_instance",
+    "Activity", "Move", "Plan", "RigPlan", "load_plan", "save_plan", "Result",
+]

@@ -1,0 +1,20 @@
+"""Helpers shared by the subcommands: output paths that are never overwritten silently."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import OutputExistsError
+
+
+def add_force(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--force", action="store_true", help="replace output files that already exist")
+
+
+def output_path(path: str | Path, force: bool) -> Path:
+    """``path`` as a Path, after checking it may be written (raises OutputExistsError)."""
+    p = Path(path)
+    if p.exists() and not force:
+        raise OutputExistsError(str(p))
+    p.parent.mkdir(parents=True, exist_ok=True)
+    return p

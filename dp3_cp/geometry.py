@@ -1,0 +1,60 @@
+"""Footprints and angle helpers, vectorised over numpy arrays.
+
+One footprint function serves the motion planner, the verifier and the plots:
+the footprint of a rig at bit pose ``(x, y, heading)`` is the rectangle
+``length x width`` aligned with the heading, reaching ``bit_to_front`` ahead of
+the bit and ``length - bit_to_front`` behind it, centred on the centre line.
+Coordinates in metres, headings in radians.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from .instance import Pose, RigModel
+
+
+def wrap_angle(a):
+    """Angles (float or array, radians) wrapped to [-pi, pi)."""
+    return np.mod(np.asarray(a, dtype=float) + math.pi, 2 * math.pi) - math.pi if np.ndim(a) else \
+        (float(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+def footprint_corners(x: np.ndarray, y: np.ndarray, heading: np.ndarray, model: RigModel,
+                      inflate: float = 0.0) -> np.ndarray:
+    """Corners (N, 4, 2) of the footprints at bit poses; ``inflate`` grows each side (m).
+
+    Order: front-left, rear-left, rear-right, front-right (counter-clockwise).
+    """
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    y = np.atleast_1d(np.asarray(y, dtype=float))
+    h = np.atleast_1d(np.asarray(heading, dtype=float))
+    front = model.bit_to_front + inflate
+    rear = -(model.bit_to_rear + inflate)
+    half = model.width / 2.0 + inflate
+    local = np.array([[front, half], [rear, half], [rear, -half], [front, -half]])  # (4, 2)
+    c, s = np.cos(h)[:, None], np.sin(h)[:, None]
+    cx = x[:, None] + c * local[None, :, 0] - s * local[None, :, 1]
+    cy = y[:, None] + s * local[None, :, 0] + c * local[None, :, 1]
+    return np.stack([cx, cy], axis=-1)
+
+
+def footprint_polygons(x: np.ndarray, y: np.ndarray, heading: np.ndarray, model: RigModel,
+                       inflate: float = 0.0) -> np.ndarray:
+    """Shapely polygons (array of N) of the footprints at bit poses."""
+    corners = footprint_corners(x, y, heading, model, inflate)
+    return shapely.polygons(corners)
+
+
+def footprint(pose: Pose, model: RigModel, inflate: float = 0.0) -> Polygon:
+    """The footprint polygon of one pose."""
+    return footprint_polygons(np.array([pose.x]), np.array([pose.y]), np.array([pose.heading]), model, inflate)[0]
+
+
+def circles(x: np.ndarray, y: np.ndarray, radius: float, quad_segs: int = 16) -> np.ndarray:
+    """Shapely disc polygons (array) of ``radius`` m around points (piles)."""
+    pts = shapely.points(np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(y, float)))
+    return shapely.buffer(pts, radius, quad_segs=quad_segs)

@@ -1,0 +1,555 @@
+"""Rig models, targets, rigs and instances: the ``dp3-rig/1`` and
+``dp3-instance/1`` formats of FORMATS.md as frozen dataclasses.
+
+Units: metres, seconds. Headings are degrees in files and radians in code
+(``Pose.heading``). Loading validates everything and raises one
+:class:`~dp3_cp.errors.InputError` listing every problem with its key path.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import shapely
+from shapely.geometry import Polygon
+from shapely.validation import explain_validity
+
+from .validate import Reader, describe, key_path, read_json, write_json
+
+RIG_FORMAT = "dp3-rig/1"
+INSTANCE_FORMAT = "dp3-instance/1"
+HEADING_TOL_DEG = 1e-6  #: tolerance when matching a heading to the grid (degrees)
+
+
+def wrap_deg(angle: float) -> float:
+    """An angle in degrees wrapped to [0, 360)."""
+    a = math.fmod(angle, 360.0)
+    return a + 360.0 if a < 0 else (0.0 if a == 360.0 else a)
+
+
+def angle_diff_deg(a: float, b: float) -> float:
+    """Smallest absolute difference between two angles in degrees, in [0, 180]."""
+    d = abs(wrap_deg(a) - wrap_deg(b))
+    return min(d, 360.0 - d)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Drill-bit position (m) and centre-line heading (radians, CCW from +x)."""
+
+    x: float
+    y: float
+    heading: float
+
+    @property
+    def heading_deg(self) -> float:
+        return math.degrees(self.heading)
+
+    @classmethod
+    def from_deg(cls, x: float, y: float, heading_deg: float) -> "Pose":
+        return cls(float(x), float(y), math.radians(heading_deg))
+
+    def to_json(self) -> dict:
+        return {"x": self.x, "y": self.y, "heading_deg": round(wrap_deg(self.heading_deg), 9)}
+
+
+@dataclass(frozen=True)
+class RigModel:
+    """A rig class (``dp3-rig/1``). Lengths m, speeds m/s, times s, drill rate m/min."""
+
+    name: str
+    length: float
+    width: float
+    bit_to_front: float
+    min_turn_radius: float
+    max_speed: float
+    reverse_speed: float
+    gear_change_s: float
+    level_s: float
+    delevel_s: float
+    drill_rate: float
+    pile_radius: float
+    source: str = ""
+
+    @property
+    def bit_to_rear(self) -> float:
+        """Distance from the bit back to the rear edge of the footprint (m)."""
+        return self.length - self.bit_to_front
+
+    @property
+    def max_curvature(self) -> float:
+        """Curvature bound 1 / min_turn_radius (1/m)."""
+        return 1.0 / self.min_turn_radius
+
+    def drill_time(self, depth: float) -> float:
+        """Nominal drilling time (s) of a hole ``depth`` metres deep."""
+        return depth / self.drill_rate * 60.0
+
+    def to_json(self) -> dict:
+        return {
+            "format": RIG_FORMAT,
+            "name": self.name,
+            "length": self.length,
+            "width": self.width,
+            "bit_to_front": self.bit_to_front,
+            "min_turn_radius": self.min_turn_radius,
+            "max_speed": self.max_speed,
+            "reverse_speed": self.reverse_speed,
+            "gear_change_s": self.gear_change_s,
+            "level_s": self.level_s,
+            "delevel_s": self.delevel_s,
+            "drill_rate": self.drill_rate,
+            "pile_radius": self.pile_radius,
+            "source": self.source,
+        }
+
+
+@dataclass(frozen=True)
+class Target:
+    """A drill target: collar position (m), depth (m), optional drilling time override (s)."""
+
+    id: str
+    x: float
+    y: float
+    depth: float
+    drill_s: float | None = None
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {"id": self.id, "x": self.x, "y": self.y, "depth": self.depth}
+        if self.drill_s is not None:
+            out["drill_s"] = self.drill_s
+        return out
+
+
+@dataclass(frozen=True)
+class Rig:
+    """A rig on the bench: its model name, start pose and park pose."""
+
+    id: str
+    model: str
+    start: Pose
+    park: Pose
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "model": self.model, "start": self.start.to_json(), "park": self.park.to_json()}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Heading grid (count and offset in degrees) and default hole depth (m)."""
+
+    headings: int = 8
+    heading_offset_deg: float = 0.0
+    default_depth: float = 15.0
+
+    def heading_grid_deg(self) -> tuple[float, ...]:
+        """The approach headings of the grid, in degrees, in [0, 360)."""
+        step = 360.0 / self.headings
+        return tuple(wrap_deg(self.heading_offset_deg + k * step) for k in range(self.headings))
+
+    def grid_index(self, heading_deg: float) -> int | None:
+        """Index of ``heading_deg`` on the grid, or None when it is off the grid."""
+        for k, h in enumerate(self.heading_grid_deg()):
+            if angle_diff_deg(h, heading_deg) <= HEADING_TOL_DEG:
+                return k
+        return None
+
+    def to_json(self) -> dict:
+        return {
+            "headings": self.headings,
+            "heading_offset_deg": self.heading_offset_deg,
+            "default_depth": self.default_depth,
+        }
+
+
+def _frozen_map(d: Mapping) -> Mapping:
+    return MappingProxyType(dict(d))
+
+
+@dataclass(frozen=True)
+class Rules:
+    """Operator rules: holes drilled last, holes a rig must not drill, heading restrictions (deg)."""
+
+    drill_last: tuple[str, ...] = ()
+    forbid: Mapping[str, frozenset[str]] = field(default_factory=lambda: _frozen_map({}))
+    headings: Mapping[str, tuple[float, ...]] = field(default_factory=lambda: _frozen_map({}))
+
+    def is_empty(self) -> bool:
+        return not (self.drill_last or self.forbid or self.headings)
+
+    def to_json(self) -> dict:
+        out: dict[str, Any] = {}
+        if self.drill_last:
+            out["drill_last"] = list(self.drill_last)
+        if self.forbid:
+            out["forbid"] = {r: sorted(h) for r, h in self.forbid.items()}
+        if self.headings:
+            out["headings"] = {t: list(h) for t, h in self.headings.items()}
+        return out
+
+
+@dataclass(frozen=True)
+class Instance:
+    """A bench: geofence, obstacles, targets, rigs, rig models, settings and rules."""
+
+    name: str
+    geofence: tuple[tuple[float, float], ...]
+    targets: tuple[Target, ...]
+    rigs: tuple[Rig, ...]
+    models: Mapping[str, RigModel]
+    settings: Settings = Settings()
+    rules: Rules = Rules()
+    obstacles: tuple[tuple[tuple[float, float], ...], ...] = ()
+    description: str = ""
+    source: str = ""  #: the file it was loaded from ("" when built in code)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "models", _frozen_map(self.models))
+        object.__setattr__(self, "_target_index", {t.id: k for k, t in enumerate(self.targets)})
+        object.__setattr__(self, "_rig_index", {r.id: k for k, r in enumerate(self.rigs)})
+
+    # -- look-ups --------------------------------------------------------------------
+    def target(self, target_id: str) -> Target:
+        return self.targets[self._target_index[target_id]]  # type: ignore[attr-defined]
+
+    def target_index(self, target_id: str) -> int:
+        return self._target_index[target_id]  # type: ignore[attr-defined]
+
+    def rig(self, rig_id: str) -> Rig:
+        return self.rigs[self._rig_index[rig_id]]  # type: ignore[attr-defined]
+
+    def model_of(self, rig_id: str) -> RigModel:
+        """The rig model of rig ``rig_id``."""
+        return self.models[self.rig(rig_id).model]
+
+    def drill_time(self, target_id: str, model: RigModel) -> float:
+        """Nominal drilling time (s) of a hole for a rig model (``drill_s`` wins)."""
+        t = self.target(target_id)
+        return t.drill_s if t.drill_s is not None else model.drill_time(t.depth)
+
+    def dwell_time(self, target_id: str, model: RigModel) -> float:
+        """Nominal level + drill + de-level time (s) at a hole."""
+        return model.level_s + self.drill_time(target_id, model) + model.delevel_s
+
+    def allowed_headings_deg(self, target_id: str) -> tuple[float, ...]:
+        """Grid headings (deg) allowed at a hole, after the heading rules."""
+        rule = self.rules.headings.get(target_id)
+        grid = self.settings.heading_grid_deg()
+        if rule is None:
+            return grid
+        return tuple(h for h in grid if any(angle_diff_deg(h, r) <= HEADING_TOL_DEG for r in rule))
+
+    def may_drill(self, rig_id: str, target_id: str) -> bool:
+        return target_id not in self.rules.forbid.get(rig_id, frozenset())
+
+    def geofence_polygon(self) -> Polygon:
+        return Polygon(self.geofence)
+
+    def obstacle_polygons(self) -> list[Polygon]:
+        return [Polygon(o) for o in self.obstacles]
+
+    # -- output ----------------------------------------------------------------------
+    def to_json(self, *, embed_models: bool = True) -> dict:
+        out: dict[str, Any] = {
+            "format": INSTANCE_FORMAT,
+            "name": self.name,
+            "description": self.description,
+            "geofence": [list(p) for p in self.geofence],
+        }
+        if self.obstacles:
+            out["obstacles"] = [[list(p) for p in o] for o in self.obstacles]
+        out["targets"] = [t.to_json() for t in self.targets]
+        out["rigs"] = [r.to_json() for r in self.rigs]
+        if embed_models:
+            out["models"] = {name: m.to_json() for name, m in self.models.items()}
+        out["settings"] = self.settings.to_json()
+        rules = self.rules.to_json()
+        if rules:
+            out["rules"] = rules
+        return out
+
+
+# ---------------------------------------------------------------------------------------
+# Loading
+# ---------------------------------------------------------------------------------------
+
+def models_search_path(instance_file: str | Path | None = None) -> list[Path]:
+    """Where ``models/<name>.json`` is looked for, in order.
+
+    ``$DP3_MODELS`` (a ``os.pathsep``-separated list), the ``models/`` beside the
+    instance file's folder, ``./models``, and the repository's ``models/``.
+    """
+    dirs: list[Path] = []
+    env = os.environ.get("DP3_MODELS")
+    if env:
+        dirs += [Path(p) for p in env.split(os.pathsep) if p]
+    if instance_file is not None:
+        here = Path(instance_file).resolve().parent
+        dirs += [here / "models", here.parent / "models"]
+    dirs.append(Path.cwd() / "models")
+    dirs.append(Path(__file__).resolve().parent.parent / "models")
+    seen: list[Path] = []
+    for d in dirs:
+        if d not in seen:
+            seen.append(d)
+    return seen
+
+
+def parse_rig_model(doc: Any, reader: Reader, path: str = "", *, name_hint: str | None = None) -> RigModel | None:
+    """A :class:`RigModel` from a parsed ``dp3-rig/1`` object, recording problems in ``reader``."""
+    obj = reader.object(doc, path or "(top level)")
+    if obj is None:
+        return None
+    tag = reader.get(obj, "format", path)
+    if reader.present(tag) and tag != RIG_FORMAT:
+        reader.problem(key_path(path, "format"), f"expected {json.dumps(RIG_FORMAT)}, got {describe(tag)}")
+    name = reader.string(reader.get(obj, "name", path, required=name_hint is None), key_path(path, "name"), name_hint)
+
+    def num(key: str, *, positive: bool = True, default: float | None = None) -> float | None:
+        required = default is None
+        v = reader.get(obj, key, path, required=required)
+        if positive:
+            return reader.number(v, key_path(path, key), default, positive=True)
+        return reader.number(v, key_path(path, key), default, minimum=0.0)
+
+    length = num("length")
+    width = num("width")
+    bit_to_front = num("bit_to_front", positive=False)
+    min_turn_radius = num("min_turn_radius")
+    max_speed = num("max_speed")
+    reverse_speed = num("reverse_speed", default=max_speed if max_speed is not None else 1.0)
+    gear_change_s = num("gear_change_s", positive=False)
+    level_s = num("level_s", positive=False)
+    delevel_s = num("delevel_s", positive=False)
+    drill_rate = num("drill_rate")
+    pile_radius = num("pile_radius", positive=False)
+    source = reader.string(reader.get(obj, "source", path, required=False), key_path(path, "source"), "")
+    if length is not None and bit_to_front is not None and bit_to_front > length:
+        reader.problem(key_path(path, "bit_to_front"), f"expected at most length ({length:g}), got {bit_to_front:g}")
+    values = (name, length, width, bit_to_front, min_turn_radius, max_speed, reverse_speed,
+              gear_change_s, level_s, delevel_s, drill_rate, pile_radius)
+    if any(v is None for v in values):
+        return None
+    return RigModel(*values, source=source or "")  # type: ignore[arg-type]
+
+
+def load_rig_model(path: str | Path) -> RigModel:
+    """Load a ``dp3-rig/1`` file."""
+    reader = Reader(str(path))
+    model = parse_rig_model(read_json(path), reader)
+    reader.raise_if_problems()
+    assert model is not None
+    return model
+
+
+def _parse_pose(reader: Reader, obj: Any, path: str) -> Pose | None:
+    o = reader.object(obj, path)
+    if o is None:
+        return None
+    x = reader.number(reader.get(o, "x", path), key_path(path, "x"))
+    y = reader.number(reader.get(o, "y", path), key_path(path, "y"))
+    h = reader.number(reader.get(o, "heading_deg", path), key_path(path, "heading_deg"))
+    if x is None or y is None or h is None:
+        return None
+    return Pose.from_deg(x, y, h)
+
+
+def _parse_ring(reader: Reader, value: Any, path: str, what: str) -> tuple[tuple[float, float], ...] | None:
+    pts_raw = reader.list(value, path)
+    if pts_raw is None:
+        return None
+    pts = [reader.point(p, key_path(path, k)) for k, p in enumerate(pts_raw)]
+    if any(p is None for p in pts):
+        return None
+    ring = [p for p in pts if p is not None]
+    if len(ring) > 1 and ring[0] == ring[-1]:
+        ring = ring[:-1]  # a closed ring: drop the repeated first point
+    if len(ring) < 3:
+        reader.problem(path, f"expected a {what} of at least 3 points, got {len(ring)}")
+        return None
+    poly = Polygon(ring)
+    if not poly.is_valid or not shapely.is_simple(poly.exterior):
+        reader.problem(path, f"expected a simple {what} (no self-intersection), got one that is not: "
+                             f"{explain_validity(poly)}")
+        return None
+    if poly.area <= 0:
+        reader.problem(path, f"expected a {what} with positive area")
+        return None
+    return tuple(ring)
+
+
+def parse_instance(doc: Any, file: str, *, instance_file: str | Path | None = None) -> Instance:
+    """An :class:`Instance` from a parsed ``dp3-instance/1`` document (``file`` names it in errors)."""
+    r = Reader(file)
+    top = r.object(doc, "(top level)")
+    if top is None:
+        r.raise_if_problems()
+    assert top is not None
+    r.format_tag(top, INSTANCE_FORMAT)
+    name = r.string(r.get(top, "name", ""), "name", "")
+    description = r.string(r.get(top, "description", "", required=False), "description", "")
+
+    geofence = _parse_ring(r, r.get(top, "geofence", ""), "geofence", "geofence polygon")
+    obstacles: list[tuple[tuple[float, float], ...]] = []
+    obs_raw = r.list(r.get(top, "obstacles", "", required=False), "obstacles") or []
+    for k, o in enumerate(obs_raw):
+        ring = _parse_ring(r, o, f"obstacles[{k}]", "obstacle polygon")
+        if ring is not None:
+            obstacles.append(ring)
+
+    # settings first: default depth and heading grid
+    s_raw = r.object(r.get(top, "settings", "", required=False), "settings") or {}
+    n_head = r.integer(r.get(s_raw, "headings", "settings", required=False), "settings.headings", 8, minimum=1)
+    offset = r.number(r.get(s_raw, "heading_offset_deg", "settings", required=False),
+                      "settings.heading_offset_deg", 0.0)
+    default_depth = r.number(r.get(s_raw, "default_depth", "settings", required=False),
+                             "settings.default_depth", 15.0, positive=True)
+    settings = Settings(n_head or 8, offset if offset is not None else 0.0, default_depth or 15.0)
+
+    targets: list[Target] = []
+    seen_t: dict[str, int] = {}
+    for k, t in enumerate(r.list(r.get(top, "targets", ""), "targets") or []):
+        p = f"targets[{k}]"
+        o = r.object(t, p)
+        if o is None:
+            continue
+        tid = r.string(r.get(o, "id", p), key_path(p, "id"))
+        x = r.number(r.get(o, "x", p), key_path(p, "x"))
+        y = r.number(r.get(o, "y", p), key_path(p, "y"))
+        depth = r.number(r.get(o, "depth", p, required=False), key_path(p, "depth"), settings.default_depth,
+                         minimum=0.0)
+        drill_s = r.number(r.get(o, "drill_s", p, required=False), key_path(p, "drill_s"), None, minimum=0.0)
+        if tid is not None and tid in seen_t:
+            r.problem(key_path(p, "id"), f"duplicate target id {json.dumps(tid)} (also targets[{seen_t[tid]}])")
+            continue
+        if tid is not None:
+            seen_t[tid] = k
+        if None not in (tid, x, y, depth):
+            targets.append(Target(tid, x, y, depth, drill_s))  # type: ignore[arg-type]
+    if not r.problems and not targets:
+        r.problem("targets", "expected at least one target")
+
+    # models: inline first, then files
+    models: dict[str, RigModel] = {}
+    m_raw = r.object(r.get(top, "models", "", required=False), "models") or {}
+    for mname, mdoc in m_raw.items():
+        m = parse_rig_model(mdoc, r, f"models.{mname}", name_hint=mname)
+        if m is not None:
+            models[mname] = m
+
+    rigs: list[Rig] = []
+    seen_r: dict[str, int] = {}
+    rigs_raw = r.list(r.get(top, "rigs", ""), "rigs") or []
+    for k, rg in enumerate(rigs_raw):
+        p = f"rigs[{k}]"
+        o = r.object(rg, p)
+        if o is None:
+            continue
+        rid = r.string(r.get(o, "id", p), key_path(p, "id"))
+        model = r.string(r.get(o, "model", p), key_path(p, "model"))
+        start = _parse_pose(r, r.get(o, "start", p), key_path(p, "start"))
+        park = _parse_pose(r, r.get(o, "park", p), key_path(p, "park"))
+        if rid is not None and rid in seen_r:
+            r.problem(key_path(p, "id"), f"duplicate rig id {json.dumps(rid)} (also rigs[{seen_r[rid]}])")
+            continue
+        if rid is not None:
+            seen_r[rid] = k
+        if model is not None and model not in models:
+            found = _find_model_file(model, instance_file)
+            if found is None:
+                dirs = ", ".join(str(d) for d in models_search_path(instance_file))
+                r.problem(key_path(p, "model"), f"unknown model {json.dumps(model)}: not in 'models' and no "
+                                                f"{model}.json in {dirs}")
+            else:
+                sub = Reader(str(found))
+                m = parse_rig_model(read_json(found), sub)
+                r.problems.extend(sub.problems)
+                if m is not None:
+                    models[model] = m
+        if None not in (rid, model, start, park) and model in models:
+            rigs.append(Rig(rid, model, start, park))  # type: ignore[arg-type]
+    if not rigs_raw and isinstance(rigs_raw, list) and r.present(r.get(top, "rigs", "", required=False)):
+        r.problem("rigs", "expected at least one rig")
+
+    rules = _parse_rules(r, r.get(top, "rules", "", required=False), settings, set(seen_t), set(seen_r))
+    r.raise_if_problems()
+    assert geofence is not None
+    return Instance(name=name or "", geofence=geofence, targets=tuple(targets), rigs=tuple(rigs),
+                    models=models, settings=settings, rules=rules, obstacles=tuple(obstacles),
+                    description=description or "", source=file)
+
+
+def _find_model_file(name: str, instance_file: str | Path | None) -> Path | None:
+    for d in models_search_path(instance_file):
+        f = d / f"{name}.json"
+        if f.is_file():
+            return f
+    return None
+
+
+def _parse_rules(r: Reader, value: Any, settings: Settings, target_ids: set[str], rig_ids: set[str]) -> Rules:
+    o = r.object(value, "rules")
+    if o is None:
+        return Rules()
+    drill_last: list[str] = []
+    for k, tid in enumerate(r.list(r.get(o, "drill_last", "rules", required=False), "rules.drill_last") or []):
+        s = r.string(tid, f"rules.drill_last[{k}]")
+        if s is not None and s not in target_ids:
+            r.problem(f"rules.drill_last[{k}]", f"unknown target {json.dumps(s)}")
+        elif s is not None:
+            drill_last.append(s)
+    forbid: dict[str, frozenset[str]] = {}
+    f_raw = r.object(r.get(o, "forbid", "rules", required=False), "rules.forbid") or {}
+    for rid, holes in f_raw.items():
+        p = f"rules.forbid.{rid}"
+        if rid not in rig_ids:
+            r.problem(p, f"unknown rig {json.dumps(rid)}")
+        ids: set[str] = set()
+        for k, tid in enumerate(r.list(holes, p) or []):
+            s = r.string(tid, f"{p}[{k}]")
+            if s is not None and s not in target_ids:
+                r.problem(f"{p}[{k}]", f"unknown target {json.dumps(s)}")
+            elif s is not None:
+                ids.add(s)
+        forbid[rid] = frozenset(ids)
+    headings: dict[str, tuple[float, ...]] = {}
+    h_raw = r.object(r.get(o, "headings", "rules", required=False), "rules.headings") or {}
+    grid = settings.heading_grid_deg()
+    for tid, hs in h_raw.items():
+        p = f"rules.headings.{tid}"
+        if tid not in target_ids:
+            r.problem(p, f"unknown target {json.dumps(tid)}")
+        vals: list[float] = []
+        for k, h in enumerate(r.list(hs, p) or []):
+            v = r.number(h, f"{p}[{k}]")
+            if v is None:
+                continue
+            if settings.grid_index(v) is None:
+                r.problem(f"{p}[{k}]", f"expected a heading on the grid ({', '.join(f'{g:g}' for g in grid)}), "
+                                       f"got {v:g}")
+            else:
+                vals.append(v)
+        if isinstance(hs, list) and not hs:
+            r.problem(p, "expected at least one heading")
+        headings[tid] = tuple(vals)
+    return Rules(tuple(drill_last), _frozen_map(forbid), _frozen_map(headings))
+
+
+def load_instance(path: str | Path) -> Instance:
+    """Load and validate a ``dp3-instance/1`` file."""
+    return parse_instance(read_json(path), Path(path).name, instance_file=path)
+
+
+def save_instance(instance: Instance, path: str | Path, *, overwrite: bool = False, embed_models: bool = True) -> None:
+    """Write an instance as ``dp3-instance/1``."""
+    write_json(instance.to_json(embed_models=embed_models), path, overwrite=overwrite)
+
+
+def save_rig_model(model: RigModel, path: str | Path, *, overwrite: bool = False) -> None:
+    write_json(model.to_json(), path, overwrite=overwrite)
+
