@@ -1,0 +1,1 @@
+"""Benchmarks behind ``dp3 bench``: one module per kind, each with ``register(subparsers)``."""
