@@ -366,9 +366,12 @@ def _parse_ring(reader: Reader, value: Any, path: str, what: str) -> tuple[tuple
     pts = [reader.point(p, key_path(path, k)) for k, p in enumerate(pts_raw)]
     if any(p is None for p in pts):
         return None
-    ring = [p for p in pts if p is not None]
-    if len(ring) > 1 and ring[0] == ring[-1]:
-        ring = ring[:-1]  # a closed ring: drop the repeated first point
+    ring: list[tuple[float, float]] = []
+    for p in pts:  # drop repeated consecutive points and the closing point of a closed ring
+        if p is not None and (not ring or p != ring[-1]):
+            ring.append(p)
+    while len(ring) > 1 and ring[0] == ring[-1]:
+        ring.pop()
     if len(ring) < 3:
         reader.problem(path, f"expected a {what} of at least 3 points, got {len(ring)}")
         return None
@@ -542,7 +545,7 @@ def _parse_rules(r: Reader, value: Any, settings: Settings, target_ids: set[str]
 
 def load_instance(path: str | Path) -> Instance:
     """Load and validate a ``dp3-instance/1`` file."""
-    return parse_instance(read_json(path), Path(path).name, instance_file=path)
+    return parse_instance(read_json(path), str(path), instance_file=path)
 
 
 def save_instance(instance: Instance, path: str | Path, *, overwrite: bool = False, embed_models: bool = True) -> None:

@@ -217,7 +217,7 @@ def _parse_leg(r: Reader, value: Any, p: str) -> Leg | None:
 
 def load_plan(path: str | Path) -> Plan:
     """Load and validate a ``dp3-plan/1`` file."""
-    return parse_plan(read_json(path), Path(path).name)
+    return parse_plan(read_json(path), str(path))
 
 
 def save_plan(plan: Plan, path: str | Path, *, overwrite: bool = False) -> None:

@@ -193,3 +193,10 @@ class Reader:
     def present(value: Any) -> bool:
         """Whether an accessor result is a real value (not the missing marker)."""
         return value is not _MISSING
+
+
+def schema(name: str) -> dict:
+    """The bundled JSON Schema of a format: ``"dp3-rig-1"``, ``"dp3-instance-1"`` or ``"dp3-plan-1"``."""
+    from importlib.resources import files
+
+    return json.loads(files("dp3_cp").joinpath("schemas", f"{name}.json").read_text(encoding="utf-8"))
