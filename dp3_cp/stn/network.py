@@ -1,0 +1,527 @@
+"""An incremental Simple Temporal Network (STN): time points, distance constraints,
+earliest and latest times kept up to date change by change.
+
+Written by hand: no maintained Python STN library exists (networkx has shortest
+paths but recomputes them from scratch and cannot undo a refused change), and the
+executive needs updates that touch only what a change affects.
+
+Model. Time points are ints; point 0 is the origin, the plan's time zero. A
+constraint ``lb <= t_b - t_a <= ub`` (s; ``lb`` may be -inf, ``ub`` +inf) is two
+edges of the distance graph, ``a -> b`` of weight ``ub`` and ``b -> a`` of weight
+``-lb``. Every point has a *window* constraint from the origin, ``[lb, ub]``
+(default ``[0, inf)``: nothing happens before time zero), with a finite ``lb``;
+the executive posts observations by changing windows (:meth:`STN.happened`,
+:meth:`STN.not_before`). The network keeps
+
+- ``earliest(p) = -d(p, 0)``, the earliest consistent time (finite: the window
+  gives every point a path to the origin), and
+- ``latest(p) = d(0, p)``, the latest consistent time (may be ``inf``),
+
+where ``d`` is the shortest-path distance of the distance graph. Together they are
+the tightest bounds of each point over all solutions; the earliest times are one
+solution (the "optimistic" schedule), and so are the latest where finite.
+
+Changes.
+
+- Adding an edge (a new constraint, or a tightened bound) runs a worklist
+  Bellman-Ford (FIFO, each node queued at most once at a time) from the edge's
+  endpoint, only over the points whose earliest (latest) time actually moves.
+  The earliest times are exact shortest distances of a graph without negative
+  cycles in which every node reaches the origin, so a new edge ``u -> v`` closes a
+  negative cycle exactly when the propagation would move ``v`` itself: then the
+  cycle is read off the propagation's parent pointers, every value changed so far
+  is restored from an undo log, the edges are taken out again, and
+  :class:`~dp3_cp.stn.errors.InconsistentError` names the constraints on the cycle.
+- Removing an edge (a removed constraint, or a loosened bound): if the edge is
+  not tight (it does not support its endpoint's value) nothing changes. Otherwise
+  the affected region is the set of points whose value is supported through
+  tight edges by that endpoint (found by a search over tight edges only); their
+  values are reset from the neighbours outside the region and re-propagated
+  inside it. Points outside the region keep their values untouched. Removal never
+  fails. A change of bounds (:meth:`STN.tighten`) is a removal of the loosened
+  side and an addition of the tightened side, undone as a whole if refused.
+
+Values are compared with a tolerance ``TOL`` (1e-9 s): a move smaller than that is
+no move, and a cycle of weight above ``-TOL`` counts as consistent (so fixing a
+point exactly at its computed earliest time is never refused for rounding).
+
+Cost: an update costs the number of points whose value moves times their degree;
+there is no all-pairs matrix (memory is linear in the network's size).
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from .errors import InconsistentError
+
+INF = math.inf
+TOL = 1e-9  #: tolerance on times (s)
+ORIGIN = 0  #: id of the origin time point (the plan's time zero)
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``lb <= t_b - t_a <= ub`` (s), as stored in an :class:`STN`."""
+
+    a: int
+    b: int
+    lb: float
+    ub: float
+    label: str
+
+
+def _check_bound(x: float, what: str) -> float:
+    x = float(x)
+    if math.isnan(x):
+        raise ValueError(f"{what}: expected a number, got NaN")
+    return x
+
+
+class STN:
+    """A simple temporal network with incremental propagation (see the module docstring).
+
+    Point ids are ints, 0 being the origin; constraint ids are ints. Times in s.
+    """
+
+    def __init__(self) -> None:
+        self._names: list[str] = ["origin"]
+        self._index: dict[str, int] = {"origin": ORIGIN}
+        self._est: list[float] = [0.0]
+        self._lst: list[float] = [0.0]
+        #: succ[x][eid] = (y, w): edge x -> y of weight w (t_y - t_x <= w); pred[y][eid] = (x, w)
+        self._succ: list[dict[int, tuple[int, float]]] = [{}]
+        self._pred: list[dict[int, tuple[int, float]]] = [{}]
+        self._edges: dict[int, tuple[int, int, float, int]] = {}  #: eid -> (x, y, w, cid)
+        self._cons: dict[int, list] = {}  #: cid -> [a, b, lb, ub, label, eid_ub, eid_lb]
+        self._window: list[int | None] = [None]
+        self._next_cid = 0
+        self._next_eid = 0
+
+    # ------------------------------------------------------------------ queries
+
+    @property
+    def n_points(self) -> int:
+        """Number of time points, the origin included."""
+        return len(self._names)
+
+    @property
+    def n_constraints(self) -> int:
+        """Number of constraints, the points' windows included."""
+        return len(self._cons)
+
+    def name(self, p: int) -> str:
+        return self._names[p]
+
+    def point(self, name: str) -> int:
+        """Id of the point called ``name`` (KeyError if none)."""
+        return self._index[name]
+
+    def window(self, p: int) -> int:
+        """Id of the window constraint ``origin -> p`` of point ``p``."""
+        c = self._window[p]
+        if c is None:
+            raise ValueError("the origin has no window")
+        return c
+
+    def constraint(self, c: int) -> Constraint:
+        a, b, lb, ub, label = self._cons[c][:5]
+        return Constraint(a, b, lb, ub, label)
+
+    def constraints(self) -> Iterator[tuple[int, Constraint]]:
+        """(id, constraint) of every constraint, windows included."""
+        for c in self._cons:
+            yield c, self.constraint(c)
+
+    def earliest(self, p: int) -> float:
+        """Earliest consistent time of ``p`` (s)."""
+        return self._est[p]
+
+    def latest(self, p: int) -> float:
+        """Latest consistent time of ``p`` (s; ``inf`` if unbounded)."""
+        return self._lst[p]
+
+    def earliest_times(self) -> np.ndarray:
+        """Earliest times of all points (s), indexed by point id."""
+        return np.array(self._est, dtype=float)
+
+    def latest_times(self) -> np.ndarray:
+        """Latest times of all points (s; ``inf`` where unbounded), indexed by point id."""
+        return np.array(self._lst, dtype=float)
+
+    def is_fixed(self, p: int) -> bool:
+        """True if ``p``'s window is a single time (it has happened)."""
+        if p == ORIGIN:
+            return True
+        _, _, lb, ub = self._cons[self.window(p)][:4]
+        return lb == ub
+
+    def copy(self) -> "STN":
+        """An independent copy."""
+        new = STN.__new__(STN)
+        new._names = list(self._names)
+        new._index = dict(self._index)
+        new._est = list(self._est)
+        new._lst = list(self._lst)
+        new._succ = [dict(d) for d in self._succ]
+        new._pred = [dict(d) for d in self._pred]
+        new._edges = dict(self._edges)
+        new._cons = {c: list(rec) for c, rec in self._cons.items()}
+        new._window = list(self._window)
+        new._next_cid = self._next_cid
+        new._next_eid = self._next_eid
+        return new
+
+    # ------------------------------------------------------------------ changes
+
+    def add_point(self, name: str | None = None, lb: float = 0.0, ub: float = INF) -> int:
+        """A new time point with window ``lb <= t_p <= ub`` (s, ``lb`` finite); returns its id."""
+        lb = _check_bound(lb, "lb")
+        ub = _check_bound(ub, "ub")
+        p = len(self._names)
+        name = f"p{p}" if name is None else str(name)
+        if name in self._index:
+            raise ValueError(f"duplicate time point name {name!r}")
+        if not math.isfinite(lb):
+            raise ValueError(f"{name}: a window needs a finite lower bound, got {lb}")
+        if ub == -INF:
+            raise ValueError(f"{name}: a window's upper bound cannot be -inf")
+        label = f"{name} window"
+        if lb > ub + TOL:
+            raise InconsistentError([label], [None], ub - lb)
+        self._names.append(name)
+        self._index[name] = p
+        self._succ.append({})
+        self._pred.append({})
+        self._est.append(lb)
+        self._lst.append(ub)
+        cid = self._new_cid()
+        self._cons[cid] = [ORIGIN, p, lb, ub, label, None, None]
+        self._window.append(cid)
+        rec = self._cons[cid]
+        # a fresh point only has its window: the values above are already exact
+        rec[5] = self._link(ORIGIN, p, ub, cid) if ub < INF else None
+        rec[6] = self._link(p, ORIGIN, -lb, cid)
+        return p
+
+    def add_constraint(self, a: int, b: int, lb: float = -INF, ub: float = INF, label: str | None = None) -> int:
+        """Post ``lb <= t_b - t_a <= ub`` (s); returns its id.
+
+        Raises InconsistentError (network unchanged) if it closes a negative cycle.
+        """
+        self._check_point(a)
+        self._check_point(b)
+        if a == b:
+            raise ValueError(f"a constraint needs two different points, got {a} twice")
+        lb = _check_bound(lb, "lb")
+        ub = _check_bound(ub, "ub")
+        if lb == INF or ub == -INF:
+            raise ValueError(f"bounds [{lb}, {ub}] admit no time difference")
+        if label is None:
+            label = f"{self._names[a]} -> {self._names[b]}"
+        if lb > ub + TOL:
+            raise InconsistentError([label], [None], ub - lb)
+        cid = self._new_cid()
+        self._cons[cid] = rec = [a, b, lb, ub, label, None, None]
+        log: list = []
+        try:
+            if ub < INF:
+                rec[5] = self._insert(a, b, ub, cid, log)
+            if lb > -INF:
+                rec[6] = self._insert(b, a, -lb, cid, log)
+        except _Cycle as cyc:
+            err = self._error(cyc, refused=cid)
+            self._rollback(log)
+            del self._cons[cid]
+            raise err from None
+        return cid
+
+    def remove_constraint(self, c: int) -> None:
+        """Remove constraint ``c``; only the points it supported are recomputed."""
+        rec = self._cons.get(c)
+        if rec is None:
+            raise KeyError(f"no constraint {c}")
+        if rec[0] == ORIGIN and self._window[rec[1]] == c:
+            raise ValueError(f"{rec[4]}: a point's window cannot be removed; loosen it with tighten()")
+        log: list = []
+        for k in (5, 6):
+            if rec[k] is not None:
+                self._delete(rec[k], log)
+        del self._cons[c]
+
+    def tighten(self, c: int, lb: float | None = None, ub: float | None = None) -> None:
+        """Change the bounds of constraint ``c`` (``None`` keeps a bound); looser bounds are allowed.
+
+        Raises InconsistentError (network unchanged) if the new bounds close a negative cycle.
+        """
+        rec = self._cons.get(c)
+        if rec is None:
+            raise KeyError(f"no constraint {c}")
+        a, b, old_lb, old_ub = rec[:4]
+        new_lb = old_lb if lb is None else _check_bound(lb, "lb")
+        new_ub = old_ub if ub is None else _check_bound(ub, "ub")
+        is_window = a == ORIGIN and self._window[b] == c
+        if is_window and not math.isfinite(new_lb):
+            raise ValueError(f"{rec[4]}: a window needs a finite lower bound, got {new_lb}")
+        if new_lb == INF or new_ub == -INF:
+            raise ValueError(f"bounds [{new_lb}, {new_ub}] admit no time difference")
+        if new_lb > new_ub + TOL:
+            raise InconsistentError([rec[4]], [c], new_ub - new_lb)
+        old_eids = rec[5], rec[6]
+        # per side: (slot, x, y, new weight, old weight); weight of a -> b is ub, of b -> a is -lb
+        sides = [(5, a, b, new_ub, old_ub), (6, b, a, -new_lb, -old_lb)]
+        loosened = [s for s in sides if s[3] > s[4]]
+        tightened = [s for s in sides if s[3] < s[4]]
+        log: list = []
+        try:
+            for slot, x, y, w, _ in loosened:  # remove first, then add the looser edge: cannot fail
+                if rec[slot] is not None:
+                    self._delete(rec[slot], log)
+                rec[slot] = self._insert(x, y, w, c, log) if w < INF else None
+            for slot, x, y, w, _ in tightened:  # add first (may fail), then drop the implied old edge
+                old = rec[slot]
+                rec[slot] = self._insert(x, y, w, c, log)
+                if old is not None:
+                    self._delete(old, log)
+        except _Cycle as cyc:
+            err = self._error(cyc, refused=None)
+            self._rollback(log)
+            rec[5], rec[6] = old_eids
+            raise err from None
+        rec[2], rec[3] = new_lb, new_ub
+
+    def happened(self, p: int, t: float) -> None:
+        """Post that ``p`` happened at time ``t`` (s): its window becomes ``[t, t]``."""
+        self.tighten(self.window(p), lb=t, ub=t)
+
+    def not_before(self, p: int, t: float) -> None:
+        """Post that ``p`` cannot happen before ``t`` (s), e.g. it has not happened at time ``t``.
+
+        Raises the window's lower bound to ``t`` if it is lower; nothing otherwise.
+        """
+        c = self.window(p)
+        if t > self._cons[c][2]:
+            self.tighten(c, lb=t)
+
+    # ------------------------------------------------------------------ internals
+
+    def _check_point(self, p: int) -> None:
+        if not (isinstance(p, (int, np.integer)) and 0 <= p < len(self._names)):
+            raise ValueError(f"no time point {p!r}")
+
+    def _new_cid(self) -> int:
+        c = self._next_cid
+        self._next_cid += 1
+        return c
+
+    def _link(self, x: int, y: int, w: float, cid: int) -> int:
+        """Put edge x -> y of weight w in the adjacency (no propagation); returns its id."""
+        eid = self._next_eid
+        self._next_eid += 1
+        self._succ[x][eid] = (y, w)
+        self._pred[y][eid] = (x, w)
+        self._edges[eid] = (x, y, w, cid)
+        return eid
+
+    def _unlink(self, eid: int) -> tuple[int, int, float, int]:
+        x, y, w, cid = self._edges.pop(eid)
+        del self._succ[x][eid]
+        del self._pred[y][eid]
+        return x, y, w, cid
+
+    def _insert(self, u: int, v: int, w: float, cid: int, log: list) -> int:
+        """Add edge u -> v (weight w) and propagate; raises _Cycle on a negative cycle."""
+        eid = self._link(u, v, w, cid)
+        log.append(("link", eid))
+        self._raise_earliest(u, v, w, eid, log)
+        self._lower_latest(u, v, w, log)
+        return eid
+
+    def _delete(self, eid: int, log: list) -> None:
+        """Remove edge ``eid`` and recompute the points it supported."""
+        u, v, w, cid = self._unlink(eid)
+        log.append(("unlink", eid, u, v, w, cid))
+        self._reset_earliest(u, v, w, log)
+        self._reset_latest(u, v, w, log)
+
+    def _rollback(self, log: list) -> None:
+        for entry in reversed(log):
+            if entry[0] == "est":
+                self._est[entry[1]] = entry[2]
+            elif entry[0] == "lst":
+                self._lst[entry[1]] = entry[2]
+            elif entry[0] == "link":
+                self._unlink(entry[1])
+            else:  # unlink: put the edge back under its old id
+                _, eid, u, v, w, cid = entry
+                self._succ[u][eid] = (v, w)
+                self._pred[v][eid] = (u, w)
+                self._edges[eid] = (u, v, w, cid)
+
+    def _raise_earliest(self, u: int, v: int, w: float, eid: int, log: list) -> None:
+        """Earliest times after adding u -> v: est[u] >= est[v] - w, and so on backwards."""
+        est = self._est
+        new = est[v] - w
+        if not new > est[u] + TOL:
+            return
+        parent: dict[int, tuple[int, int]] = {u: (eid, v)}  # node -> (edge, node it was raised from)
+        log.append(("est", u, est[u]))
+        est[u] = new
+        pred = self._pred
+        queue = deque([u])
+        queued = {u}
+        while queue:
+            y = queue.popleft()
+            queued.discard(y)
+            ey = est[y]
+            for e2, (x, w2) in pred[y].items():
+                cand = ey - w2
+                if cand > est[x] + TOL:
+                    if x == v:
+                        raise self._cycle(parent, v, y, e2)
+                    log.append(("est", x, est[x]))
+                    est[x] = cand
+                    parent[x] = (e2, y)
+                    if x not in queued:
+                        queued.add(x)
+                        queue.append(x)
+
+    def _lower_latest(self, u: int, v: int, w: float, log: list) -> None:
+        """Latest times after adding u -> v: lst[v] <= lst[u] + w, and so on forwards.
+
+        Terminates: the earliest-time pass has already refused any negative cycle.
+        """
+        lst = self._lst
+        new = lst[u] + w
+        if not new < lst[v] - TOL:
+            return
+        log.append(("lst", v, lst[v]))
+        lst[v] = new
+        succ = self._succ
+        queue = deque([v])
+        queued = {v}
+        while queue:
+            x = queue.popleft()
+            queued.discard(x)
+            lx = lst[x]
+            for y, w2 in succ[x].values():
+                cand = lx + w2
+                if cand < lst[y] - TOL:
+                    log.append(("lst", y, lst[y]))
+                    lst[y] = cand
+                    if y not in queued:
+                        queued.add(y)
+                        queue.append(y)
+
+    def _reset_earliest(self, u: int, v: int, w: float, log: list) -> None:
+        """Earliest times after removing u -> v (see the module docstring)."""
+        est, pred, succ = self._est, self._pred, self._succ
+        if u == ORIGIN or est[u] > est[v] - w + TOL:
+            return  # the edge did not support est[u]
+        region = {u}
+        stack = [u]
+        while stack:  # points supported through tight edges by u
+            y = stack.pop()
+            ey = est[y]
+            for x, w2 in pred[y].values():
+                if x != ORIGIN and x not in region and est[x] <= ey - w2 + TOL:
+                    region.add(x)
+                    stack.append(x)
+        for x in region:  # reset from the neighbours outside the region
+            best = -INF
+            for y, w2 in succ[x].values():
+                if y not in region:
+                    cand = est[y] - w2
+                    if cand > best:
+                        best = cand
+            log.append(("est", x, est[x]))
+            est[x] = best
+        queue = deque(x for x in region if est[x] > -INF)
+        queued = set(queue)
+        while queue:
+            y = queue.popleft()
+            queued.discard(y)
+            ey = est[y]
+            for x, w2 in pred[y].values():
+                cand = ey - w2
+                if cand > est[x] + TOL:
+                    log.append(("est", x, est[x]))
+                    est[x] = cand
+                    if x not in queued:
+                        queued.add(x)
+                        queue.append(x)
+
+    def _reset_latest(self, u: int, v: int, w: float, log: list) -> None:
+        """Latest times after removing u -> v (see the module docstring)."""
+        lst, pred, succ = self._lst, self._pred, self._succ
+        if v == ORIGIN or lst[v] == INF or lst[v] < lst[u] + w - TOL:
+            return  # the edge did not support lst[v]
+        region = {v}
+        stack = [v]
+        while stack:
+            x = stack.pop()
+            lx = lst[x]
+            for y, w2 in succ[x].values():
+                if y != ORIGIN and y not in region and lst[y] != INF and lst[y] >= lx + w2 - TOL:
+                    region.add(y)
+                    stack.append(y)
+        for y in region:
+            best = INF
+            for x, w2 in pred[y].values():
+                if x not in region:
+                    cand = lst[x] + w2
+                    if cand < best:
+                        best = cand
+            log.append(("lst", y, lst[y]))
+            lst[y] = best
+        queue = deque(y for y in region if lst[y] < INF)
+        queued = set(queue)
+        while queue:
+            x = queue.popleft()
+            queued.discard(x)
+            lx = lst[x]
+            for y, w2 in succ[x].values():
+                cand = lx + w2
+                if cand < lst[y] - TOL:
+                    log.append(("lst", y, lst[y]))
+                    lst[y] = cand
+                    if y not in queued:
+                        queued.add(y)
+                        queue.append(y)
+
+    def _cycle(self, parent: dict[int, tuple[int, int]], v: int, y: int, e2: int) -> "_Cycle":
+        """The negative cycle v -(e2)-> y -> ... -> u -(new edge)-> v, from parent pointers."""
+        eids = [e2]
+        index = {v: 0, y: 1}
+        node = y
+        while node != v:
+            e, node = parent[node]
+            eids.append(e)
+            if node != v and node in index:  # a loop among the parent pointers: itself a negative cycle
+                eids = eids[index[node]:]
+                break
+            index[node] = len(index)
+        return _Cycle(eids)
+
+    def _error(self, cyc: "_Cycle", refused: int | None) -> InconsistentError:
+        labels, ids = [], []
+        weight = 0.0
+        for e in cyc.eids:
+            x, y, w, cid = self._edges[e]
+            weight += w
+            if ids and ids[-1] == (None if cid == refused else cid):
+                continue  # both edges of one constraint: name it once
+            labels.append(self._cons[cid][4])
+            ids.append(None if cid == refused else cid)
+        return InconsistentError(labels, ids, weight)
+
+
+class _Cycle(Exception):
+    """Internal: the edge ids of a negative cycle found during propagation."""
+
+    def __init__(self, eids: list[int]):
+        self.eids = eids
