@@ -1,0 +1,286 @@
+"""Topology of a drill pattern: neighbour graph, rows, distances to the geofence, open areas.
+
+This is the pattern analysis behind the search heuristics of Mansouri et al.
+2016 (section 5): holes closer than a distance threshold are neighbours
+(``networkx`` graph, radius query by ``scikit-learn``); the directions of the
+neighbour edges are clustered by K-means (``scikit-learn``) and the cluster
+whose edges chain the holes into the fewest, longest lines gives the rows.
+Edge directions are axial (an edge has no sense), so K-means runs on the
+doubled-angle unit vectors ``(cos 2a, sin 2a)``.
+
+Conventions: coordinates in metres, angles in radians. A :class:`Rows` object
+numbers rows 0, 1, ... by their offset along the row normal and orders the
+holes of each row along the row direction, which points away from the geofence
+(position 0 of a row is the end nearest the fence).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Mapping, Sequence
+
+import networkx as nx
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+from sklearn.cluster import KMeans
+from sklearn.metrics import silhouette_score
+from sklearn.neighbors import NearestNeighbors
+
+from .instance import Instance
+
+DEFAULT_NEIGHBOUR_FACTOR = 1.35  #: neighbour threshold = factor x median nearest-neighbour distance
+
+
+def hole_points(instance: Instance) -> tuple[list[str], np.ndarray]:
+    """Target ids and their positions (n, 2) in metres, in instance order."""
+    ids = [t.id for t in instance.targets]
+    pts = np.array([[t.x, t.y] for t in instance.targets], dtype=float).reshape(-1, 2)
+    return ids, pts
+
+
+def neighbour_threshold(points: np.ndarray, factor: float = DEFAULT_NEIGHBOUR_FACTOR) -> float:
+    """A neighbour distance (m): ``factor`` times the median nearest-neighbour distance."""
+    if len(points) < 2:
+        return 0.0
+    nn = NearestNeighbors(n_neighbors=2).fit(points)
+    dist, _ = nn.kneighbors(points)
+    return float(np.median(dist[:, 1]) * factor)
+
+
+def neighbour_graph(ids: Sequence[str], points: np.ndarray, threshold: float | None = None) -> nx.Graph:
+    """Holes as nodes (attribute ``pos``), an edge between holes closer than ``threshold`` m.
+
+    Edge attributes: ``length`` (m) and ``angle`` (axial direction in [0, pi), rad).
+    ``threshold`` defaults to :func:`neighbour_threshold`.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    g = nx.Graph()
+    for i, hid in enumerate(ids):
+        g.add_node(hid, pos=(float(points[i, 0]), float(points[i, 1])), index=i)
+    if len(ids) < 2:
+        g.graph["threshold"] = 0.0
+        return g
+    r = neighbour_threshold(points) if threshold is None else float(threshold)
+    g.graph["threshold"] = r
+    nn = NearestNeighbors(radius=r).fit(points)
+    _, neigh = nn.radius_neighbors(points)
+    for i, js in enumerate(neigh):
+        for j in js:
+            if j <= i:
+                continue
+            d = points[j] - points[i]
+            g.add_edge(ids[i], ids[j], length=float(math.hypot(*d)),
+                       angle=float(math.atan2(d[1], d[0]) % math.pi))
+    return g
+
+
+@dataclass(frozen=True)
+class Rows:
+    """Holes grouped into roughly parallel rows.
+
+    ``rows[k]`` lists the hole ids of row k in order along ``direction`` (rad);
+    rows are numbered by increasing offset along the normal (``direction + pi/2``).
+    ``n_clusters`` is the K-means cluster count used, ``row_cluster`` the cluster
+    whose edges form the rows, ``cluster_angles`` the axial centre of each cluster (rad).
+    """
+
+    rows: tuple[tuple[str, ...], ...]
+    direction: float
+    n_clusters: int
+    row_cluster: int
+    cluster_angles: tuple[float, ...]
+
+    def row_of(self) -> dict[str, int]:
+        """Hole id -> row number."""
+        return {h: k for k, row in enumerate(self.rows) for h in row}
+
+    def position_of(self) -> dict[str, int]:
+        """Hole id -> position along its row (0 = the end nearest the geofence)."""
+        return {h: i for row in self.rows for i, h in enumerate(row)}
+
+    def neighbours_in_row(self, hole: str) -> list[str]:
+        """The holes before and after ``hole`` in its row."""
+        k, i = self.row_of()[hole], self.position_of()[hole]
+        row = self.rows[k]
+        return [row[j] for j in (i - 1, i + 1) if 0 <= j < len(row)]
+
+
+def _axial_features(angles: np.ndarray) -> np.ndarray:
+    return np.column_stack([np.cos(2 * angles), np.sin(2 * angles)])
+
+
+def _cluster_edges(angles: np.ndarray, n_clusters: int | None, seed: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """K-means labels and axial centre angles of edge directions; k chosen by silhouette when None."""
+    feats = _axial_features(angles)
+    distinct = len(np.unique(np.round(feats, 3), axis=0))
+    candidates = [n_clusters] if n_clusters is not None else [k for k in (2, 3, 4) if k <= distinct]
+    candidates = [min(k, distinct) for k in candidates] or [1]
+    best: tuple[float, np.ndarray, np.ndarray, int] | None = None
+    for k in candidates:
+        k = max(1, min(k, len(angles)))
+        km = KMeans(n_clusters=k, n_init=5, random_state=seed).fit(feats)
+        labels = km.labels_
+        if n_clusters is None and len(set(labels)) > 1:
+            score = float(silhouette_score(feats, labels))
+        else:
+            score = 0.0
+        centres = np.mod(np.arctan2(km.cluster_centers_[:, 1], km.cluster_centers_[:, 0]) / 2.0, math.pi)
+        if best is None or score > best[0] + 1e-9:
+            best = (score, labels, centres, k)
+    assert best is not None
+    return best[1], best[2], best[3]
+
+
+def find_rows(graph: nx.Graph, n_clusters: int | None = None, seed: int = 0,
+              fence: Polygon | None = None) -> Rows:
+    """Rows of a pattern from its neighbour graph (see the module docstring).
+
+    ``n_clusters`` fixes the K-means cluster count (default: 2 to 4 by silhouette score).
+    With a ``fence`` the row direction points away from the geofence: the end of
+    the rows with the smaller mean distance to the fence boundary comes first.
+    """
+    nodes = list(graph.nodes)
+    pos = {h: np.array(graph.nodes[h]["pos"]) for h in nodes}
+    edges = list(graph.edges(data=True))
+    if not edges:
+        return Rows(tuple((h,) for h in nodes), 0.0, 0, -1, ())
+    angles = np.array([d["angle"] for _, _, d in edges])
+    labels, centres, k = _cluster_edges(angles, n_clusters, seed)
+    best = None
+    for c in range(k):
+        sub = nx.Graph()
+        sub.add_nodes_from(nodes)
+        sub.add_edges_from((u, v) for (u, v, _), lab in zip(edges, labels) if lab == c)
+        if sub.number_of_edges() == 0:
+            continue
+        comps = list(nx.connected_components(sub))
+        # rows are lines: a cluster whose edges branch (degree > 2) merges several directions
+        branching = sum(1 for _, deg in sub.degree() if deg > 2) / len(nodes)
+        # then the fewest lines = longest rows; ties broken by the shorter mean edge length
+        mean_len = float(np.mean([d["length"] for (_, _, d), lab in zip(edges, labels) if lab == c]))
+        key = (branching > 0.05, len(comps), mean_len)
+        if best is None or key < best[0]:
+            best = (key, c, comps)
+    assert best is not None
+    _, c, comps = best
+    theta = float(centres[c])
+    u = np.array([math.cos(theta), math.sin(theta)])
+    if fence is not None:
+        # orient u so that position 0 of a row is its end nearest the fence
+        ends = []
+        for comp in comps:
+            if len(comp) < 2:
+                continue
+            s = sorted(comp, key=lambda h: float(pos[h] @ u))
+            ends.append((s[0], s[-1]))
+        if ends:
+            boundary = fence.exterior
+            first = np.mean([boundary.distance(shapely.Point(*pos[a])) for a, _ in ends])
+            last = np.mean([boundary.distance(shapely.Point(*pos[b])) for _, b in ends])
+            if last < first:
+                u = -u
+                theta = (theta + math.pi) % (2 * math.pi)
+    n = np.array([-u[1], u[0]])
+    ordered = [sorted(comp, key=lambda h: float(pos[h] @ u)) for comp in comps]
+    ordered.sort(key=lambda row: float(np.mean([pos[h] @ n for h in row])))
+    return Rows(tuple(tuple(r) for r in ordered), theta, k, c, tuple(float(a) for a in centres))
+
+
+def instance_rows(instance: Instance, threshold: float | None = None, n_clusters: int | None = None,
+                  seed: int = 0) -> tuple[nx.Graph, Rows]:
+    """Neighbour graph and rows of an instance's holes, row direction pointing away from the fence."""
+    ids, pts = hole_points(instance)
+    g = neighbour_graph(ids, pts, threshold)
+    return g, find_rows(g, n_clusters, seed, fence=instance.geofence_polygon())
+
+
+def fence_distance(fence: Polygon, points: np.ndarray) -> np.ndarray:
+    """Distance (m) from each point (n, 2) to the geofence boundary (vectorised)."""
+    pts = shapely.points(np.asarray(points, dtype=float).reshape(-1, 2))
+    return shapely.distance(fence.exterior, pts)
+
+
+@dataclass(frozen=True)
+class RowEndDistances:
+    """Distance (m) from each hole to the geofence measured along its row, towards either end.
+
+    ``to_start``: along ``-direction`` (towards position 0 of the rows, the fence end);
+    ``to_end``: along ``+direction``.
+    """
+
+    to_start: Mapping[str, float]
+    to_end: Mapping[str, float]
+
+
+def fence_distance_along(fence: Polygon, points: np.ndarray, angle: float) -> np.ndarray:
+    """Distance (m) from each point (n, 2) along direction ``angle`` (rad) to the geofence boundary
+    (vectorised ray casting; ``inf`` where the ray leaves no boundary, i.e. never for a point inside)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    minx, miny, maxx, maxy = fence.bounds
+    reach = 2.0 * math.hypot(maxx - minx, maxy - miny) + 1.0
+    ends = pts + reach * np.array([math.cos(angle), math.sin(angle)])
+    rays = shapely.linestrings(np.stack([pts, ends], axis=1))
+    hits = shapely.intersection(rays, fence.exterior)
+    d = shapely.distance(shapely.points(pts), hits)
+    return np.where(shapely.is_empty(hits), np.inf, d)
+
+
+def row_end_distances(fence: Polygon, ids: Sequence[str], points: np.ndarray, direction: float
+                      ) -> RowEndDistances:
+    """:class:`RowEndDistances` of holes for a row ``direction`` (rad)."""
+    back = fence_distance_along(fence, points, direction + math.pi)
+    fwd = fence_distance_along(fence, points, direction)
+    return RowEndDistances(dict(zip(ids, map(float, back))), dict(zip(ids, map(float, fwd))))
+
+
+def open_holes(graph: nx.Graph, fence: Polygon, room: float,
+               min_gap: float = math.radians(120.0)) -> frozenset[str]:
+    """Holes next to an open area, where a rig can enter or leave the pattern.
+
+    A hole is open when the directions to its neighbours leave a gap of at least
+    ``min_gap`` rad (it is not surrounded by other holes) and, along the middle of
+    the largest gap, a disc of radius ``room / 2`` centred ``room`` m away lies inside
+    the geofence and holds no hole (there is free ground the size of a rig there).
+    ``room`` (m) is typically the rig length (from its RigModel).
+    """
+    nodes = list(graph.nodes)
+    if not nodes:
+        return frozenset()
+    pts = np.array([graph.nodes[h]["pos"] for h in nodes], dtype=float).reshape(-1, 2)
+    out = []
+    for i, h in enumerate(nodes):
+        nb = np.array([graph.nodes[m]["pos"] for m in graph.neighbors(h)], dtype=float).reshape(-1, 2)
+        gap, bisector = _largest_gap(pts[i], nb)
+        if gap < min_gap:
+            continue
+        c = pts[i] + room * np.array([math.cos(bisector), math.sin(bisector)])
+        disc = shapely.Point(*c).buffer(room / 2.0)
+        if not fence.contains(disc):
+            continue
+        if np.any(np.hypot(*(pts - c).T) < room / 2.0):
+            continue
+        out.append(h)
+    return frozenset(out)
+
+
+def _largest_gap(center: np.ndarray, others: np.ndarray) -> tuple[float, float]:
+    """Largest angular gap (rad) between directions from ``center`` to ``others`` and its bisector (rad)."""
+    if len(others) == 0:
+        return 2 * math.pi, 0.0
+    d = others - center
+    a = np.sort(np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * math.pi))
+    ext = np.concatenate([a, [a[0] + 2 * math.pi]])
+    gaps = np.diff(ext)
+    k = int(np.argmax(gaps))
+    return float(gaps[k]), float((ext[k] + gaps[k] / 2.0) % (2 * math.pi))
+
+
+def order_rows(rows: Rows, order: Iterable[int] | None = None, alternate: bool = True) -> list[str]:
+    """Holes in a boustrophedon over the rows: rows in ``order`` (default 0, 1, ...), every other
+    row reversed when ``alternate`` (so consecutive rows are joined at the same end)."""
+    seq: list[str] = []
+    for j, k in enumerate(range(len(rows.rows)) if order is None else order):
+        row = list(rows.rows[k])
+        seq += row[::-1] if alternate and j % 2 == 1 else row
+    return seq
