@@ -80,8 +80,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="distance from the outermost holes to the fence beyond the row starts, the row ends, "
                         "row 1 and the last row, m (default 16,40,17,17)")
     f.add_argument("--obstacle", type=_polygon, action="append", metavar="POLY",
-                   help="an obstacle, x0,y0,x1,y1 (rectangle) or x,y;x,y;x,y (polygon), pattern frame; "
-                        "repeat for more")
+                   help="an obstacle, x0,y0,x1,y1 (rectangle) or x,y;x,y;x,y (polygon), pattern frame "
+                        "(write --obstacle=-5,... when it starts with a minus); repeat for more")
     r = p.add_argument_group("rigs (start and park in the open strip beyond the row ends)")
     r.add_argument("--rigs", type=int, help="number of rigs (default 1)")
     r.add_argument("--model", action="append", dest="models", metavar="NAME",
