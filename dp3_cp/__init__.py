@@ -7,6 +7,7 @@ from .errors import ExitCode, InfeasibleError, InputError, OutputExistsError
 from .instance import Instance, Pose, Rig, RigModel, Rules, Settings, Target, load_instance, load_rig_model, save_instance
 from .plan import Activity, Move, Plan, RigPlan, load_plan, save_plan
 from .result import Result
+from .verify import Violation, verify
 from .check import CheckProblem, check_instance
 
 __all__ = [
@@ -15,4 +16,5 @@ __all__ = [
     "load_instance", "load_rig_model", "save_instance",
     "Activity", "Move", "Plan", "RigPlan", "load_plan", "save_plan", "Result",
     "CheckProblem", "check_instance",
+    "verify", "Violation",
 ]

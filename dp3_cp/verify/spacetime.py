@@ -1,0 +1,342 @@
+"""Rules of space and time (RULES.md 16-19): geofence, obstacles, piles, rig overlap.
+
+Every rig's motion is turned into a piecewise-linear trajectory of bit poses
+over the whole plan (it stands on its start pose before its first move, where
+its last move left it between moves, and on its last pose to the end of the
+plan, or until ``removed_at_s``). Each stretch between two poses is split into
+instants where the bit moves at most 0.1 m and the heading turns at most
+0.5 deg. Rig-rig overlap is checked on the union of all rigs' instants, each
+rig interpolated there, so that between two checked instants no rig moves
+more than that either.
+
+Cheap prefilters keep the exact shapely predicates to the few instants that
+need them: a footprint whose bounding circle is clear of the geofence boundary
+(``shapely.distance``), of every obstacle and pile (``STRtree.query`` with
+``dwithin``) or of the other rig's circle needs no polygon test. The pile test
+is the distance from the hole to the footprint rectangle, computed in the
+rig's frame with numpy (an exact clamp; building a polygon per instant and
+pile would cost far more).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from ..geometry import footprint_polygons, wrap_angle
+from ..instance import Instance, RigModel
+from ..plan import G, H, T, X, Y
+from .structure import Analysis, DrillRecord, RigRoute
+from .violation import Collector
+
+MAX_STEP_M = 0.1  #: m, largest bit motion between two checked instants
+MAX_STEP_RAD = math.radians(0.5)  #: rad, largest turn between two checked instants
+SHRINK = 1e-3  #: m, footprints are shrunk by this for geofence, obstacles and overlap
+PILE_TOL = 1e-3  #: m, a footprint touches a pile below pile_radius - PILE_TOL
+EXEMPT_TURN = math.radians(2.0)  #: rad, the reverse-out exemption ends beyond this turn
+MAX_SUBSTEPS = 20000  #: bound on the instants of one stretch (a jump in a broken plan)
+
+
+@dataclass
+class Track:
+    """Checked instants of one rig: time (s), bit pose (m, rad, heading unwrapped), leg, sample position.
+
+    ``spos`` is the (fractional) sample index inside move ``leg``, or -1 while the
+    rig stands before move ``leg`` (``leg == len(legs)``: after its last leg).
+    """
+
+    route: RigRoute
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    h: np.ndarray
+    leg: np.ndarray
+    spos: np.ndarray
+    until: float  #: the footprint exists before this time (s)
+    _starts: np.ndarray | None = None
+
+    @property
+    def model(self) -> RigModel:
+        return self.route.model
+
+    @property
+    def rid(self) -> str:
+        return self.route.rig.id
+
+    def leg_at(self, k: int) -> int | None:
+        """The leg in progress at instant ``k`` (the move itself, else the last leg started)."""
+        if self.spos[k] >= 0:
+            return int(self.leg[k])
+        if self._starts is None:
+            self._starts = np.array([leg.t_start for leg in self.route.plan.legs])
+        j = int(np.searchsorted(self._starts, self.t[k], side="right")) - 1
+        return j if j >= 0 else None
+
+
+def _trajectory(route: RigRoute, horizon: float) -> tuple[np.ndarray, ...] | None:
+    """Trajectory points (t, x, y, h, leg, spos) of a rig, before densifying."""
+    s = route.rig.start
+    n_legs = len(route.plan.legs)
+    first_leg = route.moves[0][0] if route.moves else n_legs
+    t0 = min(0.0, route.moves[0][1].path[0, T]) if route.moves else 0.0
+    parts = [np.array([[t0, s.x, s.y, s.heading, first_leg, -1.0]])]
+    last = parts[0][0]
+    for i, m in route.moves:
+        p = m.path
+        if math.hypot(p[0, X] - last[1], p[0, Y] - last[2]) > 1e-9 or abs(wrap_angle(p[0, H] - last[3])) > 1e-12:
+            parts.append(np.array([[max(p[0, T], last[0]), last[1], last[2], last[3], i, -1.0]]))
+        block = np.empty((len(p), 6))
+        block[:, :4] = p[:, [T, X, Y, H]]
+        block[:, 4] = i
+        block[:, 5] = np.arange(len(p))
+        parts.append(block)
+        last = block[-1]
+    pts = np.concatenate(parts)
+    pts[:, 0] = np.maximum.accumulate(pts[:, 0])
+    removed = route.removed_at
+    end = horizon if removed is None else removed - 1e-6
+    if removed is not None:
+        pts = pts[pts[:, 0] < removed]
+        if not len(pts):
+            return None
+    if end > pts[-1, 0]:
+        tail = pts[-1].copy()
+        tail[0], tail[4], tail[5] = end, n_legs, -1.0
+        pts = np.vstack([pts, tail])
+    t, x, y, h, leg, spos = pts.T
+    h = h[0] + np.concatenate([[0.0], np.cumsum(wrap_angle(np.diff(h)))])
+    return t, x, y, h, leg.astype(int), spos
+
+
+def _densify(route: RigRoute, horizon: float) -> Track | None:
+    """Split every stretch of the trajectory into instants <= 0.1 m and <= 0.5 deg apart."""
+    traj = _trajectory(route, horizon)
+    until = math.inf if route.removed_at is None else route.removed_at
+    if traj is None:
+        return None
+    t, x, y, h, leg, spos = traj
+    if len(t) == 1:
+        return Track(route, t, x, y, h, leg, spos, until)
+    ds = np.hypot(np.diff(x), np.diff(y))
+    dh = np.abs(np.diff(h))
+    n = np.maximum(1, np.ceil(np.maximum(ds / MAX_STEP_M, dh / MAX_STEP_RAD) - 1e-9)).astype(int)
+    n = np.minimum(n, MAX_SUBSTEPS)
+    seg = np.repeat(np.arange(len(n)), n)
+    f = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / n[seg]
+
+    def lerp(a: np.ndarray) -> np.ndarray:
+        return np.concatenate([a[seg] + f * (a[seg + 1] - a[seg]), a[-1:]])
+
+    same = leg[seg] == leg[seg + 1]
+    sp = np.concatenate([np.where(same, spos[seg] + f * (spos[seg + 1] - spos[seg]), spos[seg]), spos[-1:]])
+    return Track(route, lerp(t), lerp(x), lerp(y), lerp(h), np.concatenate([leg[seg], leg[-1:]]), sp, until)
+
+
+def _centres(x: np.ndarray, y: np.ndarray, h: np.ndarray, model: RigModel) -> tuple[np.ndarray, np.ndarray, float]:
+    """Centres of the footprints (m) and the radius of their bounding circle (m)."""
+    off = model.bit_to_front - model.length / 2.0
+    return x + off * np.cos(h), y + off * np.sin(h), math.hypot(model.length / 2.0, model.width / 2.0)
+
+
+def _depth(region) -> float:
+    """Thickness (m) of an offending region: the short side of its minimum rotated rectangle."""
+    if region is None or region.is_empty:
+        return 0.0
+    rect = shapely.minimum_rotated_rectangle(region)
+    c = shapely.get_coordinates(rect)
+    if len(c) < 4:
+        return 0.0
+    sides = np.hypot(*np.diff(c[:3], axis=0).T)
+    return float(sides.min())
+
+
+def _report(col: Collector, rule: str, track: Track, bad: np.ndarray, text, key=None) -> None:
+    """Report instants ``bad`` (indices into the track), the first of each leg with a count."""
+    if not bad.size:
+        return
+    legs = [track.leg_at(int(k)) for k in bad]
+    seen: dict[int | None, tuple[int, int]] = {}
+    for k, lg in zip(bad, legs):
+        first, n = seen.get(lg, (int(k), 0))
+        seen[lg] = (first, n + 1)
+    for lg, (k, n) in seen.items():
+        col.add(rule, track.rid, lg, track.t[k], text(k), key=key, count=n)
+
+
+def check_spacetime(instance: Instance, analysis: Analysis, col: Collector) -> None:
+    """Check rules 16-19 on dense instants of every rig's motion."""
+    horizon = 0.0
+    for r in analysis.routes:
+        for _, m in r.moves:
+            horizon = max(horizon, float(m.path[:, T].max()))
+        if r.plan.legs:
+            horizon = max(horizon, r.plan.t_end)
+    tracks = [tr for tr in (_densify(r, horizon) for r in analysis.routes) if tr is not None]
+    for tr in tracks:
+        keep = tr.t < tr.until
+        _check_fence(instance, tr, keep, col)
+        _check_obstacles(instance, tr, keep, col)
+    _check_piles(instance, analysis, tracks, col)
+    _check_overlap(tracks, col)
+
+
+def _check_fence(instance: Instance, tr: Track, keep: np.ndarray, col: Collector) -> None:
+    fence = instance.geofence_polygon()
+    shapely.prepare(fence)
+    cx, cy, rad = _centres(tr.x, tr.y, tr.h, tr.model)
+    clear = shapely.contains_xy(fence, cx, cy) & (shapely.distance(fence.exterior, shapely.points(cx, cy)) > rad)
+    near = np.flatnonzero(keep & ~clear)
+    if not near.size:
+        return
+    polys = footprint_polygons(tr.x[near], tr.y[near], tr.h[near], tr.model, -SHRINK)
+    out = ~shapely.covers(fence, polys)
+    bad = near[out]
+    by_index = dict(zip(near.tolist(), polys))
+
+    def text(k: int) -> str:
+        depth = _depth(shapely.difference(by_index[int(k)], fence))
+        return (f"footprint at ({tr.x[k]:.3f}, {tr.y[k]:.3f}, {math.degrees(tr.h[k]) % 360:.2f} deg) "
+                f"leaves the geofence by {depth:.3f} m (limit 0)")
+    _report(col, "geofence", tr, bad, text)
+
+
+def _check_obstacles(instance: Instance, tr: Track, keep: np.ndarray, col: Collector) -> None:
+    obstacles = instance.obstacle_polygons()
+    if not obstacles:
+        return
+    cx, cy, rad = _centres(tr.x, tr.y, tr.h, tr.model)
+    tree = shapely.STRtree(obstacles)
+    inst, obs = tree.query(shapely.points(cx, cy), predicate="dwithin", distance=rad)
+    sel = keep[inst]
+    inst, obs = inst[sel], obs[sel]
+    if not inst.size:
+        return
+    polys = footprint_polygons(tr.x[inst], tr.y[inst], tr.h[inst], tr.model, -SHRINK)
+    hit = shapely.intersects(polys, np.asarray(obstacles, dtype=object)[obs])
+    for j in np.unique(obs[hit]):
+        rows = np.flatnonzero(hit & (obs == j))
+        order = np.argsort(inst[rows], kind="stable")
+        rows = rows[order]
+        first_poly = {int(inst[r]): polys[r] for r in rows}
+
+        def text(k: int, j=int(j), first_poly=first_poly) -> str:
+            depth = _depth(shapely.intersection(first_poly[int(k)], obstacles[j]))
+            return (f"footprint at ({tr.x[k]:.3f}, {tr.y[k]:.3f}, {math.degrees(tr.h[k]) % 360:.2f} deg) "
+                    f"meets obstacle {j} ({depth:.3f} m deep; limit 0)")
+        _report(col, "obstacle", tr, inst[rows], text, key=int(j))
+
+
+@dataclass
+class _Pile:
+    rec: DrillRecord
+    x: float
+    y: float
+    radius: float
+    exempt_leg: int  #: the move that leaves the hole (or len(legs))
+    exempt_until: float  #: sample index in that move where the exemption ends
+
+
+def _piles(instance: Instance, analysis: Analysis) -> list[_Pile]:
+    routes = {r.rig.id: r for r in analysis.routes}
+    targets = {t.id for t in instance.targets}
+    out = []
+    for d in analysis.piles():
+        if d.target not in targets or d.rig not in routes:
+            continue
+        route = routes[d.rig]
+        leave = next(((i, m) for i, m in route.moves if i > d.leg), None)
+        if leave is None:
+            leg, until = len(route.plan.legs), math.inf
+        else:
+            leg, p = leave[0], leave[1].path
+            turned = np.abs(wrap_angle(p[:, H] - p[0, H])) > EXEMPT_TURN
+            stop = np.flatnonzero((p[:, G] != -1.0) | turned)
+            until = float(stop[0]) if stop.size else math.inf
+        tg = instance.target(d.target)
+        out.append(_Pile(d, tg.x, tg.y, route.model.pile_radius, leg, until))
+    return out
+
+
+def _check_piles(instance: Instance, analysis: Analysis, tracks: list[Track], col: Collector) -> None:
+    piles = _piles(instance, analysis)
+    if not piles:
+        return
+    pxy = np.array([[p.x, p.y] for p in piles])
+    t_end = np.array([p.rec.t_end for p in piles])
+    radius = np.array([p.radius for p in piles])
+    tree = shapely.STRtree(shapely.points(pxy))
+    for tr in tracks:
+        m = tr.model
+        cx, cy, rad = _centres(tr.x, tr.y, tr.h, m)
+        inst, pile = tree.query(shapely.points(cx, cy), predicate="dwithin", distance=rad + radius.max())
+        sel = (tr.t[inst] < tr.until) & (tr.t[inst] >= t_end[pile])
+        inst, pile = inst[sel], pile[sel]
+        if not inst.size:
+            continue
+        # distance from the hole to the footprint rectangle, in the rig's frame
+        c, s = np.cos(tr.h[inst]), np.sin(tr.h[inst])
+        ex, ey = pxy[pile, 0] - tr.x[inst], pxy[pile, 1] - tr.y[inst]
+        u, v = ex * c + ey * s, -ex * s + ey * c
+        du = np.maximum(np.maximum(-m.bit_to_rear - u, u - m.bit_to_front), 0.0)
+        dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
+        dist = np.hypot(du, dv)
+        touch = dist < radius[pile] - PILE_TOL
+        own = np.array([piles[j].rec.rig == tr.rid for j in pile], dtype=bool)
+        if own.any():
+            ex_leg = np.array([piles[j].exempt_leg for j in pile])
+            ex_until = np.array([piles[j].exempt_until for j in pile])
+            exempt = own & (tr.leg[inst] == ex_leg) & (tr.spos[inst] < ex_until)
+            touch &= ~exempt
+        for j in np.unique(pile[touch]):
+            rows = np.flatnonzero(touch & (pile == j))
+            rows = rows[np.argsort(inst[rows], kind="stable")]
+            d_of = dict(zip(inst[rows].tolist(), dist[rows].tolist()))
+            p = piles[int(j)]
+
+            def text(k: int, p=p, d_of=d_of) -> str:
+                return (f"footprint {d_of[int(k)]:.3f} m from the pile of {p.rec.target} "
+                        f"(drilled by {p.rec.rig}, pile since t={p.rec.t_end:.3f} s; must stay >= "
+                        f"{p.radius - PILE_TOL:.3f} m)")
+            _report(col, "pile", tr, inst[rows], text, key=p.rec.target)
+
+
+def _check_overlap(tracks: list[Track], col: Collector) -> None:
+    if len(tracks) < 2:
+        return
+    grid = np.unique(np.concatenate([tr.t[tr.t < tr.until] for tr in tracks]))
+    poses = []
+    for tr in tracks:
+        x, y, h = (np.interp(grid, tr.t, a) for a in (tr.x, tr.y, tr.h))
+        cx, cy, rad = _centres(x, y, h, tr.model)
+        poses.append((x, y, h, cx, cy, rad, grid < tr.until))
+    for a in range(len(tracks)):
+        for b in range(a + 1, len(tracks)):
+            xa, ya, ha, cxa, cya, ra, act_a = poses[a]
+            xb, yb, hb, cxb, cyb, rb, act_b = poses[b]
+            cand = np.flatnonzero(act_a & act_b & (np.hypot(cxa - cxb, cya - cyb) < ra + rb))
+            if not cand.size:
+                continue
+            pa = footprint_polygons(xa[cand], ya[cand], ha[cand], tracks[a].model, -SHRINK)
+            pb = footprint_polygons(xb[cand], yb[cand], hb[cand], tracks[b].model, -SHRINK)
+            hit = shapely.intersects(pa, pb)
+            if not hit.any():
+                continue
+            _report_overlap(col, tracks[a], tracks[b], grid, cand[hit], pa[hit], pb[hit])
+
+
+def _report_overlap(col: Collector, ta: Track, tb: Track, grid: np.ndarray, idx: np.ndarray,
+                    pa: np.ndarray, pb: np.ndarray) -> None:
+    """One violation per leg of rig a (and other rig b), at the first overlapping instant."""
+    ka = np.searchsorted(ta.t, grid[idx], side="right") - 1  # instant of rig a at or before
+    legs = [ta.leg_at(int(max(k, 0))) for k in ka]
+    done: dict[int | None, int] = {}
+    for n, lg in enumerate(legs):
+        done.setdefault(lg, n)
+    for lg, n in done.items():
+        count = sum(1 for g in legs if g == lg)
+        inter = shapely.intersection(pa[n], pb[n])
+        col.add("rig-overlap", ta.rid, lg, grid[idx[n]],
+                f"footprints of {ta.rid} and {tb.rid} overlap ({_depth(inter):.3f} m deep, "
+                f"{shapely.area(inter):.3f} m2; limit 0)", key=tb.rid, count=count)
