@@ -1,0 +1,57 @@
+"""Import real drill plans and export plans: IREDES XML, collar CSV, GeoJSON, fleet files, schedules.
+
+- :func:`import_iredes` / :func:`import_collars`: a drill plan, a GeoJSON
+  geofence and a fleet file -> a validated :class:`~dp3_cp.instance.Instance`;
+- :func:`write_iredes` / :func:`write_collars`: holes (e.g. an instance's,
+  via :func:`instance_holes`) -> IREDES XML / collar CSV;
+- :func:`write_schedule_csv` / :func:`write_plan_geojson`: a plan -> per-hole
+  schedule CSV / GeoJSON for GIS tools.
+
+Every writer refuses to replace an existing file unless ``overwrite=True``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+from ..instance import Instance, Settings
+from .build import axis_order_hint, build_instance, holes_outside, instance_holes, parse_origin, resolve_origin
+from .collars import COLUMNS, parse_collars, parse_column_map, read_collars, write_collars
+from .fleet import FleetDoc, parse_fleet, read_fleet
+from .geojson import Site, parse_site, plan_geojson, read_site, site_geojson, write_plan_geojson
+from .holes import Hole
+from .iredes import AXIS_ORDERS, DEFAULT_AXIS_ORDER, parse_iredes, read_iredes, write_iredes
+from .schedule import SCHEDULE_COLUMNS, check_plan_matches, schedule_csv, schedule_rows, write_schedule_csv
+
+
+def import_iredes(plan: str | Path, geofence: str | Path, fleet: str | Path, *, name: str | None = None,
+                  axis_order: str = DEFAULT_AXIS_ORDER, id_field: str = "HoleId",
+                  origin: str | tuple[float, float] = "none", settings: Settings | None = None) -> Instance:
+    """An instance from an IREDES drill plan, a GeoJSON site and a fleet file (see :mod:`dp3_cp.io.iredes`)."""
+    holes = read_iredes(plan, axis_order=axis_order, id_field=id_field)
+    site = read_site(geofence)
+    fleet_doc = read_fleet(fleet)
+    axis_order_hint(holes, site, axis_order, Path(plan).name)
+    return build_instance(holes, Path(plan).name, site, fleet_doc, name=name or Path(plan).stem, origin=origin,
+                          source_note=f"IREDES, axis order {axis_order}", settings=settings)
+
+
+def import_collars(collars: str | Path, geofence: str | Path, fleet: str | Path, *, name: str | None = None,
+                   columns: Mapping[str, str] | None = None, origin: str | tuple[float, float] = "none",
+                   settings: Settings | None = None) -> Instance:
+    """An instance from a collar CSV, a GeoJSON site and a fleet file (see :mod:`dp3_cp.io.collars`)."""
+    holes = read_collars(collars, columns=columns)
+    site = read_site(geofence)
+    fleet_doc = read_fleet(fleet)
+    return build_instance(holes, Path(collars).name, site, fleet_doc, name=name or Path(collars).stem,
+                          origin=origin, source_note="collar CSV", settings=settings)
+
+
+__all__ = [
+    "AXIS_ORDERS", "COLUMNS", "DEFAULT_AXIS_ORDER", "SCHEDULE_COLUMNS", "FleetDoc", "Hole", "Site",
+    "axis_order_hint", "build_instance", "check_plan_matches", "holes_outside", "import_collars",
+    "import_iredes", "instance_holes", "parse_collars", "parse_column_map", "parse_fleet", "parse_iredes",
+    "parse_origin", "parse_site", "plan_geojson", "read_collars", "read_fleet", "read_iredes", "read_site",
+    "resolve_origin", "schedule_csv", "schedule_rows", "site_geojson", "write_collars", "write_iredes",
+    "write_plan_geojson", "write_schedule_csv",
+]

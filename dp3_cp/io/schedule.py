@@ -1,0 +1,105 @@
+"""A plan as a per-hole schedule: one row per visit of a rig to a hole.
+
+Columns (``SCHEDULE_COLUMNS``): ``hole``, ``rig``, ``order`` (1-based position
+of the hole in the rig's sequence), ``heading_deg`` (the heading the rig stands
+on the hole with, the arrival heading of the move to it, in [0, 360), CCW from
+east), and the start and end times (s from the start of the plan) of
+``level``, ``drill`` and ``delevel``. A hole no rig visits gets one row with
+empty cells (so the file has a row for every hole of the instance); a hole of
+an executed plan whose drilling was cut short by a breakdown and that another
+rig drilled again has two rows. Rows come rig by rig, in sequence order, then
+the unvisited holes. The CSV is written with the standard library's ``csv``.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError, Problem
+from ..instance import Instance, wrap_deg
+from ..plan import ACTIVITY_KINDS, H, Move, Plan
+from .holes import write_text
+
+SCHEDULE_COLUMNS: tuple[str, ...] = ("hole", "rig", "order", "heading_deg", "level_start", "level_end",
+                                     "drill_start", "drill_end", "delevel_start", "delevel_end")
+
+
+def check_plan_matches(instance: Instance, plan: Plan, file: str = "") -> None:
+    """InputError unless ``plan`` is for ``instance``: same name, known rigs, known targets."""
+    problems: list[Problem] = []
+    if plan.instance != instance.name:
+        problems.append(Problem(file, "instance", f"expected {instance.name!r} (the instance's name), "
+                                                  f"got {plan.instance!r}"))
+    rig_ids = {r.id for r in instance.rigs}
+    target_ids = {t.id for t in instance.targets}
+    for k, rp in enumerate(plan.rigs):
+        if rp.id not in rig_ids:
+            problems.append(Problem(file, f"rigs[{k}].id", f"unknown rig {rp.id!r} (not in the instance)"))
+        for j, leg in enumerate(rp.legs):
+            names = (("from", leg.origin), ("to", leg.dest)) if isinstance(leg, Move) else (("target", leg.target),)
+            for key, tid in names:
+                if tid not in target_ids and not (isinstance(leg, Move) and tid in ("start", "park")):
+                    problems.append(Problem(file, f"rigs[{k}].legs[{j}].{key}",
+                                            f"unknown target {tid!r} (not in the instance)"))
+    if problems:
+        raise InputError(problems)
+
+
+def schedule_rows(instance: Instance, plan: Plan) -> list[dict[str, Any]]:
+    """The schedule as dicts keyed by ``SCHEDULE_COLUMNS`` (missing values None; times s, heading deg)."""
+    rows: list[dict[str, Any]] = []
+    visited: set[str] = set()
+    for rp in plan.rigs:
+        last_move: Move | None = None
+        current: dict[str, Any] | None = None
+        order = 0
+        for leg in rp.legs:
+            if isinstance(leg, Move):
+                last_move = leg
+                current = None
+                continue
+            if leg.kind not in ACTIVITY_KINDS:
+                continue
+            if current is None or current["hole"] != leg.target:
+                order += 1
+                heading = None
+                if last_move is not None and last_move.dest == leg.target:
+                    heading = round(wrap_deg(math.degrees(float(last_move.path[-1, H]))), 6)
+                current = dict.fromkeys(SCHEDULE_COLUMNS)
+                current.update(hole=leg.target, rig=rp.id, order=order, heading_deg=heading)
+                rows.append(current)
+                visited.add(leg.target)
+            current[f"{leg.kind}_start"] = leg.t_start
+            current[f"{leg.kind}_end"] = leg.t_end
+    for t in instance.targets:
+        if t.id not in visited:
+            row = dict.fromkeys(SCHEDULE_COLUMNS)
+            row["hole"] = t.id
+            rows.append(row)
+    return rows
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return f"{v:.3f}".rstrip("0").rstrip(".") if math.isfinite(v) else ""
+    return str(v)
+
+
+def schedule_csv(instance: Instance, plan: Plan) -> str:
+    """The schedule as CSV text (times to the millisecond)."""
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(SCHEDULE_COLUMNS)
+    for row in schedule_rows(instance, plan):
+        w.writerow([_cell(row[c]) for c in SCHEDULE_COLUMNS])
+    return out.getvalue()
+
+
+def write_schedule_csv(instance: Instance, plan: Plan, path: str | Path, *, overwrite: bool = False) -> Path:
+    """Write the schedule CSV; refuses to replace a file unless ``overwrite``."""
+    return write_text(schedule_csv(instance, plan), path, overwrite=overwrite)

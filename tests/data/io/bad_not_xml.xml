@@ -1,0 +1,2 @@
+HoleId;PointX;PointY
+H1;40.0;30.0
