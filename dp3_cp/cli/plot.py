@@ -20,6 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, help="image file to write (.png, .svg, .pdf)")
     p.add_argument("--dpi", type=int, default=150, help="resolution of raster images (default 150)")
     p.add_argument("--no-ids", action="store_true", help="leave out the hole ids")
+    p.add_argument("--footprints", action="store_true", help="with a plan: outline the rig at every hole it drills")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -36,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from ..plotting.bench import plot_instance, plot_plan
 
     hole_ids = False if args.no_ids else None
-    ax = plot_plan(inst, plan, hole_ids=hole_ids) if plan is not None else plot_instance(inst, hole_ids=hole_ids)
+    ax = (plot_plan(inst, plan, hole_ids=hole_ids, footprints=args.footprints) if plan is not None else plot_instance(inst, hole_ids=hole_ids))
     fig = ax.figure
     fig.tight_layout()
     fig.savefig(out, dpi=args.dpi, bbox_inches="tight")

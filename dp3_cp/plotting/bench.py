@@ -138,6 +138,7 @@ def _legend(ax: Axes, instance: Instance, *, rigs: bool, plan: bool = False) -> 
     if plan:
         handles += [Line2D([], [], color="grey", lw=1.5, label="forward"),
                     Line2D([], [], color="grey", lw=1.5, ls="--", label="reverse"),
+                    Line2D([], [], color="grey", lw=1.5, marker=">", markevery=[1], label="arrival heading"),
                     Patch(facecolor="grey", alpha=0.35, label="pile")]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
 
@@ -154,8 +155,13 @@ def _gear_runs(path: np.ndarray) -> list[tuple[int, int, int]]:
 
 
 def plot_plan(instance: Instance, plan: Plan, ax: Axes | None = None, *, hole_ids: bool | None = None,
-              arrow_length: float | None = None, title: str | None = None, legend: bool = True) -> Axes:
-    """A plan over its bench: paths coloured by rig (reverse dashed), arrival headings, piles."""
+              arrow_length: float | None = None, footprints: bool = False, title: str | None = None,
+              legend: bool = True) -> Axes:
+    """A plan over its bench: paths coloured by rig (reverse dashed), arrival headings, piles.
+
+    ``arrow_length`` (m) defaults to 0.4 rig lengths; ``footprints`` outlines the rig
+    at every hole it drills (to see how it fits near the fence).
+    """
     ax = _new_ax(ax, instance)
     if title is None:
         title = (f"{instance.name}: {len(instance.targets)} holes, {len(instance.rigs)} rigs, "
@@ -166,6 +172,7 @@ def plot_plan(instance: Instance, plan: Plan, ax: Axes | None = None, *, hole_id
         arrow_length = 0.4 * min((instance.models[r.model].length for r in instance.rigs), default=10.0)
     piles = []
     target_ids = {t.id for t in instance.targets}
+    rig_ids = {r.id for r in instance.rigs}
     for rp in plan.rigs:
         col = colours.get(rp.id, "black")
         for mv in rp.moves():
@@ -178,7 +185,11 @@ def plot_plan(instance: Instance, plan: Plan, ax: Axes | None = None, *, hole_id
                 dx, dy = arrow_length * math.cos(end[H]), arrow_length * math.sin(end[H])
                 ax.annotate("", xy=(end[X] + dx, end[Y] + dy), xytext=(end[X], end[Y]), gid=f"heading:{rp.id}",
                             arrowprops=dict(arrowstyle="-|>", color=col, lw=1.5), zorder=5)
-        radius = instance.model_of(rp.id).pile_radius if rp.id in {r.id for r in instance.rigs} else 1.0
+                if footprints and rp.id in rig_ids:
+                    ax.add_patch(_footprint_patch(Pose(end[X], end[Y], end[H]), instance, rp.id, fill=False,
+                                                  edgecolor=col, lw=0.6, alpha=0.6, gid=f"footprint:{rp.id}",
+                                                  zorder=2))
+        radius = instance.model_of(rp.id).pile_radius if rp.id in rig_ids else 1.0
         for a in rp.activities():
             if a.kind == "drill" and a.target in target_ids:
                 t = instance.target(a.target)
