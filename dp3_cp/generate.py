@@ -349,7 +349,8 @@ def generate(params: GeneratorParams, models: Mapping[str, RigModel] | None = No
     step = 360.0 / p.headings
     settings = Settings(p.headings, round(math.fmod(wrap_deg(p.rotation_deg), step), _ROUND), float(p.depth))
     doc = {
-        "format": "dp3-instance/1", "name": p.name, "description": describe_bench(p, len(targets), len(np.unique(hrow))),
+        "format": "dp3-instance/1", "name": p.name,
+        "description": describe_bench(p, len(targets), len(np.unique(hrow))),
         "geofence": [[float(x), float(y)] for x, y in zip(gx, gy)],
         "targets": [t.to_json() for t in targets],
         "rigs": [r.to_json() for r in rigs],
@@ -368,11 +369,16 @@ def describe_bench(p: GeneratorParams, n_holes: int, n_rows: int) -> str:
     """The description of a generated bench: a readable line, then the exact parameters."""
     m = p.margins
     model_txt = ", ".join(dict.fromkeys(p.models))
-    line = (f"{n_holes} hole{'s' if n_holes != 1 else ''} in {n_rows} {p.pattern} row{'s' if n_rows != 1 else ''} (spacing {p.spacing:g} m, burden {p.burden:g} m"
-            f"{f', jitter {p.jitter:g} m' if p.jitter else ''}{f', rotated {p.rotation_deg:g} deg' if p.rotation_deg else ''}), "
-            f"{p.rigs} rig{'s' if p.rigs != 1 else ''} ({model_txt}); geofence {m.x_min:g} m beyond the row starts, "
-            f"{m.x_max:g} m beyond the row ends (open strip: rigs start and park there), {m.y_min:g} / {m.y_max:g} m "
-            f"beside the first / last row{f'; {len(p.obstacles)} obstacle(s)' if p.obstacles else ''}.")
+    def plural(n: int, word: str) -> str:
+        return f"{n} {word}{'s' if n != 1 else ''}"
+
+    extras = "".join([f", jitter {p.jitter:g} m" if p.jitter else "",
+                      f", rotated {p.rotation_deg:g} deg" if p.rotation_deg else ""])
+    line = (f"{plural(n_holes, 'hole')} in {n_rows} {p.pattern} row{'s' if n_rows != 1 else ''} "
+            f"(spacing {p.spacing:g} m, burden {p.burden:g} m{extras}), {plural(p.rigs, 'rig')} ({model_txt}); "
+            f"geofence {m.x_min:g} m beyond the row starts, {m.x_max:g} m beyond the row ends (open strip: rigs "
+            f"start and park there), {m.y_min:g} / {m.y_max:g} m beside the first / last row"
+            f"{f'; {len(p.obstacles)} obstacle(s)' if p.obstacles else ''}.")
     if p.purpose:
         line = f"{p.purpose.rstrip('.')}. {line}"
     return f"{line} {PARAMS_MARKER}{json.dumps(p.to_json(), sort_keys=True)}"

@@ -37,7 +37,10 @@ def run(args: argparse.Namespace) -> int:
     from ..plotting.bench import plot_instance, plot_plan
 
     hole_ids = False if args.no_ids else None
-    ax = (plot_plan(inst, plan, hole_ids=hole_ids, footprints=args.footprints) if plan is not None else plot_instance(inst, hole_ids=hole_ids))
+    if plan is not None:
+        ax = plot_plan(inst, plan, hole_ids=hole_ids, footprints=args.footprints)
+    else:
+        ax = plot_instance(inst, hole_ids=hole_ids)
     fig = ax.figure
     fig.tight_layout()
     fig.savefig(out, dpi=args.dpi, bbox_inches="tight")
