@@ -4,8 +4,12 @@ from __future__ import annotations
 import copy
 import json
 
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
 from dp3_cp.check import KINDS, CheckProblem, check_instance, feasible_headings, summarize
 from dp3_cp.cli.main import main
+from dp3_cp.geometry import footprint_corners
 from dp3_cp.instance import parse_instance
 
 # fence 80 x 60 m; two holes; two rigs parked side by side east of the holes, facing west
@@ -162,3 +166,23 @@ def test_cli_bad_key_is_named(tmp_path, capsys):
 def test_cli_missing_file_exits_2(tmp_path, capsys):
     assert main(["check", str(tmp_path / "nope.json")]) == 2
     assert "file not found" in capsys.readouterr().err
+
+
+@settings(max_examples=25, deadline=None)
+@given(x=st.floats(-25.0, 65.0), y=st.floats(-25.0, 45.0), h=st.floats(0.0, 360.0))
+def test_pose_outside_agrees_with_the_corners(x, y, h):
+    """A start pose is reported outside exactly when a corner of its footprint leaves the (rectangular) fence."""
+    doc = set_pose(bench(), 0, "start", x, y, h)
+    inst = parse_instance(doc, "x.json")
+    pose = inst.rig("R1").start
+    c = footprint_corners(np.array([pose.x]), np.array([pose.y]), np.array([pose.heading]), inst.model_of("R1"))[0]
+    margin = 1e-2  # away from the boundary, where the 1 mm shrink decides
+    inside = (c[:, 0] > -20 + margin).all() and (c[:, 0] < 60 - margin).all() and \
+        (c[:, 1] > -20 + margin).all() and (c[:, 1] < 40 - margin).all()
+    outside = (c[:, 0] < -20 - margin).any() or (c[:, 0] > 60 + margin).any() or \
+        (c[:, 1] < -20 - margin).any() or (c[:, 1] > 40 + margin).any()
+    kinds = {(p.kind, p.id) for p in check_instance(inst)}
+    if inside:
+        assert ("pose_outside_geofence", "R1") not in kinds
+    if outside:
+        assert ("pose_outside_geofence", "R1") in kinds
