@@ -27,7 +27,8 @@ from .common import add_force, output_path
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--geofence", required=True, metavar="FENCE.geojson",
                    help="GeoJSON with the geofence (role=geofence, else the largest polygon) and obstacles")
-    p.add_argument("--fleet", required=True, metavar="FLEET.json", help="JSON with the 'rigs' and 'models' of the bench")
+    p.add_argument("--fleet", required=True, metavar="FLEET.json",
+                   help="JSON with the 'rigs' and 'models' of the bench")
     p.add_argument("-o", "--output", required=True, metavar="INSTANCE.json", help="the instance file to write")
     p.add_argument("--name", help="instance name (default: the drill plan's file name without extension)")
     p.add_argument("--origin", default="none", metavar="auto|none|X,Y",

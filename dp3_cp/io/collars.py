@@ -82,11 +82,11 @@ def parse_collars(text: str, file: str, *, columns: Mapping[str, str] | None = N
     if not first:
         raise InputError(Problem(file, "", "expected a CSV header line (HoleID, Easting, Northing, Depth, "
                                            "Elevation), got an empty file"))
-    try:
-        dialect = csv.Sniffer().sniff(first, delimiters=",;\t")
+    try:  # only the delimiter is taken from the header line; quoting is the usual (Excel) one
+        delimiter = csv.Sniffer().sniff(first, delimiters=",;\t").delimiter
     except csv.Error:
-        dialect = csv.excel  # one column only, or no delimiter found: plain commas
-    reader = csv.reader(io.StringIO(text), dialect)
+        delimiter = ","  # one column only, or no delimiter found
+    reader = csv.reader(io.StringIO(text), delimiter=delimiter)
     header: list[str] | None = None
     holes: list[Hole] = []
     problems: list[Problem] = []
@@ -137,9 +137,9 @@ def parse_collars(text: str, file: str, *, columns: Mapping[str, str] | None = N
                 continue
             if hid:
                 seen[hid] = line
-            if not bad:
-                holes.append(Hole(hid, values["Easting"], values["Northing"], values["Elevation"],  # type: ignore[arg-type]
-                                  values["Depth"], where))  # type: ignore[arg-type]
+            east, north, depth = values.get("Easting"), values.get("Northing"), values.get("Depth")
+            if not bad and east is not None and north is not None and depth is not None:
+                holes.append(Hole(hid, east, north, values.get("Elevation"), depth, where))
     except csv.Error as exc:
         problems.append(Problem(file, f"line {reader.line_num}", f"not valid CSV: {exc}"))
     if not problems and not holes:
