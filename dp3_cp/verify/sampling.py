@@ -34,6 +34,24 @@ def straight_path(x: float, y: float, heading: float, distance: float, t0: float
     return out
 
 
+def arc_path(x: float, y: float, heading: float, distance: float, curvature: float, t0: float,
+             model: RigModel, *, step: float = 0.25, speed: float | None = None) -> np.ndarray:
+    """Drive ``distance`` m (sign = gear) on a circular arc of ``curvature`` (1/m, > 0 turns left
+    when driving forward) from bit pose (x, y, heading), starting at ``t0`` s; samples <= ``step`` m apart.
+    """
+    gear = 1.0 if distance >= 0 else -1.0
+    v = speed if speed is not None else (model.max_speed if gear > 0 else model.reverse_speed)
+    n = max(1, math.ceil(abs(distance) / step - 1e-9))
+    s = np.linspace(0.0, distance, n + 1)
+    h = heading + curvature * s
+    if abs(curvature) < 1e-12:
+        px, py = x + s * math.cos(heading), y + s * math.sin(heading)
+    else:
+        px = x + (np.sin(h) - math.sin(heading)) / curvature
+        py = y - (np.cos(h) - math.cos(heading)) / curvature
+    return np.column_stack([t0 + np.abs(s) / v, px, py, h, np.full(n + 1, gear)])
+
+
 def hold(path: np.ndarray, seconds: float) -> np.ndarray:
     """``path`` with one more sample: its last pose repeated ``seconds`` s later."""
     last = path[-1].copy()

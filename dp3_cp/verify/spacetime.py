@@ -140,29 +140,44 @@ def _centres(x: np.ndarray, y: np.ndarray, h: np.ndarray, model: RigModel) -> tu
     return x + off * np.cos(h), y + off * np.sin(h), math.hypot(model.length / 2.0, model.width / 2.0)
 
 
-def _depth(region) -> float:
-    """Thickness (m) of an offending region: the short side of its minimum rotated rectangle."""
+def _depth(region, *shapes) -> float:
+    """How deep (m) an offending region reaches: the larger of its thickness (short side of its
+    minimum rotated rectangle) and the farthest of its vertices from the boundary of ``shapes``
+    (the footprints it lies in; catches thin spikes reaching far in)."""
     if region is None or region.is_empty:
         return 0.0
     rect = shapely.minimum_rotated_rectangle(region)
     c = shapely.get_coordinates(rect)
-    if len(c) < 4:
-        return 0.0
-    sides = np.hypot(*np.diff(c[:3], axis=0).T)
-    return float(sides.min())
+    depth = float(np.hypot(*np.diff(c[:3], axis=0).T).min()) if len(c) >= 4 else 0.0
+    pts = shapely.points(shapely.get_coordinates(region))
+    for s in shapes:
+        depth = max(depth, float(shapely.distance(s.boundary, pts).max()))
+    return depth
 
 
-def _report(col: Collector, rule: str, track: Track, bad: np.ndarray, text, key=None) -> None:
-    """Report instants ``bad`` (indices into the track), the first of each leg with a count."""
+def _report(col: Collector, rule: str, track: Track, bad: np.ndarray, text, key=None, measure=None,
+            worst: str = "deepest") -> None:
+    """Report instants ``bad`` (indices into the track): one violation per leg with a count.
+
+    The violation's time is the first bad instant of the leg; its message describes
+    the worst instant by ``measure(k)`` (larger is worse) among up to 64 spread
+    over the leg's bad instants (all of them when there are fewer).
+    """
     if not bad.size:
         return
     legs = [track.leg_at(int(k)) for k in bad]
-    seen: dict[int | None, tuple[int, int]] = {}
-    for k, lg in zip(bad, legs):
-        first, n = seen.get(lg, (int(k), 0))
-        seen[lg] = (first, n + 1)
-    for lg, (k, n) in seen.items():
-        col.add(rule, track.rid, lg, track.t[k], text(k), key=key, count=n)
+    groups: dict[int | None, list[int]] = {}
+    for k, lg in zip(bad.tolist(), legs):
+        groups.setdefault(lg, []).append(int(k))
+    for lg, ks in groups.items():
+        first = pick = ks[0]
+        if measure is not None and len(ks) > 1:
+            cand = [ks[j] for j in np.unique(np.linspace(0, len(ks) - 1, min(64, len(ks))).astype(int))]
+            pick = max(cand, key=measure)
+        msg = text(pick)
+        if pick != first:
+            msg += f"; {worst} at t={track.t[pick]:.3f} s"
+        col.add(rule, track.rid, lg, track.t[first], msg, key=key, count=len(ks))
 
 
 def check_spacetime(instance: Instance, analysis: Analysis, col: Collector) -> None:
@@ -195,11 +210,14 @@ def _check_fence(instance: Instance, tr: Track, keep: np.ndarray, col: Collector
     bad = near[out]
     by_index = dict(zip(near.tolist(), polys))
 
+    def depth(k: int) -> float:
+        fp = by_index[int(k)]
+        return _depth(shapely.difference(fp, fence), fp)
+
     def text(k: int) -> str:
-        depth = _depth(shapely.difference(by_index[int(k)], fence))
         return (f"footprint at ({tr.x[k]:.3f}, {tr.y[k]:.3f}, {math.degrees(tr.h[k]) % 360:.2f} deg) "
-                f"leaves the geofence by {depth:.3f} m (limit 0)")
-    _report(col, "geofence", tr, bad, text)
+                f"leaves the geofence by {depth(k):.3f} m (limit 0)")
+    _report(col, "geofence", tr, bad, text, measure=depth)
 
 
 def _check_obstacles(instance: Instance, tr: Track, keep: np.ndarray, col: Collector) -> None:
@@ -221,11 +239,14 @@ def _check_obstacles(instance: Instance, tr: Track, keep: np.ndarray, col: Colle
         rows = rows[order]
         first_poly = {int(inst[r]): polys[r] for r in rows}
 
-        def text(k: int, j=int(j), first_poly=first_poly) -> str:
-            depth = _depth(shapely.intersection(first_poly[int(k)], obstacles[j]))
+        def depth(k: int, j=int(j), first_poly=first_poly) -> float:
+            fp = first_poly[int(k)]
+            return _depth(shapely.intersection(fp, obstacles[j]), fp, obstacles[j])
+
+        def text(k: int, j=int(j), depth=depth) -> str:
             return (f"footprint at ({tr.x[k]:.3f}, {tr.y[k]:.3f}, {math.degrees(tr.h[k]) % 360:.2f} deg) "
-                    f"meets obstacle {j} ({depth:.3f} m deep; limit 0)")
-        _report(col, "obstacle", tr, inst[rows], text, key=int(j))
+                    f"meets obstacle {j} ({depth(k):.3f} m deep; limit 0)")
+        _report(col, "obstacle", tr, inst[rows], text, key=int(j), measure=depth)
 
 
 @dataclass
@@ -299,7 +320,8 @@ def _check_piles(instance: Instance, analysis: Analysis, tracks: list[Track], co
                 return (f"footprint {d_of[int(k)]:.3f} m from the pile of {p.rec.target} "
                         f"(drilled by {p.rec.rig}, pile since t={p.rec.t_end:.3f} s; must stay >= "
                         f"{p.radius - PILE_TOL:.3f} m)")
-            _report(col, "pile", tr, inst[rows], text, key=p.rec.target)
+            _report(col, "pile", tr, inst[rows], text, key=p.rec.target, measure=lambda k, d_of=d_of: -d_of[int(k)],
+                    worst="closest")
 
 
 def _check_overlap(tracks: list[Track], col: Collector) -> None:
@@ -338,5 +360,5 @@ def _report_overlap(col: Collector, ta: Track, tb: Track, grid: np.ndarray, idx:
         count = sum(1 for g in legs if g == lg)
         inter = shapely.intersection(pa[n], pb[n])
         col.add("rig-overlap", ta.rid, lg, grid[idx[n]],
-                f"footprints of {ta.rid} and {tb.rid} overlap ({_depth(inter):.3f} m deep, "
+                f"footprints of {ta.rid} and {tb.rid} overlap ({_depth(inter, pa[n], pb[n]):.3f} m deep, "
                 f"{shapely.area(inter):.3f} m2; limit 0)", key=tb.rid, count=count)
