@@ -141,14 +141,12 @@ def _centres(x: np.ndarray, y: np.ndarray, h: np.ndarray, model: RigModel) -> tu
 
 
 def _depth(region, *shapes) -> float:
-    """How deep (m) an offending region reaches: the larger of its thickness (short side of its
-    minimum rotated rectangle) and the farthest of its vertices from the boundary of ``shapes``
-    (the footprints it lies in; catches thin spikes reaching far in)."""
+    """How deep (m) an offending region reaches: the larger of its thickness
+    (``shapely.minimum_width``) and the farthest of its vertices from the boundary of
+    ``shapes`` (the footprints it lies in; catches thin spikes reaching far in)."""
     if region is None or region.is_empty:
         return 0.0
-    rect = shapely.minimum_rotated_rectangle(region)
-    c = shapely.get_coordinates(rect)
-    depth = float(np.hypot(*np.diff(c[:3], axis=0).T).min()) if len(c) >= 4 else 0.0
+    depth = float(shapely.length(shapely.minimum_width(region)))
     pts = shapely.points(shapely.get_coordinates(region))
     for s in shapes:
         depth = max(depth, float(shapely.distance(s.boundary, pts).max()))
@@ -350,15 +348,20 @@ def _check_overlap(tracks: list[Track], col: Collector) -> None:
 
 def _report_overlap(col: Collector, ta: Track, tb: Track, grid: np.ndarray, idx: np.ndarray,
                     pa: np.ndarray, pb: np.ndarray) -> None:
-    """One violation per leg of rig a (and other rig b), at the first overlapping instant."""
+    """One violation per leg of rig a (and other rig b): first instant, deepest overlap found."""
     ka = np.searchsorted(ta.t, grid[idx], side="right") - 1  # instant of rig a at or before
     legs = [ta.leg_at(int(max(k, 0))) for k in ka]
-    done: dict[int | None, int] = {}
+    groups: dict[int | None, list[int]] = {}
     for n, lg in enumerate(legs):
-        done.setdefault(lg, n)
-    for lg, n in done.items():
-        count = sum(1 for g in legs if g == lg)
-        inter = shapely.intersection(pa[n], pb[n])
-        col.add("rig-overlap", ta.rid, lg, grid[idx[n]],
-                f"footprints of {ta.rid} and {tb.rid} overlap ({_depth(inter, pa[n], pb[n]):.3f} m deep, "
-                f"{shapely.area(inter):.3f} m2; limit 0)", key=tb.rid, count=count)
+        groups.setdefault(lg, []).append(n)
+
+    def depth(n: int) -> float:
+        return _depth(shapely.intersection(pa[n], pb[n]), pa[n], pb[n])
+    for lg, ns in groups.items():
+        cand = [ns[j] for j in np.unique(np.linspace(0, len(ns) - 1, min(64, len(ns))).astype(int))]
+        n = max(cand, key=depth)
+        where = f"; deepest at t={grid[idx[n]]:.3f} s" if n != ns[0] else ""
+        col.add("rig-overlap", ta.rid, lg, grid[idx[ns[0]]],
+                f"footprints of {ta.rid} and {tb.rid} overlap ({depth(n):.3f} m deep, "
+                f"{shapely.area(shapely.intersection(pa[n], pb[n])):.3f} m2; limit 0){where}",
+                key=tb.rid, count=len(ns))
