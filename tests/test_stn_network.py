@@ -272,3 +272,65 @@ def test_bad_arguments():
     with pytest.raises(InconsistentError):
         stn.add_point("c", 5.0, 1.0)
     assert stn.n_points == 2
+
+
+@st.composite
+def batches(draw):
+    n = draw(st.integers(2, 7))
+    chain = [float(draw(st.integers(0, 12))) for _ in range(n - 1)]
+    extra = [(*draw(st.lists(st.integers(1, n), min_size=2, max_size=2, unique=True)),
+              float(draw(st.integers(-5, 10)))) for _ in range(draw(st.integers(0, 4)))]
+    rounds = []
+    for _ in range(draw(st.integers(1, 5))):
+        pts = draw(st.lists(st.integers(1, n), min_size=1, max_size=n, unique=True))
+        posts = []
+        for p in pts:
+            lb = float(draw(st.integers(0, 60)))
+            ub = draw(st.one_of(st.just(INF), st.integers(0, 40).map(lambda d, lb=lb: lb + d)))
+            posts.append((p, lb, float(ub)))
+        rounds.append(posts)
+    return n, chain, extra, rounds
+
+
+@settings(max_examples=120, deadline=None)
+@given(batches())
+def test_post_windows_matches_reference(data):
+    """Several windows posted at once (tightened and loosened): equal to the reference, atomic."""
+    n, chain, extra, rounds = data
+    stn = STN()
+    pts = [stn.add_point(f"p{i}") for i in range(1, n + 1)]
+    for (a, b), d in zip(zip(pts, pts[1:]), chain):
+        stn.add_constraint(a, b, d)
+    for a, b, lb in extra:
+        try:
+            stn.add_constraint(a, b, lb, label=f"extra {a} {b}")
+        except InconsistentError:
+            pass
+    for posts in rounds:
+        cons = constraint_tuples(stn)
+        for p, lb, ub in posts:
+            cons[stn.window(p)] = (ORIGIN, p, lb, ub)
+        ok, _, _ = reference(stn.n_points, cons.values())
+        before = snapshot(stn)
+        event("accepted" if ok else "refused")
+        if ok:
+            stn.post_windows(posts)
+            assert_matches_reference(stn)
+            assert all((stn.constraint(stn.window(p)).lb, stn.constraint(stn.window(p)).ub) == (lb, ub)
+                       for p, lb, ub in posts)
+        else:
+            with pytest.raises(InconsistentError) as info:
+                stn.post_windows(posts)
+            assert_unchanged(stn, before)
+            err = info.value
+            assert err.weight < 0 and None not in err.constraint_ids
+            ok_sub, _, _ = reference(stn.n_points, [cons[c] for c in err.constraint_ids])
+            assert not ok_sub
+
+
+def test_post_windows_rejects_a_point_twice():
+    stn = STN()
+    p = stn.add_point("p")
+    with pytest.raises(ValueError, match="twice"):
+        stn.post_windows([(p, 1.0, 1.0), (p, 2.0, 2.0)])
+    assert stn.earliest(p) == 0.0

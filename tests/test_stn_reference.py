@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from dp3_cp.stn import STN
-from dp3_cp.stn.reference import APSPNetwork, floyd_warshall, reference_times, weight_matrix
+from dp3_cp.stn.reference import APSPNetwork, dag_all_pairs, floyd_warshall, reference_times, weight_matrix
 
 INF = math.inf
 
@@ -74,3 +74,24 @@ def test_apsp_windows_match_floyd_warshall(posts):
         assert ok
         np.testing.assert_array_equal(apsp.earliest_times(), est)
         np.testing.assert_array_equal(apsp.latest_times(), lst)
+
+
+@settings(max_examples=60, deadline=None)
+@given(constraint_sets())
+def test_dag_all_pairs_equals_floyd_warshall(data):
+    n, cons = data
+    dag = dag_all_pairs(n, cons)
+    g = nx_graph(n, cons)
+    if not nx.is_directed_acyclic_graph(g):
+        assert dag is None
+    else:
+        np.testing.assert_array_equal(dag, floyd_warshall(weight_matrix(n, cons)))
+
+
+def test_dag_all_pairs_on_a_chain():
+    """Only lower bounds: a DAG; the matrix is the Floyd-Warshall one."""
+    cons = [(0, 1, 0.0, INF), (0, 2, 0.0, INF), (1, 2, 5.0, INF), (0, 3, 0.0, INF), (2, 3, 2.0, INF)]
+    dag = dag_all_pairs(4, cons)
+    assert dag is not None
+    np.testing.assert_array_equal(dag, floyd_warshall(weight_matrix(4, cons)))
+    assert dag[3, 0] == -7.0

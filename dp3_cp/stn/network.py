@@ -24,7 +24,7 @@ solution (the "optimistic" schedule), and so are the latest where finite.
 Changes.
 
 - Adding an edge (a new constraint, or a tightened bound) runs a worklist
-  Bellman-Ford (FIFO, each node queued at most once at a time) from the edge's
+  Bellman-Ford (FIFO queue) from the edge's
   endpoint, only over the points whose earliest (latest) time actually moves.
   The earliest times are exact shortest distances of a graph without negative
   cycles in which every node reaches the origin, so a new edge ``u -> v`` closes a
@@ -53,7 +53,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Iterator
+from typing import Iterable, Iterator
 
 import numpy as np
 
@@ -227,7 +227,7 @@ class STN:
             raise InconsistentError([label], [None], ub - lb)
         cid = self._new_cid()
         self._cons[cid] = rec = [a, b, lb, ub, label, None, None]
-        log: list = []
+        log = _Log()
         try:
             if ub < INF:
                 rec[5] = self._insert(a, b, ub, cid, log)
@@ -247,7 +247,7 @@ class STN:
             raise KeyError(f"no constraint {c}")
         if rec[0] == ORIGIN and self._window[rec[1]] == c:
             raise ValueError(f"{rec[4]}: a point's window cannot be removed; loosen it with tighten()")
-        log: list = []
+        log = _Log()
         for k in (5, 6):
             if rec[k] is not None:
                 self._delete(rec[k], log)
@@ -258,41 +258,14 @@ class STN:
 
         Raises InconsistentError (network unchanged) if the new bounds close a negative cycle.
         """
-        rec = self._cons.get(c)
-        if rec is None:
-            raise KeyError(f"no constraint {c}")
-        a, b, old_lb, old_ub = rec[:4]
-        new_lb = old_lb if lb is None else _check_bound(lb, "lb")
-        new_ub = old_ub if ub is None else _check_bound(ub, "ub")
-        is_window = a == ORIGIN and self._window[b] == c
-        if is_window and not math.isfinite(new_lb):
-            raise ValueError(f"{rec[4]}: a window needs a finite lower bound, got {new_lb}")
-        if new_lb == INF or new_ub == -INF:
-            raise ValueError(f"bounds [{new_lb}, {new_ub}] admit no time difference")
-        if new_lb > new_ub + TOL:
-            raise InconsistentError([rec[4]], [c], new_ub - new_lb)
-        old_eids = rec[5], rec[6]
-        # per side: (slot, x, y, new weight, old weight); weight of a -> b is ub, of b -> a is -lb
-        sides = [(5, a, b, new_ub, old_ub), (6, b, a, -new_lb, -old_lb)]
-        loosened = [s for s in sides if s[3] > s[4]]
-        tightened = [s for s in sides if s[3] < s[4]]
-        log: list = []
+        new_lb, new_ub = self._new_bounds(c, lb, ub)
+        log = _Log()
         try:
-            for slot, x, y, w, _ in loosened:  # remove first, then add the looser edge: cannot fail
-                if rec[slot] is not None:
-                    self._delete(rec[slot], log)
-                rec[slot] = self._insert(x, y, w, c, log) if w < INF else None
-            for slot, x, y, w, _ in tightened:  # add first (may fail), then drop the implied old edge
-                old = rec[slot]
-                rec[slot] = self._insert(x, y, w, c, log)
-                if old is not None:
-                    self._delete(old, log)
+            self._tighten(c, new_lb, new_ub, log)
         except _Cycle as cyc:
             err = self._error(cyc, refused=None)
             self._rollback(log)
-            rec[5], rec[6] = old_eids
             raise err from None
-        rec[2], rec[3] = new_lb, new_ub
 
     def happened(self, p: int, t: float) -> None:
         """Post that ``p`` happened at time ``t`` (s): its window becomes ``[t, t]``."""
@@ -306,6 +279,42 @@ class STN:
         c = self.window(p)
         if t > self._cons[c][2]:
             self.tighten(c, lb=t)
+
+    def post_windows(self, posts: Iterable[tuple[int, float | None, float | None]]) -> None:
+        """Set the windows ``[lb, ub]`` (s; ``None`` keeps a bound) of several points at once.
+
+        The executive's tick: all observations go in together and are propagated in
+        one multi-source pass, so a delay that several posts push downstream is
+        propagated once. Atomic: on a negative cycle nothing changes and the
+        InconsistentError names one negative cycle among the new bounds (and the
+        other constraints). Each point at most once.
+        """
+        prepared: list[tuple[int, float, float]] = []
+        seen: set[int] = set()
+        for p, lb, ub in posts:
+            c = self.window(p)
+            if p in seen:
+                raise ValueError(f"{self._names[p]}: posted twice in one batch")
+            seen.add(p)
+            prepared.append((c, *self._new_bounds(c, lb, ub)))
+        log = _Log()
+        try:
+            self._post_windows(prepared, log)
+            return
+        except _NeedTrace:
+            self._rollback(log)
+        log = _Log()  # again one by one, to name the cycle: all loosenings first, then each tightening
+        try:
+            for c, lb, ub in prepared:
+                self._tighten(c, min(lb, self._cons[c][2]), max(ub, self._cons[c][3]), log)
+            for c, lb, ub in prepared:
+                self._tighten(c, lb, ub, log)
+        except _Cycle as cyc:
+            err = self._error(cyc, refused=None)
+            self._rollback(log)
+            raise err from None
+        self._rollback(log)  # pragma: no cover
+        raise AssertionError("a batch refused as a whole was accepted post by post")  # pragma: no cover
 
     # ------------------------------------------------------------------ internals
 
@@ -333,62 +342,222 @@ class STN:
         del self._pred[y][eid]
         return x, y, w, cid
 
-    def _insert(self, u: int, v: int, w: float, cid: int, log: list) -> int:
+    def _new_bounds(self, c: int, lb: float | None, ub: float | None) -> tuple[float, float]:
+        """Checked new bounds of constraint ``c``; raises InconsistentError if ``lb > ub``."""
+        rec = self._cons.get(c)
+        if rec is None:
+            raise KeyError(f"no constraint {c}")
+        a, b, old_lb, old_ub = rec[:4]
+        new_lb = old_lb if lb is None else _check_bound(lb, "lb")
+        new_ub = old_ub if ub is None else _check_bound(ub, "ub")
+        if a == ORIGIN and self._window[b] == c and not math.isfinite(new_lb):
+            raise ValueError(f"{rec[4]}: a window needs a finite lower bound, got {new_lb}")
+        if new_lb == INF or new_ub == -INF:
+            raise ValueError(f"bounds [{new_lb}, {new_ub}] admit no time difference")
+        if new_lb > new_ub + TOL:
+            raise InconsistentError([rec[4]], [c], new_ub - new_lb)
+        return new_lb, new_ub
+
+    def _tighten(self, c: int, new_lb: float, new_ub: float, log: "_Log") -> None:
+        """New bounds for ``c``: the loosened side removed then re-added (cannot fail),
+        the tightened side added (may raise _Cycle) then its implied old edge removed."""
+        rec = self._cons[c]
+        a, b, old_lb, old_ub = rec[:4]
+        log.edges.append(("bounds", c, old_lb, old_ub, rec[5], rec[6]))
+        # per side: (slot, x, y, new weight, old weight); weight of a -> b is ub, of b -> a is -lb
+        sides = [(5, a, b, new_ub, old_ub), (6, b, a, -new_lb, -old_lb)]
+        for slot, x, y, w, old_w in sides:
+            if w > old_w:
+                if rec[slot] is not None:
+                    self._delete(rec[slot], log)
+                rec[slot] = self._insert(x, y, w, c, log) if w < INF else None
+        for slot, x, y, w, old_w in sides:
+            if w < old_w:
+                old = rec[slot]
+                rec[slot] = self._insert(x, y, w, c, log)
+                if old is not None:
+                    self._delete(old, log)
+        rec[2], rec[3] = new_lb, new_ub
+
+    def _post_windows(self, prepared: list[tuple[int, float, float]], log: "_Log") -> None:
+        """Windows changed together (see :meth:`post_windows`); raises _NeedTrace on a negative cycle.
+
+        Every tightened window edge ends or starts at the origin, so a new negative
+        cycle passes through the origin: it shows as the origin's earliest time
+        having to move, in one pass from all raised lower bounds together.
+        """
+        est, lst, pred, succ = self._est, self._lst, self._pred, self._succ
+        raised: list[tuple[int, float]] = []  # (point, new lb)
+        lowered: list[tuple[int, float]] = []  # (point, new ub)
+        old_edges: list[int] = []
+        for c, lb, ub in prepared:  # loosened sides first, one by one: cannot fail
+            rec = self._cons[c]
+            p, old_lb, old_ub = rec[1], rec[2], rec[3]
+            log.edges.append(("bounds", c, old_lb, old_ub, rec[5], rec[6]))
+            if ub > old_ub:
+                if rec[5] is not None:
+                    self._delete(rec[5], log)
+                rec[5] = self._insert(ORIGIN, p, ub, c, log) if ub < INF else None
+            if lb < old_lb:
+                self._delete(rec[6], log)
+                rec[6] = self._insert(p, ORIGIN, -lb, c, log)
+        for c, lb, ub in prepared:  # then the tightened edges, propagated together below
+            rec = self._cons[c]
+            p, old_lb, old_ub = rec[1], rec[2], rec[3]
+            if ub < old_ub:
+                if rec[5] is not None:
+                    old_edges.append(rec[5])
+                rec[5] = self._link(ORIGIN, p, ub, c)
+                log.edges.append(("link", rec[5]))
+                lowered.append((p, ub))
+            if lb > old_lb:
+                old_edges.append(rec[6])
+                rec[6] = self._link(p, ORIGIN, -lb, c)
+                log.edges.append(("link", rec[6]))
+                raised.append((p, lb))
+            rec[2], rec[3] = lb, ub
+        tol, origin = TOL, ORIGIN
+        queue: deque[int] = deque()
+        pop, push = queue.popleft, queue.append
+        log_e = log.est.append
+        for p, lb in raised:
+            if lb > est[p] + tol:
+                log_e(p)
+                log_e(est[p])
+                est[p] = lb
+                push(p)
+        while queue:
+            y = pop()
+            ey = est[y]
+            for x, w2 in pred[y].values():
+                cand = ey - w2
+                if cand > est[x] + tol:
+                    if x == origin:
+                        raise _NeedTrace
+                    log_e(x)
+                    log_e(est[x])
+                    est[x] = cand
+                    push(x)
+        log_l = log.lst.append
+        for p, ub in lowered:
+            if est[p] > ub + tol:
+                raise _NeedTrace
+            if ub < lst[p] - tol:
+                log_l(p)
+                log_l(lst[p])
+                lst[p] = ub
+                push(p)
+        while queue:
+            x = pop()
+            lx = lst[x]
+            for y, w2 in succ[x].values():
+                cand = lx + w2
+                if cand < lst[y] - tol:
+                    log_l(y)
+                    log_l(lst[y])
+                    lst[y] = cand
+                    push(y)
+        for eid in old_edges:
+            self._delete(eid, log)
+
+    def _insert(self, u: int, v: int, w: float, cid: int, log: "_Log") -> int:
         """Add edge u -> v (weight w) and propagate; raises _Cycle on a negative cycle."""
         eid = self._link(u, v, w, cid)
-        log.append(("link", eid))
-        self._raise_earliest(u, v, w, eid, log)
-        self._lower_latest(u, v, w, log)
+        log.edges.append(("link", eid))
+        mark = len(log.est)
+        try:
+            self._raise_earliest(u, v, w, log.est)
+        except _NeedTrace:  # rare: redo the propagation with parent pointers to name the cycle
+            self._undo_values(log, mark, len(log.lst))
+            self._trace_cycle(u, v, w, eid, log.est)
+        self._lower_latest(u, v, w, log.lst)
         return eid
 
-    def _delete(self, eid: int, log: list) -> None:
+    def _delete(self, eid: int, log: "_Log") -> None:
         """Remove edge ``eid`` and recompute the points it supported."""
         u, v, w, cid = self._unlink(eid)
-        log.append(("unlink", eid, u, v, w, cid))
-        self._reset_earliest(u, v, w, log)
-        self._reset_latest(u, v, w, log)
+        log.edges.append(("unlink", eid, u, v, w, cid))
+        self._reset_earliest(u, v, w, log.est)
+        self._reset_latest(u, v, w, log.lst)
 
-    def _rollback(self, log: list) -> None:
-        for entry in reversed(log):
-            if entry[0] == "est":
-                self._est[entry[1]] = entry[2]
-            elif entry[0] == "lst":
-                self._lst[entry[1]] = entry[2]
-            elif entry[0] == "link":
+    def _undo_values(self, log: "_Log", est_mark: int, lst_mark: int) -> None:
+        """Restore the values logged after the marks (positions in the logs), latest change first."""
+        est, lst = self._est, self._lst
+        e = log.est
+        for i in range(len(e) - 2, est_mark - 1, -2):
+            est[e[i]] = e[i + 1]
+        del e[est_mark:]
+        m = log.lst
+        for i in range(len(m) - 2, lst_mark - 1, -2):
+            lst[m[i]] = m[i + 1]
+        del m[lst_mark:]
+
+    def _rollback(self, log: "_Log") -> None:
+        self._undo_values(log, 0, 0)
+        for entry in reversed(log.edges):
+            if entry[0] == "link":
                 self._unlink(entry[1])
+            elif entry[0] == "bounds":
+                _, c, lb, ub, e_ub, e_lb = entry
+                rec = self._cons[c]
+                rec[2], rec[3], rec[5], rec[6] = lb, ub, e_ub, e_lb
             else:  # unlink: put the edge back under its old id
                 _, eid, u, v, w, cid = entry
                 self._succ[u][eid] = (v, w)
                 self._pred[v][eid] = (u, w)
                 self._edges[eid] = (u, v, w, cid)
 
-    def _raise_earliest(self, u: int, v: int, w: float, eid: int, log: list) -> None:
-        """Earliest times after adding u -> v: est[u] >= est[v] - w, and so on backwards."""
+    def _raise_earliest(self, u: int, v: int, w: float, log: list) -> None:
+        """Earliest times after adding u -> v: est[u] >= est[v] - w, and so on backwards.
+
+        Logs (point, old value) pairs flat in ``log``; raises _NeedTrace if ``v`` would
+        move (a negative cycle through the new edge).
+        """
         est = self._est
         new = est[v] - w
         if not new > est[u] + TOL:
             return
-        parent: dict[int, tuple[int, int]] = {u: (eid, v)}  # node -> (edge, node it was raised from)
-        log.append(("est", u, est[u]))
+        log.append(u)
+        log.append(est[u])
         est[u] = new
         pred = self._pred
         queue = deque([u])
-        queued = {u}
+        pop, push, push_log, tol = queue.popleft, queue.append, log.append, TOL
+        while queue:
+            y = pop()
+            ey = est[y]
+            for x, w2 in pred[y].values():
+                cand = ey - w2
+                if cand > est[x] + tol:
+                    if x == v:
+                        raise _NeedTrace
+                    push_log(x)
+                    push_log(est[x])
+                    est[x] = cand
+                    push(x)
+
+    def _trace_cycle(self, u: int, v: int, w: float, eid: int, log: list) -> None:
+        """The propagation of :meth:`_raise_earliest` with parent pointers; raises the _Cycle found."""
+        est = self._est
+        parent: dict[int, tuple[int, int]] = {u: (eid, v)}  # node -> (edge, node it was raised from)
+        log.append(u)
+        log.append(est[u])
+        est[u] = est[v] - w
+        queue = deque([u])
         while queue:
             y = queue.popleft()
-            queued.discard(y)
             ey = est[y]
-            for e2, (x, w2) in pred[y].items():
+            for e2, (x, w2) in self._pred[y].items():
                 cand = ey - w2
                 if cand > est[x] + TOL:
                     if x == v:
                         raise self._cycle(parent, v, y, e2)
-                    log.append(("est", x, est[x]))
+                    log.append(x)
+                    log.append(est[x])
                     est[x] = cand
                     parent[x] = (e2, y)
-                    if x not in queued:
-                        queued.add(x)
-                        queue.append(x)
+                    queue.append(x)
+        raise AssertionError("negative cycle not found again")  # pragma: no cover
 
     def _lower_latest(self, u: int, v: int, w: float, log: list) -> None:
         """Latest times after adding u -> v: lst[v] <= lst[u] + w, and so on forwards.
@@ -399,23 +568,22 @@ class STN:
         new = lst[u] + w
         if not new < lst[v] - TOL:
             return
-        log.append(("lst", v, lst[v]))
+        log.append(v)
+        log.append(lst[v])
         lst[v] = new
         succ = self._succ
         queue = deque([v])
-        queued = {v}
+        pop, push, push_log, tol = queue.popleft, queue.append, log.append, TOL
         while queue:
-            x = queue.popleft()
-            queued.discard(x)
+            x = pop()
             lx = lst[x]
             for y, w2 in succ[x].values():
                 cand = lx + w2
-                if cand < lst[y] - TOL:
-                    log.append(("lst", y, lst[y]))
+                if cand < lst[y] - tol:
+                    push_log(y)
+                    push_log(lst[y])
                     lst[y] = cand
-                    if y not in queued:
-                        queued.add(y)
-                        queue.append(y)
+                    push(y)
 
     def _reset_earliest(self, u: int, v: int, w: float, log: list) -> None:
         """Earliest times after removing u -> v (see the module docstring)."""
@@ -438,7 +606,8 @@ class STN:
                     cand = est[y] - w2
                     if cand > best:
                         best = cand
-            log.append(("est", x, est[x]))
+            log.append(x)
+            log.append(est[x])
             est[x] = best
         queue = deque(x for x in region if est[x] > -INF)
         queued = set(queue)
@@ -449,7 +618,8 @@ class STN:
             for x, w2 in pred[y].values():
                 cand = ey - w2
                 if cand > est[x] + TOL:
-                    log.append(("est", x, est[x]))
+                    log.append(x)
+                    log.append(est[x])
                     est[x] = cand
                     if x not in queued:
                         queued.add(x)
@@ -476,7 +646,8 @@ class STN:
                     cand = lst[x] + w2
                     if cand < best:
                         best = cand
-            log.append(("lst", y, lst[y]))
+            log.append(y)
+            log.append(lst[y])
             lst[y] = best
         queue = deque(y for y in region if lst[y] < INF)
         queued = set(queue)
@@ -487,7 +658,8 @@ class STN:
             for y, w2 in succ[x].values():
                 cand = lx + w2
                 if cand < lst[y] - TOL:
-                    log.append(("lst", y, lst[y]))
+                    log.append(y)
+                    log.append(lst[y])
                     lst[y] = cand
                     if y not in queued:
                         queued.add(y)
@@ -518,6 +690,21 @@ class STN:
             labels.append(self._cons[cid][4])
             ids.append(None if cid == refused else cid)
         return InconsistentError(labels, ids, weight)
+
+
+class _Log:
+    """Undo log of one change: (point, old value) pairs, flat, per value list; edge operations."""
+
+    __slots__ = ("est", "lst", "edges")
+
+    def __init__(self) -> None:
+        self.est: list = []
+        self.lst: list = []
+        self.edges: list = []
+
+
+class _NeedTrace(Exception):
+    """Internal: a propagation met a negative cycle; run it again with parent pointers."""
 
 
 class _Cycle(Exception):
