@@ -85,3 +85,56 @@ def test_cli_bad_input(capsys, tmp_path):
     assert main(["bench", "stn", "--model", "no-such-rig"]) == 2
     assert "no-such-rig" in capsys.readouterr().err
     assert main(["bench", "stn", "--plan", str(tmp_path / "none.json"), str(tmp_path / "none2.json")]) == 2
+
+
+def _row_plan():
+    """Two rigs, each backing along its own row of holes, then to park (a hand-built plan)."""
+    from dp3_cp.instance import Instance, Pose, Rig, Target
+    from dp3_cp.plan import PARK, START, Activity, Move, Plan, RigPlan
+    from dp3_cp.verify.sampling import continue_from, hold, straight_path
+
+    rows = {"R1": [("T1", 32.0), ("T2", 16.0), ("T3", 0.0)], "R2": [("T4", 32.0), ("T5", 16.0)]}
+    targets, rigs = [], []
+    for k, (rid, holes) in enumerate(rows.items()):
+        y = 20.0 * k
+        targets += [Target(tid, x, y, 15.0) for tid, x in holes]
+        rigs.append(Rig(rid, MODEL.name, Pose(52.0, y, 0.0), Pose(min(x for _, x in holes) - 4.0, y, 0.0)))
+    inst = Instance(name="stn-rows", geofence=((-45.0, -8.0), (60.0, -8.0), (60.0, 28.0), (-45.0, 28.0)),
+                    targets=tuple(targets), rigs=tuple(rigs), models={MODEL.name: MODEL})
+    plans = []
+    for rig in inst.rigs:
+        legs, x, t, here = [], rig.start.x, 0.0, START
+        for tid, hx in rows[rig.id]:
+            path = straight_path(x, rig.start.y, 0.0, hx - x, t, MODEL)
+            legs.append(Move(here, tid, path))
+            t = path[-1, 0]
+            d = inst.drill_time(tid, MODEL)
+            legs += [Activity("level", tid, t, t + MODEL.level_s),
+                     Activity("drill", tid, t + MODEL.level_s, t + MODEL.level_s + d),
+                     Activity("delevel", tid, t + MODEL.level_s + d, t + MODEL.level_s + d + MODEL.delevel_s)]
+            t, x, here = legs[-1].t_end, hx, tid
+        back = straight_path(x, rig.start.y, 0.0, rig.park.x - 4.0 - x, t, MODEL)
+        legs.append(Move(here, PARK, continue_from(hold(back, MODEL.gear_change_s), 4.0, MODEL)))
+        plans.append(RigPlan(rig.id, tuple(legs)))
+    ttc = max(r.t_end for r in plans)
+    return inst, Plan(inst.name, ttc, tuple(plans), {"name": "hand-built"})
+
+
+def test_cli_on_a_plan(capsys, tmp_path):
+    pytest.importorskip("dp3_cp.execute.plan_stn")
+    from dp3_cp.instance import save_instance
+    from dp3_cp.plan import save_plan
+    from dp3_cp.verify import verify
+
+    inst, plan = _row_plan()
+    assert verify(inst, plan) == []
+    save_instance(inst, tmp_path / "bench.json")
+    save_plan(plan, tmp_path / "plan.json")
+    assert main(["bench", "stn", "--plan", str(tmp_path / "plan.json"), str(tmp_path / "bench.json"),
+                 "--ticks", "6000", "--ref-ticks", "4", "--fw-steps", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "plan plan.json of stn-rows: 2 rigs, 5 holes" in out
+    start_ttc = float(re.search(r"TTC estimate (\d+) s at the start", out).group(1))
+    assert start_ttc == pytest.approx(plan.ttc_s, abs=1.0)  # a wait-free plan: its own times
+    diff = float(re.search(r"earliest times agree to ([\d.e+-]+) s", out).group(1))
+    assert diff < 1e-6

@@ -282,7 +282,8 @@ def run(args: argparse.Namespace) -> int:
                 floyd_warshall_step(d, k)
             fw = (time.process_time() - t0) / steps * n
             del d
-            print(f"Floyd-Warshall from scratch per tick: about {fw:.1f} s (timed on {steps} of its {n} "
+            print(f"Floyd-Warshall from scratch per tick: about {_ms(fw) if fw < 1 else f'{fw:.1f} s'} "
+                  f"(timed on {steps} of its {n} "
                   f"iterations); ratio to the incremental median {fw / max(med, 1e-9):.0f}x")
     return 0
 

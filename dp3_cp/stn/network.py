@@ -40,6 +40,10 @@ Changes.
   inside it. Points outside the region keep their values untouched. Removal never
   fails. A change of bounds (:meth:`STN.tighten`) is a removal of the loosened
   side and an addition of the tightened side, undone as a whole if refused.
+- Posting many windows at once (:meth:`STN.post_windows`, the executive's tick)
+  links all the tightened window edges and propagates once from all of them;
+  as every such edge touches the origin, a negative cycle shows as the origin
+  having to move. A refused batch is replayed post by post to name the cycle.
 
 Values are compared with a tolerance ``TOL`` (1e-9 s): a move smaller than that is
 no move, and a cycle of weight above ``-TOL`` counts as consistent (so fixing a
