@@ -334,3 +334,32 @@ def test_post_windows_rejects_a_point_twice():
     with pytest.raises(ValueError, match="twice"):
         stn.post_windows([(p, 1.0, 1.0), (p, 2.0, 2.0)])
     assert stn.earliest(p) == 0.0
+
+
+def test_updates_touch_only_the_affected_points():
+    stn = STN()
+    A = [stn.add_point(f"a{i}") for i in range(10)]
+    B = [stn.add_point(f"b{i}") for i in range(10)]
+    chain_a = [stn.add_constraint(x, y, 5) for x, y in zip(A, A[1:])]
+    for x, y in zip(B, B[1:]):
+        stn.add_constraint(x, y, 5)
+    b_before = stn.earliest_times()[B], stn.latest_times()[B]
+    stn.not_before(A[0], 100.0)  # shifts chain A only
+    assert stn.last_changes == 10
+    np.testing.assert_array_equal(stn.earliest_times()[A], 100.0 + 5.0 * np.arange(10))
+    stn.not_before(A[0], 50.0)  # older news: nothing
+    assert stn.last_changes == 0
+    stn.happened(B[3], 15.0)  # at its earliest time: only latest times of b0..b3 move
+    assert stn.last_changes == 4
+    np.testing.assert_array_equal(stn.latest_times()[B[:4]], [0.0, 5.0, 10.0, 15.0])
+    b_before = stn.earliest_times()[B], stn.latest_times()[B]
+    implied = stn.add_constraint(A[0], A[9], 10)  # implied by the chain: no value moves
+    assert stn.last_changes == 0
+    stn.remove_constraint(implied)
+    assert stn.last_changes == 0
+    stn.remove_constraint(chain_a[4])  # a5..a9 lose their support: only they are recomputed
+    assert 5 <= stn.last_changes <= 10
+    np.testing.assert_array_equal(stn.earliest_times()[A[5:]], 5.0 * np.arange(5))
+    np.testing.assert_array_equal(stn.earliest_times()[B], b_before[0])
+    np.testing.assert_array_equal(stn.latest_times()[B], b_before[1])
+    assert_matches_reference(stn)

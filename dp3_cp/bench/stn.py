@@ -153,6 +153,7 @@ class TickRecord:
     posts: list[tuple[int, float, float | None]]
     seconds: float
     wall: float
+    changes: int  #: earliest/latest values the STN changed
 
 
 def simulate(net: BenchNetwork, ticks: int, noise: float, seed: int, *, batched: bool = True
@@ -199,15 +200,18 @@ def simulate(net: BenchNetwork, ticks: int, noise: float, seed: int, *, batched:
             nxt[rig] = k
         if posts:
             t0, w0 = clock(), wall()
+            changes = 0
             if batched:
                 stn.post_windows(posts)
+                changes = stn.last_changes
             else:
                 for p, lb, ub in posts:
                     if ub is None:
                         stn.not_before(p, lb)
                     else:
                         stn.happened(p, lb)
-            records.append(TickRecord(t, posts, clock() - t0, wall() - w0))
+                    changes += stn.last_changes
+            records.append(TickRecord(t, posts, clock() - t0, wall() - w0, changes))
         if all(nxt[r] == len(c) for r, c in net.chains.items()):
             break
     return t + 1, records
@@ -254,6 +258,9 @@ def run(args: argparse.Namespace) -> int:
           f"p99 {_ms(p99)}, max {_ms(float(sec.max()))}  (goal <= 5 ms median: {'met' if med <= 5e-3 else 'NOT met'})")
     print(f"  wall time per tick update: median {_ms(float(np.median(walls)))}, "
           f"p99 {_ms(float(np.percentile(walls, 99)))} (host load {os.getloadavg()[0]:.1f})")
+    ch = np.array([r.changes for r in records])
+    print(f"  values changed per tick update: median {np.median(ch):.0f}, p90 {np.percentile(ch, 90):.0f}, "
+          f"max {ch.max()} (of {2 * n} earliest and latest times)")
 
     if ref is not None and base is not None:
         sample = records[:args.ref_ticks]

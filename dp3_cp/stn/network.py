@@ -105,6 +105,8 @@ class STN:
         self._window: list[int | None] = [None]
         self._next_cid = 0
         self._next_eid = 0
+        #: earliest/latest values changed by the last change (a value changed twice counts twice)
+        self.last_changes = 0
 
     # ------------------------------------------------------------------ queries
 
@@ -178,6 +180,7 @@ class STN:
         new._window = list(self._window)
         new._next_cid = self._next_cid
         new._next_eid = self._next_eid
+        new.last_changes = self.last_changes
         return new
 
     # ------------------------------------------------------------------ changes
@@ -210,6 +213,7 @@ class STN:
         # a fresh point only has its window: the values above are already exact
         rec[5] = self._link(ORIGIN, p, ub, cid) if ub < INF else None
         rec[6] = self._link(p, ORIGIN, -lb, cid)
+        self.last_changes = 0
         return p
 
     def add_constraint(self, a: int, b: int, lb: float = -INF, ub: float = INF, label: str | None = None) -> int:
@@ -241,7 +245,9 @@ class STN:
             err = self._error(cyc, refused=cid)
             self._rollback(log)
             del self._cons[cid]
+            self.last_changes = 0
             raise err from None
+        self.last_changes = log.changes()
         return cid
 
     def remove_constraint(self, c: int) -> None:
@@ -256,6 +262,7 @@ class STN:
             if rec[k] is not None:
                 self._delete(rec[k], log)
         del self._cons[c]
+        self.last_changes = log.changes()
 
     def tighten(self, c: int, lb: float | None = None, ub: float | None = None) -> None:
         """Change the bounds of constraint ``c`` (``None`` keeps a bound); looser bounds are allowed.
@@ -269,7 +276,9 @@ class STN:
         except _Cycle as cyc:
             err = self._error(cyc, refused=None)
             self._rollback(log)
+            self.last_changes = 0
             raise err from None
+        self.last_changes = log.changes()
 
     def happened(self, p: int, t: float) -> None:
         """Post that ``p`` happened at time ``t`` (s): its window becomes ``[t, t]``."""
@@ -283,6 +292,8 @@ class STN:
         c = self.window(p)
         if t > self._cons[c][2]:
             self.tighten(c, lb=t)
+        else:
+            self.last_changes = 0
 
     def post_windows(self, posts: Iterable[tuple[int, float | None, float | None]]) -> None:
         """Set the windows ``[lb, ub]`` (s; ``None`` keeps a bound) of several points at once.
@@ -304,9 +315,11 @@ class STN:
         log = _Log()
         try:
             self._post_windows(prepared, log)
+            self.last_changes = log.changes()
             return
         except _NeedTrace:
             self._rollback(log)
+            self.last_changes = 0
         log = _Log()  # again one by one, to name the cycle: all loosenings first, then each tightening
         try:
             for c, lb, ub in prepared:
@@ -705,6 +718,9 @@ class _Log:
         self.est: list = []
         self.lst: list = []
         self.edges: list = []
+
+    def changes(self) -> int:
+        return (len(self.est) + len(self.lst)) // 2
 
 
 class _NeedTrace(Exception):
