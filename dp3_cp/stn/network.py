@@ -24,13 +24,13 @@ solution (the "optimistic" schedule), and so are the latest where finite.
 Changes.
 
 - Adding an edge (a new constraint, or a tightened bound) runs a worklist
-  Bellman-Ford (FIFO queue) from the edge's
-  endpoint, only over the points whose earliest (latest) time actually moves.
-  The earliest times are exact shortest distances of a graph without negative
-  cycles in which every node reaches the origin, so a new edge ``u -> v`` closes a
-  negative cycle exactly when the propagation would move ``v`` itself: then the
-  cycle is read off the propagation's parent pointers, every value changed so far
-  is restored from an undo log, the edges are taken out again, and
+  Bellman-Ford (FIFO queue) from the edge's endpoint, only over the points whose
+  earliest (latest) time actually moves. The earliest times are exact
+  shortest distances of a graph without negative cycles in which every node
+  reaches the origin, so a new edge ``u -> v`` closes a negative cycle exactly
+  when the propagation would move ``v`` itself. Then the propagation is run
+  again with parent pointers to read the cycle off, every value changed is
+  restored from an undo log, the edges are taken out again, and
   :class:`~dp3_cp.stn.errors.InconsistentError` names the constraints on the cycle.
 - Removing an edge (a removed constraint, or a loosened bound): if the edge is
   not tight (it does not support its endpoint's value) nothing changes. Otherwise
