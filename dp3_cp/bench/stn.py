@@ -141,7 +141,8 @@ def plan_network(plan_file: str, instance_file: str) -> BenchNetwork:
     min_s = {tl.points[k + 1]: tl.intervals[k].min_s for tl in pstn.rigs.values()
              for k in range(len(tl.points) - 1)}
     desc = (f"plan {Path(plan_file).name} of {instance.name}: {len(chains)} rigs, "
-            f"{len(plan.drill_legs())} holes, {pstn.stats.get('precedences', 0)} cross-rig precedences")
+            f"{len(plan.drill_legs())} holes, {pstn.stats.get('precedences', 0)} cross-rig precedences, "
+            f"plan TTC {plan.ttc_s:.0f} s")
     return BenchNetwork(pstn.stn, chains, min_s, pstn.ttc_point, desc)
 
 
