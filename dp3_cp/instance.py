@@ -462,7 +462,7 @@ def parse_instance(doc: Any, file: str, *, instance_file: str | Path | None = No
             continue
         if rid is not None:
             seen_r[rid] = k
-        if model is not None and model not in models:
+        if model is not None and model not in models and model not in m_raw:
             found = _find_model_file(model, instance_file)
             if found is None:
                 dirs = ", ".join(str(d) for d in models_search_path(instance_file))

@@ -194,3 +194,9 @@ def test_save_and_load_round_trip(tmp_path):
         save_instance(inst, out)
     save_instance(inst, out, overwrite=True)
     assert json.loads(out.read_text())["name"] == "t"
+
+
+def test_invalid_inline_model_is_not_also_reported_unknown():
+    doc = base_doc()
+    doc["models"]["pv"]["width"] = "wide"
+    assert messages(doc) == ['bench.json: models.pv.width: expected a number, got "wide"']
