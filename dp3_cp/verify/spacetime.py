@@ -11,7 +11,7 @@ more than that either.
 
 Cheap prefilters keep the exact shapely predicates to the few instants that
 need them: a footprint whose bounding circle is clear of the geofence boundary
-(``shapely.distance``), of every obstacle and pile (``STRtree.query`` with
+(``shapely.distance``; with a convex fence, its four corners inside), of every obstacle and pile (``STRtree.query`` with
 ``dwithin``) or of the other rig's circle needs no polygon test. The pile test
 is the distance from the hole to the footprint rectangle, computed in the
 rig's frame with numpy (an exact clamp; building a polygon per instant and
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from ..geometry import footprint_polygons, wrap_angle
+from ..geometry import footprint_corners, footprint_polygons, wrap_angle
 from ..instance import Instance, RigModel
 from ..plan import G, H, T, X, Y
 from .structure import Analysis, DrillRecord, RigRoute
@@ -95,18 +95,23 @@ def _trajectory(route: RigRoute, horizon: float) -> tuple[np.ndarray, ...] | Non
         last = block[-1]
     pts = np.concatenate(parts)
     pts[:, 0] = np.maximum.accumulate(pts[:, 0])
+    pts[:, 3] = pts[0, 3] + np.concatenate([[0.0], np.cumsum(wrap_angle(np.diff(pts[:, 3])))])
     removed = route.removed_at
     end = horizon if removed is None else removed - 1e-6
-    if removed is not None:
-        pts = pts[pts[:, 0] < removed]
-        if not len(pts):
+    if removed is not None and pts[-1, 0] > end:
+        if pts[0, 0] > end:
             return None
+        cut = pts[-1].copy()  # the pose at the removal, interpolated; the rest is gone
+        cut[0] = end
+        cut[1:4] = [np.interp(end, pts[:, 0], pts[:, c]) for c in (1, 2, 3)]
+        k = int(np.searchsorted(pts[:, 0], end, side="right")) - 1
+        cut[4], cut[5] = pts[k, 4], pts[k, 5]
+        pts = np.vstack([pts[pts[:, 0] < end], cut])
     if end > pts[-1, 0]:
         tail = pts[-1].copy()
         tail[0], tail[4], tail[5] = end, n_legs, -1.0
         pts = np.vstack([pts, tail])
     t, x, y, h, leg, spos = pts.T
-    h = h[0] + np.concatenate([[0.0], np.cumsum(wrap_angle(np.diff(h)))])
     return t, x, y, h, leg.astype(int), spos
 
 
@@ -203,6 +208,13 @@ def _check_fence(instance: Instance, tr: Track, keep: np.ndarray, col: Collector
     near = np.flatnonzero(keep & ~clear)
     if not near.size:
         return
+    if shapely.equals(fence, shapely.convex_hull(fence)):
+        # a convex fence holds a rectangle iff it holds its corners: test those first
+        corners = footprint_corners(tr.x[near], tr.y[near], tr.h[near], tr.model, -SHRINK)
+        inside = shapely.intersects_xy(fence, corners[..., 0].ravel(), corners[..., 1].ravel())
+        near = near[~inside.reshape(-1, 4).all(axis=1)]
+        if not near.size:
+            return
     polys = footprint_polygons(tr.x[near], tr.y[near], tr.h[near], tr.model, -SHRINK)
     out = ~shapely.covers(fence, polys)
     bad = near[out]
@@ -285,6 +297,9 @@ def _check_piles(instance: Instance, analysis: Analysis, tracks: list[Track], co
     pxy = np.array([[p.x, p.y] for p in piles])
     t_end = np.array([p.rec.t_end for p in piles])
     radius = np.array([p.radius for p in piles])
+    pile_rig = np.array([p.rec.rig for p in piles], dtype=object)
+    ex_leg = np.array([p.exempt_leg for p in piles])
+    ex_until = np.array([p.exempt_until for p in piles])
     tree = shapely.STRtree(shapely.points(pxy))
     for tr in tracks:
         m = tr.model
@@ -302,11 +317,9 @@ def _check_piles(instance: Instance, analysis: Analysis, tracks: list[Track], co
         dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
         dist = np.hypot(du, dv)
         touch = dist < radius[pile] - PILE_TOL
-        own = np.array([piles[j].rec.rig == tr.rid for j in pile], dtype=bool)
+        own = pile_rig[pile] == tr.rid
         if own.any():
-            ex_leg = np.array([piles[j].exempt_leg for j in pile])
-            ex_until = np.array([piles[j].exempt_until for j in pile])
-            exempt = own & (tr.leg[inst] == ex_leg) & (tr.spos[inst] < ex_until)
+            exempt = own & (tr.leg[inst] == ex_leg[pile]) & (tr.spos[inst] < ex_until[pile])
             touch &= ~exempt
         for j in np.unique(pile[touch]):
             rows = np.flatnonzero(touch & (pile == j))

@@ -156,8 +156,7 @@ def _check_rig(instance: Instance, route: RigRoute, executed: bool, col: Collect
             drills.append(DrillRecord(tgt, rid, i, leg.t_start, leg.t_end, cut))
     # --- end of the route
     if removed is not None:
-        if legs and isinstance(legs[-1], Move) and abs(legs[-1].t_end - removed) <= TIME_TOL \
-                and legs[-1].dest != PARK:
+        if legs and isinstance(legs[-1], Move) and abs(legs[-1].t_end - removed) <= TIME_TOL:
             route.cut_move = len(legs) - 1
         return
     if not legs:

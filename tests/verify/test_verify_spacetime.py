@@ -187,3 +187,26 @@ def test_collector_folds_by_rule_rig_leg_and_key():
     c.add("pile", "R1", 3, 2.0, "c", key="T2")
     out = c.violations()
     assert [(v.message, v.repeats) for v in out] == [("a", 4), ("c", 0)]
+
+
+def test_removed_rig_cut_short_on_its_way(builders, model):
+    """R1 breaks down half-way to T2: its last move ends short of T2 at the removal time."""
+    inst, plan = removal(builders, model)
+    go = plan.rig("R1").legs[0].path
+    half = go[: len(go) // 2]
+    r1 = RigPlan("R1", (Move(START, "T2", half),), float(half[-1, 0]))
+    cut = replace(plan, rigs=(r1, plan.rig("R2")))
+    assert verify(inst, cut) == []
+    # not at the removal time: the move must reach T2
+    early = replace(cut, rigs=(replace(r1, removed_at_s=float(half[-1, 0]) + 5.0), plan.rig("R2")))
+    assert {v.rule for v in verify(inst, early)} == {"continuity"}
+
+
+def test_executed_plan_gear_change_duration_not_checked(bench1, plan1):
+    q = plan1.rig("R1").legs[12].path.copy()
+    cusp = int(np.flatnonzero(q[:, 4] > 0)[0])
+    q[cusp:, 0] -= 3.0
+    legs = plan1.rig("R1").legs[:12] + (Move("T3", PARK, q),)
+    plan = replace(plan1, rigs=(replace(plan1.rigs[0], legs=legs),), ttc_s=float(q[-1, 0]))
+    assert {v.rule for v in verify(bench1, plan)} == {"gear-change"}
+    assert verify(bench1, replace(plan, executed=True)) == []
