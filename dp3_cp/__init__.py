@@ -9,6 +9,7 @@ from .plan import Activity, Move, Plan, RigPlan, load_plan, save_plan
 from .result import Result
 from .verify import Violation, verify
 from .check import CheckProblem, check_instance
+from .cp import solve_cp
 
 __all__ = [
     "ExitCode", "InfeasibleError", "InputError", "OutputExistsError",
@@ -17,4 +18,5 @@ __all__ = [
     "Activity", "Move", "Plan", "RigPlan", "load_plan", "save_plan", "Result",
     "CheckProblem", "check_instance",
     "verify", "Violation",
+    "solve_cp",
 ]

@@ -1,0 +1,117 @@
+"""``dp3 bench solve``: the CP-SAT planner on the bundled benches, as a table.
+
+Each bench runs in a fresh process (so peak memory is its own: the process's
+maximum resident set size), with the given time limit (bench300: its own,
+longer limit). Columns: time to the first verified plan, TTC of the best
+verified plan found by 10 s and by 60 s of wall time (from the run's history),
+the final TTC, the lower bound (assignment relaxation, a bound on every plan),
+the gap, lazy iterations and cuts, peak memory. Writes ``solve.md`` and
+``solve.csv`` to ``--out`` (never replacing files without ``--force``).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import multiprocessing as mp
+import resource
+import time
+from pathlib import Path
+
+from ..cli.common import add_force, output_path
+
+DEFAULT_BENCHES = ("tiny4", "tiny8", "tiny_rules", "bench27", "bench53", "bench76", "bench91", "bench300")
+COLUMNS = ("bench", "holes", "rigs", "status", "first_s", "ttc_10s", "ttc_60s", "ttc_s", "bound_s", "gap_pct",
+           "iterations", "cuts", "wall_s", "peak_mib")
+
+
+def _run_one(path: str, time_limit: float, workers: int, seed: int) -> dict:
+    from ..cp.solve import solve_cp
+    from ..instance import load_instance
+
+    inst = load_instance(path)
+    t0 = time.monotonic()
+    res = solve_cp(inst, time_limit=time_limit, workers=workers, seed=seed)
+    wall = time.monotonic() - t0
+
+    def by(t: float):
+        vals = [ttc for (w, ttc, _) in res.history if w <= t and ttc is not None]
+        return min(vals) if vals else None
+
+    return {"bench": inst.name, "holes": len(inst.targets), "rigs": len(inst.rigs), "status": res.status,
+            "first_s": res.time_to_first_s, "ttc_10s": by(10.0), "ttc_60s": by(60.0), "ttc_s": res.ttc_s,
+            "bound_s": res.lower_bound_s, "gap_pct": None if res.gap is None else 100 * res.gap,
+            "iterations": res.iterations, "cuts": res.stats.get("cuts"), "wall_s": wall,
+            "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def _child(path, time_limit, workers, seed, q) -> None:
+    try:
+        q.put(_run_one(path, time_limit, workers, seed))
+    except Exception as exc:  # reported as a row, the table goes on
+        q.put({"bench": Path(path).stem, "status": f"error: {exc}"})
+
+
+def run_bench(path: str, time_limit: float, workers: int, seed: int) -> dict:
+    """One bench in a fresh process; its row."""
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=_child, args=(path, time_limit, workers, seed, q))
+    p.start()
+    row = q.get()
+    p.join()
+    return row
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.1f}"
+    return str(v)
+
+
+def markdown(rows: list[dict], note: str) -> str:
+    out = io.StringIO()
+    out.write("| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n")
+    for r in rows:
+        out.write("| " + " | ".join(_fmt(r.get(c)) for c in COLUMNS) + " |\n")
+    out.write(f"\n{note}\n")
+    return out.getvalue()
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("solve", help="CP-SAT planner on the bundled benches (markdown + CSV table)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("benches", nargs="*", help=f"instance files or names in instances/ (default: {' '.join(DEFAULT_BENCHES)})")
+    p.add_argument("--time-limit", type=float, default=60.0, metavar="S", help="per bench (default 60)")
+    p.add_argument("--time-limit-300", type=float, default=120.0, metavar="S", help="for bench300 (default 120)")
+    p.add_argument("--workers", type=int, default=2, metavar="N")
+    p.add_argument("--seed", type=int, default=0, metavar="N")
+    p.add_argument("--out", default="bench-out", metavar="DIR", help="folder for solve.md and solve.csv")
+    add_force(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    root = Path(__file__).resolve().parent.parent.parent / "instances"
+    md_path = output_path(Path(args.out) / "solve.md", args.force)
+    csv_path = output_path(Path(args.out) / "solve.csv", args.force)
+    rows = []
+    for b in args.benches or DEFAULT_BENCHES:
+        path = Path(b) if Path(b).suffix == ".json" else root / f"{b}.json"
+        limit = args.time_limit_300 if path.stem == "bench300" else args.time_limit
+        row = run_bench(str(path), limit, args.workers, args.seed)
+        rows.append(row)
+        print(" | ".join(f"{c}={_fmt(row.get(c))}" for c in COLUMNS), flush=True)
+    note = (f"time limit {args.time_limit:g} s per bench ({args.time_limit_300:g} s for bench300), "
+            f"{args.workers} CP-SAT workers, seed {args.seed}; bound: assignment relaxation "
+            f"(dp3_cp.cp.bounds); peak_mib: max resident set of the bench's process.")
+    md_path.write_text(markdown(rows, note), encoding="utf-8")
+    with csv_path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({c: r.get(c) for c in COLUMNS})
+    print(f"{md_path}, {csv_path}")
+    return 0

@@ -1,0 +1,143 @@
+"""Space-time conflicts between the rigs of a solution, found on the oracle's geometry.
+
+Each route is cut into occupancy items (:func:`.solution.items_of`): the start
+stand, per hole the motion towards it (its sweep polygons at their times, then
+the destination footprint until the model's arrival time) and the stand on the
+hole, the park leg and the park stand. Two items of different rigs conflict
+when a polygon of one meets a polygon of the other while both are occupied;
+one vectorised STRtree query finds all such pairs. The check is conservative
+(sweeps are convex covers), and each conflict becomes a :class:`~.model.Cut`
+that the next lazy iteration posts.
+
+Violations the verifier reports that this check did not see are turned into
+cuts too (:func:`cuts_from_violations`): a rig overlap at time t yields cuts
+between the items of both rigs active at t, a pile hit a cut keeping that item
+before the hole's drilling ends, anything else on a move a ban of its option.
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import shapely
+from shapely.strtree import STRtree
+
+from ..motion.api import Endpoint, MotionOracle
+from .model import Ban, Cut, Item, PileCut, PlanModel
+from .solution import Solution, items_of
+
+EPS_S = 1e-6
+
+
+def _item_polys(pm: PlanModel, oracle: MotionOracle, rig: str, item: Item, t0: float, t1: float, opt):
+    if item.kind == "start":
+        return [(oracle.footprint(Endpoint.start(rig), rig), t0, t1)]
+    if item.kind == "park":
+        return [(oracle.footprint(Endpoint.park(rig), rig), t0, t1)]
+    if item.kind == "dwell":
+        return [(oracle.footprint(Endpoint.hole(item.a, int(item.b)), rig), t0, t1)]
+    tr = opt.transition
+    out = [(poly, t0 + float(a), t0 + float(b)) for poly, (a, b) in zip(tr.sweeps, np.asarray(tr.sweep_times))]
+    out.append((oracle.footprint(tr.dest, rig), t0 + tr.duration_s, t1))
+    return out
+
+
+def find_conflicts(pm: PlanModel, oracle: MotionOracle, sol: Solution) -> list[Cut]:
+    """Cuts for every pair of items of different rigs that meet in space while both occupied."""
+    geoms, rig_of, item_of, t0s, t1s = [], [], [], [], []
+    for ri, (r, route) in enumerate(sol.routes.items()):
+        for item, t0, t1, opt in items_of(pm, route):
+            for poly, a, b in _item_polys(pm, oracle, r, item, t0, t1, opt):
+                geoms.append(poly)
+                rig_of.append(ri)
+                item_of.append(item)
+                t0s.append(a)
+                t1s.append(b)
+    if not geoms:
+        return []
+    g = np.array(geoms, dtype=object)
+    tree = STRtree(g)
+    left, right = tree.query(g, predicate="intersects")
+    rig_a = np.array(rig_of)
+    t0 = np.array(t0s)
+    t1 = np.array(t1s)
+    keep = (left < right) & (rig_a[left] != rig_a[right])
+    keep &= (t0[left] <= t1[right] + EPS_S) & (t0[right] <= t1[left] + EPS_S)
+    cuts = []
+    seen = set()
+    polys_of: dict[Item, list] = {}
+    rig_name = list(sol.routes)
+    for k, it in enumerate(item_of):
+        polys_of.setdefault(it, []).append(geoms[k])
+    pairs = []
+    for p, q in zip(left[keep].tolist(), right[keep].tolist()):
+        pairs.append((item_of[p], rig_name[rig_of[p]], item_of[q], rig_name[rig_of[q]]))
+    for a, ra, b, rb in list(dict.fromkeys(pairs)):
+        for x, y in [(a, b), *((s, b) for s in _siblings(pm, oracle, a, ra, polys_of[b])),
+                     *((a, s) for s in _siblings(pm, oracle, b, rb, polys_of[a]))]:
+            key = (x, y) if (x.kind, x.a, str(x.b)) <= (y.kind, y.a, str(y.b)) else (y, x)
+            if key not in seen:
+                seen.add(key)
+                cuts.append(Cut(*key))
+    return cuts
+
+
+def _siblings(pm: PlanModel, oracle: MotionOracle, item: Item, rig: str, others: list) -> list[Item]:
+    """Items like ``item`` (the other headings of a stand, the other options between the same two
+    places) whose polygons meet ``others``: a conflict found for one is cut for all at once."""
+    other = shapely.union_all(others)
+    out = []
+    if item.kind == "dwell":
+        for (j, b) in pm.h:
+            if j == item.a and b != int(item.b):
+                if oracle.footprint(Endpoint.hole(j, b), rig).intersects(other):
+                    out.append(Item("dwell", j, b))
+    elif item.kind == "move":
+        opt = pm.option[(item.a, str(item.b))]
+        for (scope, name), o in pm.option.items():
+            if scope != item.a or name == item.b or o.origin.ref != opt.origin.ref or o.dest.ref != opt.dest.ref:
+                continue
+            if o.origin.kind != opt.origin.kind or o.dest.kind != opt.dest.kind:
+                continue
+            if any(poly.intersects(other) for poly in o.transition.sweeps):
+                out.append(Item("move", scope, name))
+    return out
+
+
+def _active(pm: PlanModel, sol: Solution, rig: str, t: float, pad: float = 1.0) -> list[Item]:
+    return [item for item, t0, t1, _ in items_of(pm, sol.routes[rig]) if t0 - pad <= t <= t1 + pad]
+
+
+def cuts_from_violations(pm: PlanModel, sol: Solution, violations, plan_moves: dict[str, list]) -> list:
+    """Cuts, pile cuts and bans for verifier violations (see module docstring).
+
+    ``plan_moves[rig]`` lists, per leg index of the plan, the item of that leg (None for activities).
+    """
+    rig_ids = [r.id for r in pm.instance.rigs]
+    target_ids = {t.id for t in pm.instance.targets}
+    out: list = []
+    for v in violations:
+        rule = getattr(v, "rule", "")
+        rig = getattr(v, "rig", None)
+        t = getattr(v, "time", None)
+        msg = str(getattr(v, "message", ""))
+        if rig not in sol.routes:
+            continue
+        if rule == "rig-overlap" and t is not None:
+            others = [r for r in rig_ids if r != rig and re.search(rf"\b{re.escape(r)}\b", msg)]
+            for other in others:
+                for a in _active(pm, sol, rig, t):
+                    for b in _active(pm, sol, other, t):
+                        out.append(Cut(a, b))
+        elif rule == "pile" and t is not None:
+            hit = [k for k in re.findall(r"[A-Za-z0-9_.-]+", msg) if k in target_ids]
+            for a in _active(pm, sol, rig, t, pad=0.0):
+                for k in hit:
+                    out.append(PileCut(a, k))
+        else:
+            leg = getattr(v, "leg", None)
+            items = plan_moves.get(rig, [])
+            if leg is not None and 0 <= leg < len(items) and items[leg] is not None:
+                if items[leg].kind in ("move",):
+                    out.append(Ban(items[leg]))
+    return out

@@ -1,0 +1,259 @@
+"""The lazy motion loop around CP-SAT.
+
+CP-SAT has no lazy-constraint callbacks, so each iteration: build the model
+from the options and cuts known so far, hint it with the last solution, solve
+within a time budget (doubling from one iteration to the next), realise the
+solution into a plan (:mod:`dp3_cp.realise`), check it for space-time
+conflicts on the oracle's geometry (:mod:`.conflicts`) and with the verifier,
+and add what excludes each violation: a no-overlap cut between two conflicting
+items, a pile deadline, a ban of a transition the verifier rejects; transitions
+the realisation had to re-plan around existing piles, and detours around the
+piles of the transitions the solution used, become new options. The best plan
+the verifier accepted is kept at every moment; the loop ends when a verified
+plan is optimal for the model (or meets the lower bound) or time runs out.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from ortools.sat.python import cp_model
+
+from ..instance import Instance
+from ..motion.api import MotionOracle
+from ..realise import Realised, realise
+from . import scaling
+from .arcs import Arcs, make_option
+from .conflicts import cuts_from_violations, find_conflicts
+from .model import PlanModel, build_model
+from .solution import Solution, add_hint, items_of, read_solution, schedules
+from .space import Space
+
+FIRST_BUDGET_S = 3.0  #: time budget of the second CP-SAT call (s; the first stops at its first
+#: solution); doubled whenever a call ends on its time limit
+DETOURS_PER_ITERATION = 60  #: at most this many detour re-plans asked of the oracle per iteration
+
+
+@dataclass
+class Iteration:
+    """One lazy iteration: CP-SAT status, model objective TTC and model bound (s), cuts added
+    and in force, options added, whether its plan verified, wall time at its end (s)."""
+
+    index: int
+    status: str
+    ttc_s: float | None
+    model_bound_s: float | None
+    cuts_added: int
+    cuts_total: int
+    options_added: int
+    verified: bool
+    violations: int
+    wall_s: float
+
+
+@dataclass
+class LazyOutcome:
+    """What the loop found: best verified realisation, its TTC, the iterations, the history
+    (wall s, ttc s, bound s), time to the first verified plan, and end state."""
+
+    best: Realised | None = None
+    best_ttc_s: float | None = None
+    iterations: list[Iteration] = field(default_factory=list)
+    history: list[tuple[float, float | None, float | None]] = field(default_factory=list)
+    time_to_first_s: float | None = None
+    model_optimal: bool = False
+    infeasible: bool = False
+    cuts: list = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+
+
+class _Progress(cp_model.CpSolverSolutionCallback):
+    """Logs each incumbent of one CP-SAT call (objective TTC, model bound)."""
+
+    def __init__(self, pm: PlanModel, log: Callable[[str], None] | None, t0: float, it: int,
+                 stop_at_first: bool = False):
+        super().__init__()
+        self.pm, self.log, self.t0, self.it, self.count = pm, log, t0, it, 0
+        self.stop_at_first = stop_at_first
+
+    def on_solution_callback(self) -> None:
+        self.count += 1
+        if self.stop_at_first:
+            self.stop_search()
+        if self.log is not None:
+            ttc = scaling.seconds(self.value(self.pm.ttc))
+            self.log(f"  iter {self.it}: model incumbent TTC {ttc:.1f} s "
+                     f"({time.monotonic() - self.t0:.1f} s)")
+
+
+def add_detours(instance: Instance, oracle: MotionOracle, arcs: Arcs, sol: Solution | None,
+                limit: int, *, all_options: bool = False) -> int:
+    """Ask the oracle for detours around the piles of the options a solution uses (or, with
+    ``all_options``, of every option with a hit-set); add the ones found as new options."""
+    wanted = []
+    if all_options:
+        for g, table in arcs.hole.items():
+            for opts in table.values():
+                wanted += [(g, o) for o in opts if o.touches]
+        for r in arcs.start:
+            wanted += [(r, o) for opts in arcs.start[r].values() for o in opts if o.touches]
+            wanted += [(r, o) for opts in arcs.park[r].values() for o in opts if o.touches]
+    elif sol is not None:
+        for route in sol.routes.values():
+            wanted += [(s.scope, s.option) for s in route.stops if s.option.touches]
+            if route.park_option is not None and route.park_option.touches:
+                wanted.append((route.park_scope, route.park_option))
+    added = 0
+    asked = 0
+    for scope, opt in wanted:
+        key = (scope, opt.origin, opt.dest, opt.touches)
+        if key in arcs.replanned:
+            continue
+        if asked >= limit:
+            break
+        asked += 1
+        rig = arcs.groups[scope][0] if scope in arcs.groups else scope
+        tr = oracle.transition(rig, opt.origin, opt.dest, opt.touches)
+        new = None
+        if tr is not None and not (frozenset(tr.touches) & opt.touches):
+            new = _append_option(arcs, scope, tr)
+            added += new is not None
+        arcs.replanned[key] = new
+    return added
+
+
+def _append_option(arcs: Arcs, scope: str, tr):
+    o, d = tr.origin, tr.dest
+    if o.is_hole and d.is_hole:
+        lst = arcs.hole[scope].setdefault((o.ref, d.ref), [])
+    elif o.kind == "start":
+        lst = arcs.start[scope].setdefault(d.ref, [])
+    elif d.kind == "park":
+        lst = arcs.park[scope].setdefault(o.ref, [])
+    else:
+        return None
+    new = make_option(tr, len(lst))
+    if any(x.duration_u == new.duration_u and x.touches == new.touches for x in lst
+           if x.origin == new.origin and x.dest == new.dest):
+        return None
+    lst.append(new)
+    return new
+
+
+def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, *,
+             lower_bound_s: float, time_limit: float, workers: int, seed: int,
+             verify: Callable, log: Callable[[str], None] | None = None,
+             hint: dict[str, int] | None = None, t0: float | None = None,
+             solver_name: str = "cp-sat", zones: dict[str, set[str]] | None = None) -> LazyOutcome:
+    """Run the loop until a verified plan is optimal for the model or ``time_limit`` (s) is spent."""
+    t0 = time.monotonic() if t0 is None else t0
+    deadline = time.monotonic() + time_limit
+    out = LazyOutcome()
+    lb_u = scaling.down(lower_bound_s)
+    cuts: list = []
+    values = dict(hint or {})
+    budget = FIRST_BUDGET_S
+    it = 0
+    retried_infeasible = False
+    while True:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0.05:
+            break
+        it += 1
+        pm = build_model(instance, arcs, space, cuts=cuts, lower_bound_u=lb_u, zones=zones)
+        if values:
+            add_hint(pm, values)
+        solver = cp_model.CpSolver()
+        first = out.best is None  # until a plan verifies, each call stops at its first solution
+        limit = deadline - time.monotonic() if first else min(budget, deadline - time.monotonic())
+        solver.parameters.max_time_in_seconds = max(0.05, limit)
+        solver.parameters.num_workers = max(1, workers)
+        solver.parameters.random_seed = seed
+        cb = _Progress(pm, log, t0, it, stop_at_first=first)
+        status = solver.solve(pm.model, cb)
+        name = solver.status_name(status)
+        wall = time.monotonic() - t0
+        if status == cp_model.INFEASIBLE:
+            if not retried_infeasible and not cuts:
+                retried_infeasible = True
+                added = add_detours(instance, oracle, arcs, None, 10 ** 6, all_options=True)
+                out.iterations.append(Iteration(it, name, None, None, 0, 0, added, False, 0, wall))
+                if log:
+                    log(f"iter {it}: model infeasible; {added} detours around piles added")
+                if added:
+                    continue
+            out.infeasible = not cuts
+            out.iterations.append(Iteration(it, name, None, None, 0, len(cuts), 0, False, 0, wall))
+            break
+        if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+            out.iterations.append(Iteration(it, name, None, None, 0, len(cuts), 0, False, 0, wall))
+            if log:
+                log(f"iter {it}: {name} after {budget:.1f} s, no model solution; doubling the budget")
+            budget *= 2
+            continue
+        sol = read_solution(pm, solver)
+        values = sol.values
+        rz = realise(instance, oracle, schedules(pm, sol),
+                     solver={"name": solver_name, "status": "FEASIBLE", "lower_bound_s": lower_bound_s})
+        options_added = 0
+        for (rid, o, d, piles, tr) in rz.replanned:
+            if tr is not None:
+                scope = arcs.group_of[rid] if (o.is_hole and d.is_hole) else rid
+                options_added += _append_option(arcs, scope, tr) is not None
+        violations = verify(instance, rz.plan) if rz.ok else ["realisation failed"]
+        new_cuts: list = []
+        if rz.ok and not violations:
+            ttc = rz.plan.ttc_s
+            if out.best_ttc_s is None or ttc < out.best_ttc_s - 1e-9:
+                out.best, out.best_ttc_s = rz, ttc
+                out.history.append((wall, ttc, lower_bound_s))
+                if out.time_to_first_s is None:
+                    out.time_to_first_s = wall
+        else:
+            new_cuts = [c for c in find_conflicts(pm, oracle, sol) if c not in cuts]
+            if rz.ok:
+                legs = _leg_items(pm, sol)
+                new_cuts += [c for c in cuts_from_violations(pm, sol, violations, legs)
+                             if c not in cuts and c not in new_cuts]
+            cuts += new_cuts
+        options_added += add_detours(instance, oracle, arcs, sol, DETOURS_PER_ITERATION)
+        verified = rz.ok and not violations
+        out.iterations.append(Iteration(it, name, scaling.seconds(sol.ttc_u), None, len(new_cuts), len(cuts),
+                                        options_added, verified, len(violations), wall))
+        if log:
+            best = "-" if out.best_ttc_s is None else f"{out.best_ttc_s:.1f} s"
+            gap = "-" if out.best_ttc_s is None else \
+                f"{100 * max(0.0, out.best_ttc_s - lower_bound_s) / out.best_ttc_s:.2f} %"
+            log(f"iter {it}: {name} model TTC {scaling.seconds(sol.ttc_u):.1f} s, plan "
+                f"{'verified' if verified else f'{len(violations)} violations'}, +{len(new_cuts)} cuts "
+                f"({len(cuts)} total), +{options_added} options | best {best}, bound {lower_bound_s:.1f} s, "
+                f"gap {gap}, {wall:.1f} s")
+        if verified and status == cp_model.OPTIMAL and not options_added and not first:
+            out.model_optimal = True
+            break
+        if verified and out.best_ttc_s is not None and out.best_ttc_s <= lower_bound_s + 1e-6:
+            break
+        if not new_cuts and not options_added and not verified:
+            if log:
+                log(f"iter {it}: plan rejected but no cut found; stopping")
+            break
+        if status == cp_model.FEASIBLE and not first:
+            budget *= 2
+    out.cuts = cuts
+    out.stats = {"options": arcs.count()}
+    return out
+
+
+def _leg_items(pm: PlanModel, sol: Solution) -> dict[str, list]:
+    """Per rig, the item of each plan leg (moves carry their option's item; activities None)."""
+    out = {}
+    for r, route in sol.routes.items():
+        legs: list = []
+        for item, _, _, _ in items_of(pm, route):
+            if item.kind in ("move", "direct"):
+                legs.append(item)
+            elif item.kind == "dwell":
+                legs += [None, None, None]
+        out[r] = legs
+    return out

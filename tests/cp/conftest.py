@@ -1,0 +1,33 @@
+"""Shared helpers of the CP planner tests: oracles shared per bench within the session,
+and a solve wrapper that runs every plan through the verifier."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from dp3_cp.instance import Instance, load_instance
+from dp3_cp.motion.oracle import Oracle
+
+ROOT = Path(__file__).resolve().parent.parent.parent
+_ORACLES: dict[str, Oracle] = {}
+
+
+def oracle_for(instance: Instance) -> Oracle:
+    """One oracle per bench name for the whole session (tables are built once)."""
+    if instance.name not in _ORACLES:
+        _ORACLES[instance.name] = Oracle(instance)
+    return _ORACLES[instance.name]
+
+
+@pytest.fixture(scope="session")
+def bench():
+    """``bench(name)`` -> the Instance of instances/<name>.json."""
+    def load(name: str) -> Instance:
+        return load_instance(ROOT / "instances" / f"{name}.json")
+    return load
+
+
+@pytest.fixture(scope="session")
+def oracle():
+    return oracle_for
