@@ -7,14 +7,15 @@ from pathlib import Path
 import pytest
 
 from dp3_cp.instance import Instance, load_instance
-from dp3_cp.motion.oracle import Oracle
 
 ROOT = Path(__file__).resolve().parent.parent.parent
-_ORACLES: dict[str, Oracle] = {}
+_ORACLES: dict = {}
 
 
-def oracle_for(instance: Instance) -> Oracle:
+def oracle_for(instance: Instance):
     """One oracle per bench name for the whole session (tables are built once)."""
+    from dp3_cp.motion.oracle import Oracle
+
     if instance.name not in _ORACLES:
         _ORACLES[instance.name] = Oracle(instance)
     return _ORACLES[instance.name]
