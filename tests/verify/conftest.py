@@ -7,10 +7,8 @@ holds a gear change). Rig model: models/pitviper-311.json.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from dp3_cp.instance import Instance, Pose, Rig, Rules, Target, load_rig_model

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from dp3_cp.instance import Pose
@@ -32,7 +31,8 @@ def transform(instance, plan, dx: float, dy: float, k: int):
         for leg in r.legs:
             if isinstance(leg, Move):
                 q = leg.path.copy()
-                q[:, 1], q[:, 2] = c * leg.path[:, 1] - s * leg.path[:, 2] + dx, s * leg.path[:, 1] + c * leg.path[:, 2] + dy
+                x, y = leg.path[:, 1], leg.path[:, 2]
+                q[:, 1], q[:, 2] = c * x - s * y + dx, s * x + c * y + dy
                 q[:, 3] = leg.path[:, 3] + a
                 legs.append(Move(leg.origin, leg.dest, q))
             else:

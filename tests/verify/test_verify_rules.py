@@ -11,11 +11,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import shapely
 
-from dp3_cp.verify import verify
 from dp3_cp.geometry import footprint_polygons
-from dp3_cp.instance import Pose, Rig, Rules, Settings, Target, Instance
+from dp3_cp.instance import Rules, Settings
 from dp3_cp.plan import PARK, START, Activity, Move, Plan, RigPlan
+from dp3_cp.verify import verify
 from dp3_cp.verify.sampling import arc_path, continue_from, hold, join, straight_path
 
 
@@ -75,7 +76,6 @@ def test_valid_plan_exercises_the_reverse_out_exemption(bench1, plan1, model):
     assert leave.origin == "T1"
     p = leave.path[:8]
     polys = footprint_polygons(p[:, 1], p[:, 2], p[:, 3], model)
-    import shapely
     d = shapely.distance(polys, shapely.points(np.full(len(p), 32.0), np.zeros(len(p))))
     assert (d < model.pile_radius).all()
     assert "pile" not in rules_of(bench1, plan1)

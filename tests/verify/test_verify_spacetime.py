@@ -6,10 +6,9 @@ import math
 from dataclasses import replace
 
 import numpy as np
-import pytest
 import shapely
 
-from dp3_cp.geometry import footprint_corners, footprint_polygons
+from dp3_cp.geometry import footprint_polygons
 from dp3_cp.instance import Instance, Pose, Rig, Target
 from dp3_cp.plan import PARK, START, Activity, Move, Plan, RigPlan
 from dp3_cp.verify import Violation, verify
@@ -21,8 +20,9 @@ BOX = ((-60.0, -40.0), (60.0, -40.0), (60.0, 50.0), (-60.0, 50.0))
 
 def _dwell(inst: Instance, tid: str, t: float, model) -> list[Activity]:
     d = inst.drill_time(tid, model)
-    return [Activity("level", tid, t, t + model.level_s), Activity("drill", tid, t + model.level_s, t + model.level_s + d),
-            Activity("delevel", tid, t + model.level_s + d, t + model.level_s + d + model.delevel_s)]
+    lv = t + model.level_s
+    return [Activity("level", tid, t, lv), Activity("drill", tid, lv, lv + d),
+            Activity("delevel", tid, lv + d, lv + d + model.delevel_s)]
 
 
 def crossing(model, delay: float = 0.0) -> tuple[Instance, Plan]:
@@ -31,7 +31,6 @@ def crossing(model, delay: float = 0.0) -> tuple[Instance, Plan]:
     ya0, xb0 = 15.3 - 0.8 * 29.95, -3.5 - 0.8 * 29.7
     a = straight_path(0.0, ya0, math.pi / 2, 40.0, 0.05, model, step=0.25)
     b = straight_path(xb0, 0.0, 0.0, 20.0 - xb0, 0.3 + delay, model, step=0.5)
-    act = []
     inst = Instance("verify-cross", BOX, (Target("T1", 20.0, 0.0, 15.0),),
                     (Rig("RA", model.name, Pose(0.0, ya0, math.pi / 2), Pose(0.0, a[-1, 2], math.pi / 2)),
                      Rig("RB", model.name, Pose(xb0, 0.0, 0.0), Pose(12.0, 0.0, 0.0))),
@@ -80,7 +79,6 @@ def test_rotation_between_samples_pokes_out_of_the_geofence(model):
     inst = Instance("verify-rot", fence, (Target("T1", 0.0, 0.0, 15.0),),
                     (Rig("R1", model.name, Pose(0.0, 0.0, 0.0), Pose(0.0, 0.0, math.radians(60.0))),),
                     {model.name: model})
-    acts = _dwell(inst, "T1", 10.0, model)
     plan = Plan(inst.name, 10.0, (RigPlan("R1", (Move(START, PARK, path),)),))
     found = verify(inst, plan)
     rules = {v.rule for v in found}
