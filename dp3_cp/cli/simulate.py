@@ -1,0 +1,91 @@
+"""``dp3 simulate INSTANCE PLAN -o EXECUTED.json``: run a plan in the 1 Hz simulator.
+
+Prints the planned TTC (the earliest-time solution of the plan's STN) and the
+final TTC of the run, then checks the executed plan with the verifier (exit 1
+when it breaks a rule). Contingencies: ``--delay RIG:HOLE:KIND:SECONDS``
+(KIND move, level, drill or delevel), ``--stop RIG:T:SECONDS``,
+``--breakdown RIG:T``; malformed ones exit with code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import ExitCode, InputError, Problem
+from ..execute.contingency import parse_all
+from ..execute.records import write_ttc_csv
+from ..execute.run import RunSettings, simulate
+from ..instance import load_instance
+from ..plan import load_plan, save_plan
+from ..verify import verify
+from .common import add_force, output_path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="execute a plan in the 1 Hz simulator (delays, stops, breakdowns)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("instance", help="dp3-instance/1 file")
+    p.add_argument("plan", help="dp3-plan/1 file to execute")
+    p.add_argument("-o", "--output", required=True, help="executed plan to write (dp3-plan/1, executed: true)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the duration model (default 0)")
+    p.add_argument("--noise", type=float, default=0.0,
+                   help="scale of rock hardness, drilling, levelling and tramming noise (default 0: nominal)")
+    p.add_argument("--delay", action="append", default=[], metavar="RIG:HOLE:KIND:SECONDS",
+                   help="delay one activity (KIND move|level|drill|delevel); repeatable")
+    p.add_argument("--stop", action="append", default=[], metavar="RIG:T:SECONDS",
+                   help="unplanned stop of a rig at time T for SECONDS; repeatable")
+    p.add_argument("--breakdown", action="append", default=[], metavar="RIG:T",
+                   help="the rig leaves the bench at time T; its holes are re-planned; repeatable")
+    p.add_argument("--no-replan", action="store_true", help="do not re-plan the holes of a broken-down rig")
+    p.add_argument("--replan-time-limit", type=float, default=20.0,
+                   help="CP-SAT time limit (s) of a re-planning after a breakdown (default 20)")
+    p.add_argument("--log", metavar="EVENTS.jsonl", help="write the event log (JSON lines, flushed every tick)")
+    p.add_argument("--resume", metavar="EVENTS.jsonl", help="resume the run recorded in this event log "
+                                                            "(same options as the run that wrote it)")
+    p.add_argument("--ttc", metavar="TTC.csv", help="write the TTC estimate of every tick (CSV)")
+    add_force(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    instance = load_instance(args.instance)
+    plan = load_plan(args.plan)
+    if plan.instance != instance.name:
+        raise InputError(Problem(args.plan, "instance", f"the plan is for {plan.instance!r}, the instance file "
+                                                        f"is {instance.name!r}"))
+    if args.noise < 0:
+        raise InputError(Problem("--noise", "", f"expected a non-negative number, got {args.noise:g}"))
+    contingencies = parse_all(args.delay, args.stop, args.breakdown, instance)
+    out = output_path(args.output, args.force)
+    if args.resume and args.log and Path(args.log).resolve() != Path(args.resume).resolve():
+        raise InputError(Problem("--log", args.log, "with --resume the run appends to the resumed log; "
+                                                    "leave out --log"))
+    if args.log and not args.resume:
+        output_path(args.log, args.force)
+    if args.ttc:
+        output_path(args.ttc, args.force)
+    problems = verify(instance, plan)
+    if problems:
+        print(f"warning: {args.plan}: the plan breaks {len(problems)} rule(s); first: {problems[0]}",
+              file=sys.stderr)
+    settings = RunSettings(args.seed, args.noise, tuple(contingencies), not args.no_replan, args.replan_time_limit)
+    res = simulate(instance, plan, settings, log_path=args.log, resume=args.resume)
+    save_plan(res.executed, out, overwrite=args.force)
+    if args.ttc:
+        write_ttc_csv(res.history, args.ttc)
+    print(f"planned TTC {res.planned_ttc:.1f} s")
+    print(f"final TTC   {res.final_ttc:.1f} s ({res.final_ttc - res.planned_ttc:+.1f} s)")
+    print(f"ticks       {res.ticks} in {res.wall_s:.2f} s")
+    for t, what in res.contingency_log:
+        print(f"  t={t:.0f} s: {what}")
+    for note in res.notes:
+        print(f"  {note}")
+    violations = verify(instance, res.executed)
+    if violations:
+        print(f"executed plan breaks {len(violations)} rule(s):", file=sys.stderr)
+        for v in violations[:20]:
+            print(f"  {v}", file=sys.stderr)
+        return int(ExitCode.VIOLATIONS)
+    print(f"executed plan verified: {out}")
+    return int(ExitCode.OK)
