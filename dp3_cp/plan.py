@@ -126,11 +126,10 @@ class Plan:
 
 
 def computed_ttc(rigs: tuple[RigPlan, ...] | list[RigPlan]) -> float:
-    """Time (s) when the last rig reaches park: the end of the last leg of any rig.
-
-    A removed rig counts with the end of its last leg (it never reaches park).
+    """Time (s) when the last rig reaches park: the latest end of the last leg of the rigs
+    not removed (docs/RULES.md rule 6; a removed rig never reaches park and does not count).
     """
-    return max((r.t_end for r in rigs), default=0.0)
+    return max((r.t_end for r in rigs if r.removed_at_s is None), default=0.0)
 
 
 # ---------------------------------------------------------------------------------------

@@ -77,3 +77,11 @@ def test_empty_path_and_duplicate_rig():
     msgs = errors(doc)
     assert "p.json: rigs[0].legs[0].path: expected at least one sample" in msgs
     assert 'p.json: rigs[1].id: duplicate rig id "R1"' in msgs
+
+
+def test_computed_ttc_ignores_removed_rigs():
+    plan = small_plan()
+    removed = RigPlan("R2", plan.rigs[0].legs[:3], removed_at_s=150.0)
+    late = RigPlan("R3", (Activity("level", "T9", 0.0, 500.0),), removed_at_s=500.0)
+    assert computed_ttc(plan.rigs + (removed, late)) == 201.0
+    assert computed_ttc(()) == 0.0
