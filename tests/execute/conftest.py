@@ -67,10 +67,11 @@ def row():
     return inst, make_plan(inst, {"R1": _row_legs(inst, "R1", ["H1", "H2", "H3"])})
 
 
-def crossing_instance() -> Instance:
-    targets = (Target("A1", 32.0, 0.0, 15.0), Target("A2", 16.0, 0.0, 15.0), Target("B1", 8.0, -20.0, 15.0))
+def crossing_instance(b_y: float = -20.0) -> Instance:
+    """The crossing bench; ``b_y``: the y of B's hole (B parks 4 m north of it)."""
+    targets = (Target("A1", 32.0, 0.0, 15.0), Target("A2", 16.0, 0.0, 15.0), Target("B1", 8.0, b_y, 15.0))
     rigs = (Rig("A", MODEL.name, Pose(52.0, 0.0, 0.0), Pose(-8.0, 0.0, 0.0)),
-            Rig("B", MODEL.name, Pose(8.0, 4.5, math.radians(270.0)), Pose(8.0, -16.0, math.radians(270.0))))
+            Rig("B", MODEL.name, Pose(8.0, 4.5, math.radians(270.0)), Pose(8.0, b_y + 4.0, math.radians(270.0))))
     return Instance(name="exec-crossing",
                     geofence=((-30.0, -26.0), (70.0, -26.0), (70.0, 22.0), (-30.0, 22.0)),
                     targets=targets, rigs=rigs, models={MODEL.name: MODEL})
@@ -82,12 +83,20 @@ def crossing_plan(instance: Instance, b_start: float | None = None) -> Plan:
         b_start = a_legs[-1].t_end + 1.0
     h = math.radians(270.0)
     b = instance.rig("B")
-    go = straight_path(b.start.x, b.start.y, h, 24.5, b_start, MODEL)
+    b1 = instance.target("B1")
+    go = straight_path(b.start.x, b.start.y, h, b.start.y - b1.y, b_start, MODEL)
     b_legs: list = [Move(START, "B1", go)]
     b_legs += _activities(instance, "B1", go[-1, 0])
-    back = straight_path(8.0, -20.0, h, -4.0, b_legs[-1].t_end, MODEL)
+    back = straight_path(b1.x, b1.y, h, -4.0, b_legs[-1].t_end, MODEL)
     b_legs.append(Move("B1", PARK, back))
     return make_plan(instance, {"A": a_legs, "B": b_legs})
+
+
+@pytest.fixture
+def crossing_near():
+    """(instance, plan): the crossing bench with B's hole at y = -3.5 m, next to A's path to park."""
+    inst = crossing_instance(-3.5)
+    return inst, crossing_plan(inst)
 
 
 @pytest.fixture

@@ -172,3 +172,14 @@ def test_ttc_csv_round_trip(tmp_path):
     hist = [(0.0, 100.0), (1.0, 100.5), (2.0, 130.25)]
     write_ttc_csv(hist, tmp_path / "ttc.csv")
     assert read_ttc_csv(tmp_path / "ttc.csv") == hist
+
+
+def test_delay_experiments_on_the_lanes_bench(lanes):
+    from dp3_cp.execute.experiments import delay_experiments
+    inst, plan, _ = lanes
+    runs = delay_experiments(inst, plan, 300.0)
+    by = {r.delay.rig if r.delay else None: r for r in runs}
+    assert by[None].increase_s == 0.0
+    # B finishes last and shares nothing with A: its delay adds exactly to the TTC; A's is partly absorbed
+    assert by["B"].increase_s == pytest.approx(300.0, abs=1e-6)
+    assert 0.0 <= by["A"].increase_s < 300.0

@@ -73,3 +73,17 @@ def test_plan_times_satisfy_every_precedence(crossing):
     for ra, i, rb, j, _ in ps.precedences:
         assert ps.plan_times(ra)[i] <= ps.plan_times(rb)[j] + 1e-6
     assert ps.stats["precedences"] <= ps.stats["precedences_raw"]
+
+
+def test_a_motion_near_a_hole_ends_before_its_pile_appears(crossing_near):
+    inst, plan = crossing_near   # B's hole lies 0.7 m from the band A sweeps on its way to park
+    assert verify(inst, plan) == []
+    ps = build_plan_stn(inst, plan)
+    assert ps.stats["pile_precedences"] > 0
+    b = ps.rigs["B"]
+    drill = next(iv for iv in b.intervals if iv.kind == "drill")
+    a_park_move = [iv for iv in ps.rigs["A"].intervals if iv.kind == "move" and iv.target == "park"]
+    near = [iv for iv in a_park_move if iv.polygon.distance(__import__("shapely").Point(8.0, -3.5)) < 1.0]
+    assert near
+    # the STN will not let B1's drilling end before A's last motion near it is over
+    assert ps.stn.earliest(b.points[drill.index + 1]) >= ps.stn.earliest(ps.rigs["A"].points[near[-1].index + 1])
