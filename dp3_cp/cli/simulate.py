@@ -44,6 +44,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", metavar="EVENTS.jsonl", help="resume the run recorded in this event log "
                                                             "(same options as the run that wrote it)")
     p.add_argument("--ttc", metavar="TTC.csv", help="write the TTC estimate of every tick (CSV)")
+    p.add_argument("--gantt", metavar="FILE.png", help="draw the Gantt chart, planned against executed")
+    p.add_argument("--plot-ttc", metavar="FILE.png", help="draw the TTC estimate over time")
+    p.add_argument("--animate", metavar="FILE.gif", help="write an animation of the run (GIF)")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -63,8 +66,9 @@ def run(args: argparse.Namespace) -> int:
                                                     "leave out --log"))
     if args.log and not args.resume:
         output_path(args.log, args.force)
-    if args.ttc:
-        output_path(args.ttc, args.force)
+    for extra in (args.ttc, args.gantt, args.plot_ttc, args.animate):
+        if extra:
+            output_path(extra, args.force)
     problems = verify(instance, plan)
     if problems:
         print(f"warning: {args.plan}: the plan breaks {len(problems)} rule(s); first: {problems[0]}",
@@ -81,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"  t={t:.0f} s: {what}")
     for note in res.notes:
         print(f"  {note}")
+    _pictures(args, instance, plan, res)
     violations = verify(instance, res.executed)
     if violations:
         print(f"executed plan breaks {len(violations)} rule(s):", file=sys.stderr)
@@ -89,3 +94,27 @@ def run(args: argparse.Namespace) -> int:
         return int(ExitCode.VIOLATIONS)
     print(f"executed plan verified: {out}")
     return int(ExitCode.OK)
+
+
+def _pictures(args: argparse.Namespace, instance, plan, res) -> None:
+    if not (args.gantt or args.plot_ttc or args.animate):
+        return
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..plotting.animate import animate_run
+    from ..plotting.gantt import plot_gantt
+    from ..plotting.ttc import plot_ttc
+    if args.gantt:
+        ax = plot_gantt(instance, plan, res.executed)
+        ax.figure.savefig(args.gantt, dpi=120, bbox_inches="tight")
+        plt.close(ax.figure)
+    if args.plot_ttc:
+        ax = plot_ttc(res.history, planned_ttc=res.planned_ttc, contingencies=res.contingency_log,
+                      title=f"{plan.instance}: TTC estimate")
+        ax.figure.savefig(args.plot_ttc, dpi=120, bbox_inches="tight")
+        plt.close(ax.figure)
+    if args.animate:
+        animate_run(instance, res.executed, args.animate, step_s=max(30.0, res.final_ttc / 200.0))
+        plt.close("all")

@@ -139,6 +139,10 @@ class Simulator:
             self.executive.post_happened(rig, k, t)
             self._record_start(rig, st, iv, t, ev)
             st.mode, st.k, st.start_t = RUN, k, t
+            key = (rig, iv.target, iv.kind)
+            first_piece = iv.kind != "move" or iv.rows[0] == 0
+            if key in self._delays and first_piece:
+                self.contingency_log.append((t, f"delay {rig} {iv.target} {iv.kind} {self._delays[key]:g} s"))
             if iv.kind == "move":
                 nom = self.pstn.rigs[rig].nominal[iv.leg]
                 a, b = iv.rows

@@ -53,7 +53,8 @@ def test_ttc_plot_marks_contingencies(run):
     fig, ax = plt.subplots()
     out = plot_ttc(res.history, ax, planned_ttc=res.planned_ttc, contingencies=res.contingency_log)
     assert out is ax
-    assert len([l for l in ax.lines if l.get_gid() == "contingency"]) == len(res.contingency_log) == 1
+    assert len([l for l in ax.lines if l.get_gid() == "contingency"]) == len(res.contingency_log) == 2
+    assert sorted(text.split()[0] for _, text in res.contingency_log) == ["delay", "stop"]
     (line,) = [l for l in ax.lines if l.get_gid() == "ttc"]
     assert line.get_ydata()[-1] == pytest.approx(res.final_ttc / 60.0)
     plt.close(fig)
