@@ -1,0 +1,383 @@
+"""The transition oracle: fastest clear motions between holes, start and park poses.
+
+``Oracle(instance)`` implements :class:`~dp3_cp.motion.api.MotionOracle`. A
+query plans in the origin's local frame (:class:`~.planner.LocalPlanner`,
+cached by relative pose), samples each candidate word once (cached too), and
+checks it in the world (:class:`~.world.CollisionWorld`): fastest first,
+first clear one wins, tier by tier. Answers are memoised by (model, origin,
+destination, relevant piles). ``table(rig_id)`` builds every neighbour arc of
+the bench for the rig's model (shared by the rigs of that model) plus the
+rig's start and park arcs, and persists it to ``cache_dir`` keyed by a hash of
+the instance, the rig model and the oracle's parameters (see ``store.py``).
+
+Durations in seconds, lengths in metres, headings in radians.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon
+
+from ..geometry import footprint, footprint_corners
+from ..instance import Instance, Pose, RigModel
+from .api import HOLE, PARK, START, Endpoint, Transition, TransitionTable
+from . import path as pth
+from .planner import Candidate, LocalPlanner, PlannerParams
+from .sweep import hulls as sweep_hulls, piece_bounds, piece_times
+from .world import CollisionWorld
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class OracleParams:
+    """Settings of the oracle.
+
+    ``margin``: clearance (m) kept from fence, obstacles and piles; ``step``: sample
+    spacing (m, <= 0.5); ``radius``: neighbour radius (m) of the table's hole arcs (None:
+    ``radius_factor`` x the median nearest-hole distance); ``min_arcs``: each hole keeps
+    at least this many out-arcs (its nearest holes); ``start_holes`` / ``park_holes``:
+    holes nearest to a rig's start / park pose given arcs from start / to park;
+    ``max_checks``: candidates checked in the world per tier before giving up on it;
+    ``table_max_tier`` / ``table_max_checks``: the same limits while building tables
+    (``max_tier`` / ``max_checks`` for single queries); ``coarse_step``: sample spacing
+    (m) of the quick rejection test run before the full check.
+    """
+
+    margin: float = 0.08
+    step: float = 0.25
+    radius: float | None = None
+    radius_factor: float = 1.6
+    min_arcs: int = 4
+    start_holes: int = 8
+    park_holes: int = 8
+    max_checks: int = 40
+    max_tier: int = 3
+    table_max_tier: int = 2
+    table_max_checks: int = 20
+    coarse_step: float = 2.0
+
+
+@dataclass
+class LocalPath:
+    """A sampled candidate in the origin's frame, with its sweep pieces and what it reaches."""
+
+    path: np.ndarray
+    bounds: list[tuple[int, int]] | None  #: sweep pieces, computed when the path is first used
+    hulls: np.ndarray | None
+    times: np.ndarray | None
+    reach: float  #: m: every footprint lies within this distance of the origin
+    origin_clear: bool  #: after the back-out the footprints keep off the origin pile
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+class Oracle:
+    """Motion oracle of one instance; one planner and collision world per rig model."""
+
+    def __init__(self, instance: Instance, *, cache_dir: str | Path | None = None,
+                 params: OracleParams | None = None, planner_params: PlannerParams | None = None):
+        self.instance = instance
+        self.params = params or OracleParams()
+        if not 0 < self.params.step <= 0.5:
+            raise ValueError(f"step must be in (0, 0.5] m, got {self.params.step}")
+        pp = planner_params or PlannerParams(margin=self.params.margin)
+        self.planner_params = replace(pp, margin=self.params.margin)
+        self.cache_dir = Path(cache_dir) if cache_dir is not None else None
+        self.grid = [math.radians(h) for h in instance.settings.heading_grid_deg()]
+        self._planners: dict[str, LocalPlanner] = {}
+        self._worlds: dict[str, CollisionWorld] = {}
+        self._local: dict[tuple, LocalPath] = {}
+        self._memo: dict[tuple, tuple[Transition | None, int, int]] = {}
+        self._endpoint_ok: dict[tuple, bool] = {}
+        self._tables: dict[str, TransitionTable] = {}
+        self._hole_tables: dict[str, dict] = {}
+        self.counters = {"queries": 0, "checks": 0, "local_paths": 0}
+
+    # -- endpoints -----------------------------------------------------------------------
+    def pose(self, endpoint: Endpoint) -> Pose:
+        if endpoint.kind == HOLE:
+            t = self.instance.target(endpoint.ref)
+            return Pose(t.x, t.y, self.grid[endpoint.heading])
+        rig = self.instance.rig(endpoint.ref)
+        if endpoint.kind == START:
+            return rig.start
+        if endpoint.kind == PARK:
+            return rig.park
+        raise ValueError(f"unknown endpoint kind {endpoint.kind!r}")
+
+    def footprint(self, endpoint: Endpoint, rig_id: str) -> Polygon:
+        return footprint(self.pose(endpoint), self.instance.model_of(rig_id))
+
+    def hole_endpoints(self, target_id: str) -> list[Endpoint]:
+        """The endpoints of a hole for its allowed headings."""
+        allowed = self.instance.allowed_headings_deg(target_id)
+        out = []
+        for k, h in enumerate(self.instance.settings.heading_grid_deg()):
+            if any(abs(_wrap(math.radians(h - a))) < 1e-9 for a in allowed):
+                out.append(Endpoint.hole(target_id, k))
+        return out
+
+    def model_of(self, rig_id: str) -> RigModel:
+        return self.instance.model_of(rig_id)
+
+    def planner(self, model: RigModel) -> LocalPlanner:
+        if model.name not in self._planners:
+            self._planners[model.name] = LocalPlanner(model, self.planner_params)
+        return self._planners[model.name]
+
+    def world(self, model: RigModel) -> CollisionWorld:
+        if model.name not in self._worlds:
+            self._worlds[model.name] = CollisionWorld(self.instance, model, self.params.margin)
+        return self._worlds[model.name]
+
+    def endpoint_ok(self, endpoint: Endpoint, model: RigModel) -> bool:
+        """The footprint standing on the endpoint is inside the fence and off the obstacles (with margin)."""
+        key = (model.name, endpoint)
+        if key not in self._endpoint_ok:
+            p = self.pose(endpoint)
+            self._endpoint_ok[key] = bool(self.world(model).footprints_ok([p.x], [p.y], [p.heading])[0])
+        return self._endpoint_ok[key]
+
+    def dwell_touches(self, endpoint: Endpoint, model: RigModel) -> frozenset[str]:
+        p = self.pose(endpoint)
+        return self.world(model).dwell_touches(p.x, p.y, p.heading, endpoint.ref)
+
+    # -- single transitions ------------------------------------------------------------------
+    def transition(self, rig_id: str, origin: Endpoint, dest: Endpoint,
+                   piles: frozenset[str] = frozenset()) -> Transition | None:
+        """Fastest clear motion found from ``origin`` to ``dest`` avoiding ``piles`` (target ids), or None."""
+        model = self.model_of(rig_id)
+        piles = frozenset(piles) - {origin.ref if origin.is_hole else "", dest.ref if dest.is_hole else ""}
+        base = self._plan(model, origin, dest, frozenset(), self.params.max_tier)
+        if not piles:
+            return base
+        if base is not None and not (base.touches & piles):
+            return replace(base, avoided=piles)
+        return self._plan(model, origin, dest, piles, self.params.max_tier)
+
+    def _plan(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
+              max_tier: int, max_checks: int | None = None) -> Transition | None:
+        key = (model.name, origin, dest, avoid)
+        hit = self._memo.get(key)
+        # tiers are searched in order, so a transition found is the answer of every deeper query,
+        # and a failure stands for the tiers it searched
+        max_checks = max_checks or self.params.max_checks
+        if hit is not None and (hit[0] is not None or (hit[1] >= max_tier and hit[2] >= max_checks)):
+            return hit[0]
+        self.counters["queries"] += 1
+        result = None
+        if origin != dest and self.endpoint_ok(origin, model) and self.endpoint_ok(dest, model):
+            result = self._search(model, origin, dest, avoid, max_tier, max_checks)
+        self._memo[key] = (result, max_tier, max_checks)
+        return result
+
+    def _search(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
+                max_tier: int, max_checks: int) -> Transition | None:
+        o, g = self.pose(origin), self.pose(dest)
+        c, s = math.cos(o.heading), math.sin(o.heading)
+        dx, dy = g.x - o.x, g.y - o.y
+        goal = (c * dx + s * dy, -s * dx + c * dy, _wrap(g.heading - o.heading))
+        leave = origin.is_hole
+        world = self.world(model)
+        planner = self.planner(model)
+        avoid_idx = np.array(sorted(world.index[a] for a in avoid if a in world.index), dtype=int)
+        exclude = tuple(e.ref for e in (origin, dest) if e.is_hole)
+        for tier in range(1, max_tier + 1):
+            cands = planner.candidates(goal, leave, tier)
+            for idx, cand in enumerate(cands[:max_checks]):
+                # quick rejection on a coarse sampling of the same path (its samples are exact poses)
+                coarse = self._local_path(model, goal, leave, tier, idx, cand, self.params.coarse_step)
+                if not coarse.origin_clear:
+                    continue
+                if not world.path_ok(self._to_world(coarse.path, o, g)):
+                    continue
+                lp = self._local_path(model, goal, leave, tier, idx, cand)
+                if not lp.origin_clear:
+                    continue
+                self.counters["checks"] += 1
+                wpath = self._to_world(lp.path, o, g)
+                if len(avoid_idx):
+                    near = avoid_idx[np.hypot(world.tx[avoid_idx] - o.x, world.ty[avoid_idx] - o.y)
+                                     < lp.reach + world.touch_dist]
+                    if len(near) and world.hole_distances(wpath, near).min() < world.touch_dist:
+                        continue
+                if not world.path_ok(wpath):
+                    continue
+                touches = world.touched(wpath, lp.reach, exclude)
+                if lp.hulls is None:
+                    lp.bounds = piece_bounds(lp.path)
+                    lp.hulls = sweep_hulls(lp.path, lp.bounds, model)
+                    lp.times = piece_times(lp.path, lp.bounds)
+                whulls = self._hulls_to_world(lp.hulls, o)
+                return Transition(origin=origin, dest=dest, duration_s=cand.duration_s, length_m=cand.length_m,
+                                  cusps=cand.cusps, path=wpath, sweeps=tuple(whulls), sweep_times=lp.times,
+                                  touches=touches, avoided=avoid, family=cand.family)
+        return None
+
+    def _local_path(self, model: RigModel, goal, leave: bool, tier: int, idx: int, cand: Candidate,
+                    step: float | None = None) -> LocalPath:
+        step = step or self.params.step
+        key = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave, tier, idx, step)
+        lp = self._local.get(key)
+        if lp is not None:
+            return lp
+        self.counters["local_paths"] += 1
+        path, seg_of = pth.sample(cand.segments, model, step, goal=goal)
+        r_fp = math.hypot(max(model.bit_to_front, model.bit_to_rear) + self.params.margin,
+                          model.width / 2 + self.params.margin)
+        reach = float(np.hypot(path[:, 1], path[:, 2]).max() + r_fp)
+        origin_clear = True
+        if leave:
+            after = seg_of >= cand.exempt_segments
+            first = int(np.argmax(after)) if after.any() else len(path)
+            rest = path[first:]
+            if len(rest):
+                m = model
+                ch, sh = np.cos(rest[:, 3]), np.sin(rest[:, 3])
+                u = -rest[:, 1] * ch - rest[:, 2] * sh
+                v = rest[:, 1] * sh - rest[:, 2] * ch
+                du = np.maximum(np.maximum(-m.bit_to_rear - u, u - m.bit_to_front), 0.0)
+                dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
+                origin_clear = bool(np.hypot(du, dv).min() >= m.pile_radius + self.params.margin - 1e-9)
+        lp = LocalPath(path, None, None, None, reach, origin_clear)
+        self._local[key] = lp
+        return lp
+
+    @staticmethod
+    def _to_world(local: np.ndarray, o: Pose, g: Pose) -> np.ndarray:
+        c, s = math.cos(o.heading), math.sin(o.heading)
+        out = local.copy()
+        out[:, 1] = o.x + c * local[:, 1] - s * local[:, 2]
+        out[:, 2] = o.y + s * local[:, 1] + c * local[:, 2]
+        out[:, 3] = o.heading + local[:, 3]
+        out[-1, 1], out[-1, 2] = g.x, g.y
+        out[-1, 3] = out[-1, 3] + _wrap(g.heading - out[-1, 3])
+        return out
+
+    @staticmethod
+    def _hulls_to_world(hulls: np.ndarray, o: Pose) -> np.ndarray:
+        c, s = math.cos(o.heading), math.sin(o.heading)
+        rot = np.array([[c, s], [-s, c]])
+        off = np.array([o.x, o.y])
+        return shapely.transform(hulls, lambda pts: pts @ rot + off)
+
+    # -- tables ----------------------------------------------------------------------------
+    def neighbour_radius(self) -> float:
+        """Neighbour radius (m) of the hole arcs: the parameter, else a multiple of the median spacing."""
+        if self.params.radius is not None:
+            return float(self.params.radius)
+        xy = np.array([(t.x, t.y) for t in self.instance.targets])
+        if len(xy) < 2:
+            return 0.0
+        from sklearn.neighbors import NearestNeighbors
+        d, _ = NearestNeighbors(n_neighbors=2).fit(xy).kneighbors(xy)
+        return float(self.params.radius_factor * np.median(d[:, 1]))
+
+    def hole_arcs(self) -> list[tuple[str, str]]:
+        """Ordered hole pairs (i, j) of the table: within the radius, and each hole's nearest ``min_arcs``."""
+        from sklearn.neighbors import NearestNeighbors
+        ts = self.instance.targets
+        xy = np.array([(t.x, t.y) for t in ts])
+        if len(ts) < 2:
+            return []
+        nn = NearestNeighbors().fit(xy)
+        _, within = nn.radius_neighbors(xy, radius=self.neighbour_radius())
+        k = min(self.params.min_arcs + 1, len(ts))
+        _, nearest = nn.kneighbors(xy, n_neighbors=k)
+        pairs: set[tuple[int, int]] = set()
+        for i in range(len(ts)):
+            for j in list(within[i]) + list(nearest[i]):
+                if i != j:
+                    pairs.add((i, int(j)))
+                    pairs.add((int(j), i))
+        return [(ts[i].id, ts[j].id) for i, j in sorted(pairs)]
+
+    def _nearest_holes(self, pose: Pose, n: int) -> list[str]:
+        ts = self.instance.targets
+        d = np.array([math.hypot(t.x - pose.x, t.y - pose.y) for t in ts])
+        return [ts[k].id for k in np.argsort(d, kind="stable")[:n]]
+
+    def table(self, rig_id: str) -> TransitionTable:
+        """Transitions for the rig's model between neighbour holes, plus its start and park arcs.
+
+        The hole part is built once per rig model (memory) and, with ``cache_dir``, read
+        from / written to disk; ``stats`` tells the counts and whether it came from a cache.
+        """
+        if rig_id in self._tables:
+            return self._tables[rig_id]
+        from . import store
+        model = self.model_of(rig_id)
+        t0 = time.perf_counter()
+        hole_part = self._hole_tables.get(model.name)
+        from_disk = 0.0
+        if hole_part is None:
+            hole_part = store.load_hole_part(self, model) if self.cache_dir else None
+            if hole_part is None:
+                hole_part = self._build_hole_part(model)
+                if self.cache_dir:
+                    store.save_hole_part(self, model, hole_part)
+            else:
+                from_disk = 1.0
+            self._hole_tables[model.name] = hole_part
+        rig_part = store.load_rig_part(self, rig_id) if self.cache_dir else None
+        if rig_part is None:
+            rig_part = self._build_rig_part(rig_id)
+            if self.cache_dir:
+                store.save_rig_part(self, rig_id, rig_part)
+        transitions = dict(hole_part["transitions"])
+        transitions.update(rig_part["transitions"])
+        stats = dict(hole_part["stats"])
+        stats.update(rig_part["stats"])
+        stats["wall_s"] = time.perf_counter() - t0
+        stats["hole_part_from_disk"] = from_disk
+        table = TransitionTable(model.name, transitions, dict(hole_part["dwell"]), stats)
+        self._tables[rig_id] = table
+        return table
+
+    def _build_hole_part(self, model: RigModel) -> dict:
+        t0 = time.perf_counter()
+        arcs = self.hole_arcs()
+        eps = {t.id: [e for e in self.hole_endpoints(t.id) if self.endpoint_ok(e, model)]
+               for t in self.instance.targets}
+        transitions: dict = {}
+        tried = 0
+        for i, j in arcs:
+            for a in eps[i]:
+                for b in eps[j]:
+                    tried += 1
+                    tr = self._plan(model, a, b, frozenset(), self.params.table_max_tier,
+                                    self.params.table_max_checks)
+                    if tr is not None:
+                        transitions[(a, b)] = tr
+        dwell = {e: self.dwell_touches(e, model) for es in eps.values() for e in es}
+        stats = {"arcs": float(len(arcs)), "pairs_tried": float(tried), "feasible": float(len(transitions)),
+                 "build_s": time.perf_counter() - t0,
+                 "endpoints": float(sum(len(v) for v in eps.values()))}
+        return {"transitions": transitions, "dwell": dwell, "stats": stats}
+
+    def _build_rig_part(self, rig_id: str) -> dict:
+        t0 = time.perf_counter()
+        model = self.model_of(rig_id)
+        rig = self.instance.rig(rig_id)
+        s, p = Endpoint.start(rig_id), Endpoint.park(rig_id)
+        pairs: list[tuple[Endpoint, Endpoint]] = [(s, p)]
+        for tid in self._nearest_holes(rig.start, self.params.start_holes):
+            pairs += [(s, e) for e in self.hole_endpoints(tid)]
+        for tid in self._nearest_holes(rig.park, self.params.park_holes):
+            pairs += [(e, p) for e in self.hole_endpoints(tid)]
+        transitions = {}
+        for a, b in pairs:
+            tr = self._plan(model, a, b, frozenset(), self.params.max_tier)
+            if tr is not None:
+                transitions[(a, b)] = tr
+        return {"transitions": transitions,
+                "stats": {"rig_pairs_tried": float(len(pairs)), "rig_feasible": float(len(transitions)),
+                          "rig_build_s": time.perf_counter() - t0}}

@@ -1,0 +1,326 @@
+"""Closed-form candidate paths of cubic spirals and lines, in the origin's local frame.
+
+The planner works in the frame of the origin pose (bit at (0, 0), heading 0)
+and lists every candidate word it finds to the goal pose, fastest first; the
+collision world then picks the first one that is clear (see ``oracle.py``).
+Its answer depends only on the relative pose, so it is cached by it.
+
+The core solver connects two poses by **spiral - line - spiral** in one gear
+(a curvature-continuous analogue of a Dubins word, as in the planner of
+Liang et al. 2005): the first spiral turns by ``a1``, the line runs straight,
+the second spiral turns by ``a2 = dtheta - a1`` (``dtheta`` the heading change
+with 0 or +-1 extra full turn); the spirals have ``scale`` times the minimal
+length ``3 |a| / (2 kappa_max)``. For a given ``a1`` the end headings agree by
+construction and the line's direction is fixed, so the position matches when
+the residual is parallel to the line: a 1-D root search on ``a1`` (grid
+bracketing on tabulated spiral integrals, then Illinois refinement on the exact
+quadrature), keeping roots with a line of length >= 0.
+
+Candidate families, tried in tiers (a tier is used only when every candidate of
+the tiers before it collides; within a tier the fastest clear one wins):
+
+tier 1
+  * ``sls-F`` / ``sls-R``: one spiral-line-spiral word forward or reverse (from
+    a start pose);
+  * ``back+sls-R`` / ``back+sls-F``: leaving a hole, back straight out by ``d0``
+    (at least ``bit_to_front + pile_radius + margin``, so the origin pile is
+    clear before the rig turns), then one word in reverse (no cusp: backing into
+    the next hole of a row, reverse lane changes) or forward (one cusp: to a
+    hole of another row, to park);
+  * ``turn+sls``: after the back-out (or from a start pose), one cubic-spiral turn
+    by ``beta`` in either gear, then a word in either gear (three-point turns);
+tier 2
+  * ``turn2+sls``: two turns of opposite gears then a word (turning around in
+    little space, up to three cusps);
+tier 3
+  * ``turn3+sls``: three alternating turns then a word (tight turnarounds near a
+    fence).
+
+Everything here is deterministic: fixed grids, fixed orders, ties broken by the
+order of generation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from ..instance import RigModel
+from . import path as pth
+from . import spiral
+from .path import Segment
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A word from the origin to the goal, with its duration (s), length (m) and cusps."""
+
+    segments: tuple[Segment, ...]
+    duration_s: float
+    length_m: float
+    cusps: int
+    family: str
+    exempt_segments: int = 0  #: leading segments that back straight out of a hole (origin pile exempt)
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Settings of the candidate families (lengths m, angles rad).
+
+    ``backout_extra``: back-out lengths beyond the minimum tried before a forward or
+    reverse word; ``turn_angles``: heading changes of the intermediate turns;
+    ``spiral_scales``: spiral lengths as multiples of the minimal length;
+    ``grid_step``: bracketing grid of the root search on the first turn angle;
+    ``max_turn``: largest heading change of one spiral; ``multi_turn_angles``: turns of
+    the multi-cusp tiers; ``max_candidates``, ``slack_factor``, ``slack_s``: how many
+    candidates of a tier are kept (see :meth:`LocalPlanner.candidates`).
+    """
+
+    margin: float = 0.08
+    backout_extra: tuple[float, ...] = (0.0, 2.0, 4.0, 7.0, 11.0)
+    turn_backout_extra: tuple[float, ...] = (0.0,)
+    turn_angles: tuple[float, ...] = (math.pi / 4, math.pi / 2)
+    spiral_scales: tuple[tuple[float, float], ...] = ((1.0, 1.0), (1.6, 1.6))
+    grid_step: float = math.radians(2.0)
+    max_turn: float = 1.25 * math.pi
+    multi_turn_angles: tuple[float, ...] = (math.pi / 4, math.pi / 2)
+    max_candidates: int = 40
+    slack_factor: float = 3.0
+    slack_s: float = 60.0
+
+
+@lru_cache(maxsize=1)
+def _integral_table() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    a = np.linspace(-2.5 * math.pi, 2.5 * math.pi, 20001)
+    c, s = spiral.unit_integrals(a)
+    return a, c, s
+
+
+def _cs_table(alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a, c, s = _integral_table()
+    return np.interp(alpha, a, c), np.interp(alpha, a, s)
+
+
+def _residual(alpha1, delta, rx, ry, k1, k2, cs):
+    """Cross product of the line direction with the residual vector; also the line length."""
+    c1, s1 = cs(alpha1)
+    a2 = delta - alpha1
+    c2, s2 = cs(a2)
+    l1, l2 = k1 * np.abs(alpha1), k2 * np.abs(a2)
+    e1x, e1y = l1 * c1, l1 * s1
+    ca, sa = np.cos(alpha1), np.sin(alpha1)
+    e2x, e2y = l2 * c2, l2 * s2
+    qx = rx - e1x - (ca * e2x - sa * e2y)
+    qy = ry - e1y - (sa * e2x + ca * e2y)
+    return -qx * sa + qy * ca, qx * ca + qy * sa
+
+
+def _exact_cs(alpha):
+    return spiral.unit_integrals(alpha)
+
+
+@dataclass(frozen=True)
+class SlsSolutions:
+    """Spiral-line-spiral solutions as arrays: start index, turn angles (rad), lengths (m)."""
+
+    k: np.ndarray
+    a1: np.ndarray
+    l1: np.ndarray
+    d: np.ndarray
+    a2: np.ndarray
+    l2: np.ndarray
+
+    def segments(self, j: int, gear: int) -> tuple[Segment, ...]:
+        return pth.clean((Segment(gear, float(self.a1[j]), float(self.l1[j])),
+                          Segment(gear, 0.0, float(self.d[j])),
+                          Segment(gear, float(self.a2[j]), float(self.l2[j]))))
+
+    @property
+    def length(self) -> np.ndarray:
+        return self.l1 + self.d + self.l2
+
+
+def solve_sls(starts: np.ndarray, goal: tuple[float, float, float], gears: np.ndarray, kappa_max: float,
+              params: PlannerParams) -> SlsSolutions:
+    """All spiral-line-spiral words from each start pose ``starts[k]`` (K, 3) to ``goal`` in ``gears[k]``.
+
+    Vectorised over (start, gear) rows, spiral scales, heading windings and the bracketing
+    grid; each turn is limited to ``params.max_turn`` rad. ``k`` of the result indexes the rows.
+    """
+    starts = np.atleast_2d(np.asarray(starts, float))
+    gears = np.asarray(gears)
+    gx, gy, gh = goal
+    dx, dy = gx - starts[:, 0], gy - starts[:, 1]
+    c, s = np.cos(starts[:, 2]), np.sin(starts[:, 2])
+    rx = gears * (c * dx + s * dy)  # reverse: a forward word between the poses turned by pi
+    ry = gears * (-s * dx + c * dy)
+    rth = (gh - starts[:, 2] + math.pi) % TWO_PI - math.pi
+    parts: list[tuple[np.ndarray, ...]] = []
+    line = np.flatnonzero((np.abs(ry) < 1e-7) & (np.abs(rth) < 1e-9) & (rx > 1e-9))
+    if len(line):  # the straight line, exactly
+        z = np.zeros(len(line))
+        parts.append((line, z, z, rx[line], z, z))
+    kk = 1.5 / kappa_max
+    mt = params.max_turn
+    grid = np.arange(-mt, mt + 1e-12, params.grid_step)
+    nk, ns = len(starts), len(params.spiral_scales)
+    # rows: (start k, scale pair q, winding m)
+    sc = np.array(params.spiral_scales, float)
+    K = np.repeat(np.arange(nk), ns * 3)
+    Q = np.tile(np.repeat(np.arange(ns), 3), nk)
+    M = np.tile(np.array([-1.0, 0.0, 1.0]), nk * ns)
+    D = rth[K] + TWO_PI * M
+    k1, k2 = kk * sc[Q, 0], kk * sc[Q, 1]
+    RX, RY = rx[K], ry[K]
+    f, _ = _residual(grid[None, :], D[:, None], RX[:, None], RY[:, None], k1[:, None], k2[:, None], _cs_table)
+    f = np.where(np.abs(D[:, None] - grid[None, :]) <= mt, f, np.nan)
+    sign = np.sign(f)
+    ir, ia = np.nonzero((sign[:, :-1] * sign[:, 1:] < 0) | (f[:, :-1] == 0.0))
+    if len(ir):
+        lo, hi = grid[ia].copy(), grid[ia + 1].copy()
+        dl, rxx, ryy, q1, q2 = D[ir], RX[ir], RY[ir], k1[ir], k2[ir]
+        for cs, iters in ((_cs_table, 14), (_exact_cs, 8)):  # Illinois: on the table, then exact
+            flo, _ = _residual(lo, dl, rxx, ryy, q1, q2, cs)
+            fhi, _ = _residual(hi, dl, rxx, ryy, q1, q2, cs)
+            side = np.zeros(len(lo))
+            for _ in range(iters):
+                denom = np.where(fhi - flo == 0, 1.0, fhi - flo)
+                mid = np.where(fhi - flo == 0, 0.5 * (lo + hi), hi - fhi * (hi - lo) / denom)
+                mid = np.clip(mid, np.minimum(lo, hi), np.maximum(lo, hi))
+                fm, _ = _residual(mid, dl, rxx, ryy, q1, q2, cs)
+                same_lo = np.sign(fm) == np.sign(flo)
+                lo = np.where(same_lo, mid, lo)
+                flo = np.where(same_lo, fm, np.where(side == 1, 0.5 * flo, flo))
+                hi = np.where(same_lo, hi, mid)
+                fhi = np.where(same_lo, np.where(side == -1, 0.5 * fhi, fhi), fm)
+                side = np.where(same_lo, -1, 1)
+                if np.all(np.abs(fm) < 1e-11):
+                    break
+            if cs is _cs_table:  # widen the bracket a little around the table's root for the exact pass
+                mid = np.where(np.abs(flo) < np.abs(fhi), lo, hi)
+                w = 1e-4
+                lo2, hi2 = np.maximum(mid - w, np.minimum(grid[ia], grid[ia + 1])), \
+                    np.minimum(mid + w, np.maximum(grid[ia], grid[ia + 1]))
+                fl2, _ = _residual(lo2, dl, rxx, ryy, q1, q2, _exact_cs)
+                fh2, _ = _residual(hi2, dl, rxx, ryy, q1, q2, _exact_cs)
+                keep = np.sign(fl2) * np.sign(fh2) <= 0
+                lo = np.where(keep, lo2, grid[ia])
+                hi = np.where(keep, hi2, grid[ia + 1])
+        a1 = np.where(np.abs(flo) < np.abs(fhi), lo, hi)
+        fres, d = _residual(a1, dl, rxx, ryy, q1, q2, _exact_cs)
+        ok = (np.abs(fres) < 1e-7) & (d > -1e-7)
+        a1, a2 = a1[ok], dl[ok] - a1[ok]
+        parts.append((K[ir][ok], a1, q1[ok] * np.abs(a1), np.maximum(d[ok], 0.0), a2, q2[ok] * np.abs(a2)))
+    if not parts:
+        e = np.zeros(0)
+        return SlsSolutions(np.zeros(0, int), e, e, e, e, e)
+    cols = [np.concatenate([p[i] for p in parts]) for i in range(6)]
+    return SlsSolutions(cols[0].astype(int), *cols[1:])
+
+
+@dataclass
+class _Prefix:
+    segments: tuple[Segment, ...]
+    family: str
+    exempt: int
+
+
+class LocalPlanner:
+    """Candidate words for one rig model, cached by the relative goal pose (see module doc)."""
+
+    def __init__(self, model: RigModel, params: PlannerParams | None = None):
+        self.model = model
+        self.params = params or PlannerParams()
+        self._cache: dict[tuple, dict[int, list[Candidate]]] = {}
+
+    @property
+    def backout_min(self) -> float:
+        """Shortest straight back-out (m) that clears the origin pile (plus the margin)."""
+        return self.model.bit_to_front + self.model.pile_radius + self.params.margin
+
+    def _prefixes(self, leave_hole: bool, tier: int) -> list[_Prefix]:
+        p, m = self.params, self.model
+        kk = 1.5 / m.max_curvature
+        turns = [b for a in p.turn_angles for b in (a, -a)]
+        if leave_hole:
+            base = [_Prefix((Segment(-1, 0.0, self.backout_min + e),), "back", 1) for e in
+                    (p.backout_extra if tier == 1 else p.turn_backout_extra)]
+            first_gears = (-1, 1)
+        else:
+            base = [_Prefix((), "", 0)]
+            first_gears = (1, -1)
+        if tier == 1:
+            out = list(base)
+            tb = [_Prefix((Segment(-1, 0.0, self.backout_min + e),), "back", 1)
+                  for e in p.turn_backout_extra] if leave_hole else base
+            for b in tb:
+                for g in first_gears:
+                    for beta in turns:
+                        out.append(_Prefix(b.segments + (Segment(g, beta, kk * abs(beta)),),
+                                           (b.family + "+" if b.family else "") + "turn", b.exempt))
+            return out
+        depth = tier  # tier 2: two turns, tier 3: three turns
+        turns = [b for a in p.multi_turn_angles for b in (a, -a)]
+        out = []
+        for b in base:
+            for g in first_gears:
+                words = [b.segments]
+                for level in range(depth):
+                    gg = g if level % 2 == 0 else -g
+                    words = [w + (Segment(gg, beta, kk * abs(beta)),) for w in words for beta in turns]
+                for w in words:
+                    out.append(_Prefix(w, (b.family + "+" if b.family else "") + f"turn{depth}", b.exempt))
+        return out
+
+    def candidates(self, goal: tuple[float, float, float], leave_hole: bool, tier: int = 1) -> list[Candidate]:
+        """Candidate words of one tier from the origin to ``goal`` (local frame), fastest first.
+
+        At most ``params.max_candidates`` are kept, and none slower than
+        ``params.slack_factor`` times the fastest of the tier plus ``params.slack_s``.
+        """
+        key = (round(goal[0], 4), round(goal[1], 4), round((goal[2] + math.pi) % TWO_PI - math.pi, 6), leave_hole)
+        tiers = self._cache.setdefault(key, {})
+        if tier in tiers:
+            return tiers[tier]
+        m, p = self.model, self.params
+        prefixes = self._prefixes(leave_hole, tier)
+        ends = np.array([pth.end_pose(pf.segments) for pf in prefixes])
+        pre_dur = np.array([pth.duration(pf.segments, m) for pf in prefixes])
+        pre_gear = np.array([pf.segments[-1].gear if pf.segments else 0 for pf in prefixes])
+        n = len(prefixes)
+        row_pf = np.concatenate([np.arange(n), np.arange(n)])
+        row_gear = np.concatenate([np.ones(n, int), -np.ones(n, int)])
+        sol = solve_sls(ends[row_pf], goal, row_gear, m.max_curvature, p)
+        out: list[Candidate] = []
+        if len(sol.k):
+            pk, gk = row_pf[sol.k], row_gear[sol.k]
+            speed = np.where(gk > 0, m.max_speed, m.reverse_speed)
+            dur = pre_dur[pk] + sol.length / speed + np.where((pre_gear[pk] != 0) & (pre_gear[pk] != gk),
+                                                              m.gear_change_s, 0.0)
+            order = np.lexsort((-gk, np.round(dur, 6)))
+            limit = dur[order[0]] * p.slack_factor + p.slack_s
+            seen: set[tuple] = set()
+            for j in order:
+                if dur[j] > limit or len(out) >= p.max_candidates:
+                    break
+                gear = int(gk[j])
+                pf = prefixes[int(pk[j])]
+                word = pth.clean(pf.segments + sol.segments(j, gear))
+                gname = "F" if gear > 0 else "R"
+                fam = f"{pf.family}+sls-{gname}" if pf.family else f"sls-{gname}"
+                sig = (round(float(dur[j]), 4), fam, int(pk[j]))
+                if sig in seen:  # the same word found twice (a line, or a root on a grid point)
+                    continue
+                seen.add(sig)
+                out.append(Candidate(word, pth.duration(word, m), pth.length(word), pth.cusps(word), fam,
+                                     pf.exempt))
+        out.sort(key=lambda c: (round(c.duration_s, 6), c.cusps))
+        tiers[tier] = out
+        return out
+
+    def cache_size(self) -> int:
+        return len(self._cache)

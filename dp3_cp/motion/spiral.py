@@ -1,0 +1,94 @@
+"""The cubic spiral: a curvature-continuous turn with zero curvature at both ends.
+
+A cubic spiral turns the heading by ``alpha`` (rad) over an arc length ``L`` (m)
+with ``theta(s) = alpha (3u^2 - 2u^3)``, ``u = s / L``; its curvature
+``kappa(s) = 6 alpha s (L - s) / L^3`` peaks at ``3 alpha / (2 L)`` in the middle.
+The shortest spiral allowed by a curvature bound ``kappa_max`` (1/m) has
+``L = 3 |alpha| / (2 kappa_max)``.
+
+Positions have no closed form (they are Fresnel-like integrals), so they are
+computed here by Gauss-Legendre quadrature, vectorised over arrays of spirals
+and of sample points. numpy provides the nodes (``numpy.polynomial.legendre``);
+scipy is not part of the stack, hence the few lines of quadrature by hand.
+Units: metres and radians throughout.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(32)
+_GL_U = 0.5 * (_GL_NODES + 1.0)  # nodes on [0, 1]
+_GL_W = 0.5 * _GL_WEIGHTS
+_GL5_NODES, _GL5_WEIGHTS = np.polynomial.legendre.leggauss(6)
+_GL5_U = 0.5 * (_GL5_NODES + 1.0)
+_GL5_W = 0.5 * _GL5_WEIGHTS
+
+
+def min_length(alpha, kappa_max: float):
+    """Length (m) of the shortest cubic spiral turning by ``alpha`` (rad) under ``kappa_max`` (1/m)."""
+    return 1.5 * np.abs(alpha) / kappa_max
+
+
+def heading(alpha, length, s):
+    """Heading change (rad) after arc length ``s`` along a spiral (``alpha``, ``length``)."""
+    u = np.clip(np.asarray(s, float) / np.where(length > 0, length, 1.0), 0.0, 1.0)
+    return alpha * u * u * (3.0 - 2.0 * u)
+
+
+def curvature(alpha, length, s):
+    """Curvature (1/m) at arc length ``s`` along a spiral (``alpha``, ``length``)."""
+    length = np.asarray(length, float)
+    s = np.asarray(s, float)
+    return np.where(length > 0, 6.0 * alpha * s * (length - s) / np.where(length > 0, length, 1.0) ** 3, 0.0)
+
+
+def unit_integrals(alpha) -> tuple[np.ndarray, np.ndarray]:
+    """``C(alpha) = int_0^1 cos(alpha(3u^2-2u^3)) du`` and the matching sine integral (arrays).
+
+    The end point of a spiral of length ``L`` starting at the origin with heading 0
+    is ``L * (C, S)``. Accurate to ~1e-12 for ``|alpha| <= 2 pi`` (32-node quadrature).
+    """
+    a = np.asarray(alpha, float)[..., None]
+    th = a * _GL_U * _GL_U * (3.0 - 2.0 * _GL_U)
+    return (np.cos(th) @ _GL_W), (np.sin(th) @ _GL_W)
+
+
+def end_offset(alpha, length) -> tuple[np.ndarray, np.ndarray]:
+    """End point (m) of spirals from the origin at heading 0: arrays ``(x, y)``."""
+    c, s = unit_integrals(alpha)
+    length = np.asarray(length, float)
+    return length * c, length * s
+
+
+def sample(alpha: float, length: float, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points ``(x, y, heading)`` at increasing arc lengths ``s`` (m) of one spiral from the origin, heading 0.
+
+    Positions are integrated interval by interval (6-node Gauss-Legendre on each
+    stretch between consecutive ``s``) and accumulated, so the last point agrees with
+    :func:`end_offset` to well below a millimetre.
+    """
+    s = np.asarray(s, float)
+    if length <= 0:
+        z = np.zeros_like(s)
+        return z, z.copy(), z.copy()
+    s0 = np.concatenate([[0.0], s[:-1]])
+    mids = s0[:, None] + (s - s0)[:, None] * _GL5_U[None, :]
+    th = heading(alpha, length, mids)
+    w = (s - s0)[:, None] * _GL5_W[None, :]
+    dx = (np.cos(th) * w).sum(axis=1)
+    dy = (np.sin(th) * w).sum(axis=1)
+    return np.cumsum(dx), np.cumsum(dy), heading(alpha, length, s)
+
+
+def reference_end(alpha: float, length: float, n: int = 200000) -> tuple[float, float]:
+    """A slow fine reference for the end point (trapezoid rule on ``n`` steps), for tests."""
+    u = np.linspace(0.0, 1.0, n + 1)
+    th = alpha * u * u * (3.0 - 2.0 * u)
+    return float(length * np.trapezoid(np.cos(th), u)), float(length * np.trapezoid(np.sin(th), u))
+
+
+def peak_curvature(alpha: float, length: float) -> float:
+    """Largest |curvature| (1/m) of a spiral: ``3 |alpha| / (2 L)``."""
+    return 1.5 * abs(alpha) / length if length > 0 else (0.0 if alpha == 0 else math.inf)

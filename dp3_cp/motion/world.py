@@ -1,0 +1,106 @@
+"""The collision world of one rig model on one bench: geofence, static obstacles, piles.
+
+All checks keep a clearance ``margin`` (m) on top of the verifier's rules, so
+that its 1 mm tolerances never decide: footprints grown by ``margin`` must lie
+inside the geofence and off the obstacles; a pile counts as touched when a
+footprint comes within ``pile_radius + margin`` of its hole.
+
+Footprints are checked on whole arrays at once: shapely 2's vectorised
+``contains`` / ``intersects`` on prepared geometries for fence and obstacles
+(only for the samples whose bit is closer to the fence or an obstacle than the
+footprint's circumradius), and an STRtree over the hole points to
+find the piles near a path. The distance from a hole to a footprint is the
+point-to-rectangle distance in the footprint's own frame, computed by hand in
+numpy because it is needed for every (sample, hole) pair at once and is a few
+lines of arithmetic (shapely would build one polygon per pair).
+"""
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon
+
+from ..geometry import footprint_polygons
+from ..instance import Instance, RigModel
+
+
+class CollisionWorld:
+    """What the bench forbids to one rig model (lengths in m, headings in rad)."""
+
+    def __init__(self, instance: Instance, model: RigModel, margin: float = 0.08):
+        self.instance = instance
+        self.model = model
+        self.margin = float(margin)
+        self.fence = instance.geofence_polygon()
+        self.fence_boundary = self.fence.exterior
+        shapely.prepare(self.fence)
+        obs = instance.obstacle_polygons()
+        self.obstacles = shapely.union_all(obs) if obs else None
+        if obs:
+            shapely.prepare(self.obstacles)
+        self.ids = [t.id for t in instance.targets]
+        self.index = {tid: k for k, tid in enumerate(self.ids)}
+        self.tx = np.array([t.x for t in instance.targets])
+        self.ty = np.array([t.y for t in instance.targets])
+        self.tree = shapely.STRtree(shapely.points(self.tx, self.ty))
+        self.touch_dist = model.pile_radius + self.margin
+        #: m: every footprint grown by the margin lies within this distance of its bit
+        self.circumradius = float(np.hypot(max(model.bit_to_front, model.bit_to_rear) + self.margin,
+                                           model.width / 2.0 + self.margin)) + 1e-6
+
+    # -- standing and moving footprints ----------------------------------------------
+    def footprints_ok(self, x, y, h) -> np.ndarray:
+        """Per pose: the footprint grown by the margin is inside the fence and off every obstacle."""
+        polys = footprint_polygons(x, y, h, self.model, self.margin)
+        ok = shapely.contains(self.fence, polys)
+        if self.obstacles is not None:
+            ok &= ~shapely.intersects(self.obstacles, polys)
+        return ok
+
+    def path_ok(self, path: np.ndarray) -> bool:
+        """True when every footprint of ``path`` (grown by the margin) is inside the fence and off obstacles.
+
+        Samples whose bit is farther from the fence boundary and the obstacles than the
+        footprint's circumradius are clear without more ado; the others are checked exactly.
+        """
+        pts = shapely.points(path[:, 1], path[:, 2])
+        far = shapely.distance(self.fence_boundary, pts) >= self.circumradius
+        if self.obstacles is not None:
+            far &= shapely.distance(self.obstacles, pts) >= self.circumradius
+        far &= shapely.contains_xy(self.fence, path[:, 1], path[:, 2])
+        if far.all():
+            return True
+        idx = np.flatnonzero(~far)
+        return bool(np.all(self.footprints_ok(path[idx, 1], path[idx, 2], path[idx, 3])))
+
+    # -- piles ---------------------------------------------------------------------------
+    def near_holes(self, x: float, y: float, radius: float) -> np.ndarray:
+        """Indices of the holes within ``radius`` m of a point (STRtree)."""
+        return np.sort(self.tree.query(Point(x, y), predicate="dwithin", distance=radius))
+
+    def hole_distances(self, path: np.ndarray, holes: np.ndarray) -> np.ndarray:
+        """(N, M) distances (m) from holes ``holes`` (indices) to the footprints at each sample."""
+        x, y, h = path[:, 1:2], path[:, 2:3], path[:, 3:4]
+        px, py = self.tx[holes][None, :] - x, self.ty[holes][None, :] - y
+        c, s = np.cos(h), np.sin(h)
+        u = c * px + s * py
+        v = -s * px + c * py
+        m = self.model
+        du = np.maximum(np.maximum(-m.bit_to_rear - u, u - m.bit_to_front), 0.0)
+        dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
+        return np.hypot(du, dv)
+
+    def touched(self, path: np.ndarray, reach: float, exclude: tuple[str, ...] = ()) -> frozenset[str]:
+        """Holes (ids, other than ``exclude``) whose pile disc any footprint of ``path`` comes within the margin of."""
+        near = self.near_holes(float(path[0, 1]), float(path[0, 2]), reach + self.touch_dist)
+        ex = {self.index[e] for e in exclude if e in self.index}
+        near = np.array([k for k in near if k not in ex], dtype=int)
+        if len(near) == 0:
+            return frozenset()
+        d = self.hole_distances(path, near).min(axis=0)
+        return frozenset(self.ids[k] for k in near[d < self.touch_dist])
+
+    def dwell_touches(self, x: float, y: float, h: float, exclude: str) -> frozenset[str]:
+        """Holes whose piles the footprint standing at ``(x, y, h)`` touches (other than ``exclude``)."""
+        pose = np.array([[0.0, x, y, h, 1.0]])
+        return self.touched(pose, self.model.length, (exclude,))

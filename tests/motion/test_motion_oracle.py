@@ -1,0 +1,183 @@
+"""The transition oracle on purpose-built benches: manoeuvres, rules, piles, failures, tables."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings, strategies as st
+
+from dp3_cp.geometry import footprint
+from dp3_cp.motion.api import Endpoint, MotionOracle
+from dp3_cp.motion.oracle import Oracle, OracleParams
+
+
+@pytest.fixture(scope="module")
+def open_bench(pv311, mh):
+    return mh.make_bench(pv311, rows=2, per_row=3)
+
+
+@pytest.fixture(scope="module")
+def open_oracle(open_bench):
+    return Oracle(open_bench)
+
+
+def _check(tr, oracle, mh, model):
+    """Every rule a transition must keep, checked independently of the planner's own code."""
+    o, d = oracle.pose(tr.origin), oracle.pose(tr.dest)
+    p = tr.path
+    assert np.allclose(p[0, 1:4], [o.x, o.y, o.heading], atol=1e-9)
+    assert p[-1, 1] == d.x and p[-1, 2] == d.y
+    assert abs((p[-1, 3] - d.heading + math.pi) % (2 * math.pi) - math.pi) < 1e-9
+    assert mh.path_rule_problems(p, model, tr.origin.is_hole) == []
+    assert abs(p[-1, 0] - tr.duration_s) < 1e-6 and p[0, 0] == 0.0
+    assert mh.footprints_inside(p, oracle.instance, model)
+    pr = model.pile_radius
+    for t in oracle.instance.targets:
+        dmin = mh.min_pile_distance(p, model, t.x, t.y)
+        if t.id in tr.avoided:
+            assert dmin >= pr
+        if t.id not in (tr.origin.ref, tr.dest.ref):
+            assert (t.id in tr.touches) == (dmin < pr + oracle.params.margin - 1e-9) or \
+                abs(dmin - pr - oracle.params.margin) < 1e-6
+    if tr.origin.is_hole:  # rule 18: clear of the origin pile once the straight back-out ends
+        t = oracle.instance.target(tr.origin.ref)
+        moved = np.hypot(p[:, 1] - p[0, 1], p[:, 2] - p[0, 2])
+        turned = np.abs(p[:, 3] - p[0, 3]) > math.radians(2.0)
+        after = np.flatnonzero((p[:, 4] != -1) | turned)
+        if len(after):
+            assert mh.min_pile_distance(p[after[0]:], model, t.x, t.y) >= pr
+        assert moved.max() > 0
+    # sweeps cover the footprints in their time windows
+    polys = np.array(tr.sweeps, dtype=object)
+    for row in p[:: max(1, len(p) // 25)]:
+        fp = footprint(type(o)(row[1], row[2], row[3]), model)
+        inside = (tr.sweep_times[:, 0] <= row[0] + 1e-9) & (row[0] <= tr.sweep_times[:, 1] + 1e-9)
+        assert inside.any()
+        assert any(poly.buffer(1e-6).contains(fp) for poly in polys[inside])
+
+
+def test_oracle_satisfies_protocol(open_oracle):
+    assert isinstance(open_oracle, Oracle)
+    proto: MotionOracle = open_oracle  # structural: the protocol's four methods exist
+    for name in ("pose", "footprint", "transition", "table"):
+        assert callable(getattr(proto, name))
+
+
+def test_pose_and_footprint(open_oracle, open_bench, pv311):
+    e = Endpoint.hole("T01", 2)
+    p = open_oracle.pose(e)
+    assert (p.x, p.y) == (16.0, 0.0) and abs(p.heading - math.pi / 2) < 1e-12
+    assert open_oracle.footprint(e, "R1").equals(footprint(p, pv311))
+    assert open_oracle.pose(Endpoint.start("R1")) == open_bench.rig("R1").start
+    assert open_oracle.pose(Endpoint.park("R1")) == open_bench.rig("R1").park
+
+
+def test_backing_straight_into_the_next_hole_of_a_row(open_oracle, mh, pv311):
+    tr = open_oracle.transition("R1", Endpoint.hole("T01", 0), Endpoint.hole("T00", 0))
+    assert tr is not None and tr.cusps == 0 and tr.family == "back+sls-R"
+    assert np.all(tr.path[:, 4] == -1) and np.allclose(tr.path[:, 3], 0.0) and np.allclose(tr.path[:, 2], 0.0)
+    assert abs(tr.duration_s - 16.0 / pv311.reverse_speed) < 1e-9
+    assert tr.touches == frozenset()
+    _check(tr, open_oracle, mh, pv311)
+
+
+def test_backing_out_then_forward_to_another_row(open_oracle, mh, pv311):
+    tr = open_oracle.transition("R1", Endpoint.hole("T01", 0), Endpoint.hole("T11", 0))
+    assert tr is not None and tr.cusps == 1
+    assert (tr.path[:, 4] == 1).any() and tr.path[0, 4] == -1
+    _check(tr, open_oracle, mh, pv311)
+
+
+def test_lane_change_from_start(pv311, mh):
+    bench = mh.make_bench(pv311, rows=1, per_row=2)
+    rig = bench.rigs[0]
+    from dataclasses import replace
+    from dp3_cp.instance import Pose
+    rig2 = replace(rig, start=Pose(20.0, 5.0, math.pi))
+    bench = replace(bench, rigs=(rig2,))
+    o = Oracle(bench)
+    tr = o.transition("R1", Endpoint.start("R1"), Endpoint.hole("T00", 4))  # 20 m ahead, 5 m aside
+    assert tr is not None and tr.cusps == 0 and tr.family == "sls-F"
+    _check(tr, o, mh, pv311)
+
+
+def test_turning_around_at_a_row_end_near_the_fence(pv311, mh):
+    bench = mh.make_bench(pv311, rows=2, per_row=3, margins=(16.0, 40.0, 17.0, 17.0))
+    o = Oracle(bench)
+    # facing the fence (16 m away) on the first hole of a row, turn to face along the next row
+    tr = o.transition("R1", Endpoint.hole("T00", 4), Endpoint.hole("T10", 0))
+    assert tr is not None and tr.cusps >= 2
+    _check(tr, o, mh, pv311)
+
+
+def test_reaching_park(open_oracle, mh, pv311):
+    tr = open_oracle.transition("R1", Endpoint.hole("T02", 0), Endpoint.park("R1"))
+    assert tr is not None
+    _check(tr, open_oracle, mh, pv311)
+    tr = open_oracle.transition("R1", Endpoint.start("R1"), Endpoint.park("R1"))
+    assert tr is not None
+    _check(tr, open_oracle, mh, pv311)
+
+
+def test_replanning_around_piles(open_oracle, mh, pv311):
+    base = open_oracle.transition("R1", Endpoint.hole("T01", 0), Endpoint.hole("T11", 4))
+    assert base.touches, "the fastest motion crosses a hole of the bench"
+    piles = frozenset(base.touches)
+    tr = open_oracle.transition("R1", Endpoint.hole("T01", 0), Endpoint.hole("T11", 4), piles)
+    if tr is not None:
+        assert tr.avoided == piles and not (tr.touches & piles)
+        assert tr.duration_s >= base.duration_s - 1e-9
+        _check(tr, open_oracle, mh, pv311)
+    untouched = frozenset({"T12"}) - base.touches
+    same = open_oracle.transition("R1", Endpoint.hole("T01", 0), Endpoint.hole("T11", 4), untouched)
+    assert same.duration_s == base.duration_s and same.avoided == untouched
+
+
+def test_a_hole_boxed_in_by_piles_fails_cleanly(pv311):
+    from dp3_cp.instance import Instance, Pose, Rig, Settings, Target
+    ring = [Target(f"P{k}", 9.0 * math.cos(k * math.pi / 6), 9.0 * math.sin(k * math.pi / 6), 15.0)
+            for k in range(12)]
+    far = Target("F", 60.0, 0.0, 15.0)
+    targets = (Target("C", 0.0, 0.0, 15.0), *ring, far)
+    rig = Rig("R1", pv311.name, Pose(60.0, 30.0, 0.0), Pose(60.0, -30.0, 0.0))
+    inst = Instance("boxed", ((-60, -60), (100, -60), (100, 60), (-60, 60)), targets, (rig,), {pv311.name: pv311},
+                    Settings())
+    o = Oracle(inst)
+    piles = frozenset(t.id for t in ring)
+    assert o.transition("R1", Endpoint.hole("C", 0), Endpoint.hole("F", 0)) is not None
+    assert o.transition("R1", Endpoint.hole("C", 0), Endpoint.hole("F", 0), piles) is None
+
+
+@settings(max_examples=12, deadline=None)
+@given(i=st.integers(0, 5), j=st.integers(0, 5), a=st.integers(0, 7), b=st.integers(0, 7))
+def test_random_transitions_keep_every_rule(open_oracle, mh, pv311, i, j, a, b):
+    ids = [t.id for t in open_oracle.instance.targets]
+    if i == j:
+        return
+    tr = open_oracle.transition("R1", Endpoint.hole(ids[i], a), Endpoint.hole(ids[j], b))
+    if tr is not None:
+        _check(tr, open_oracle, mh, pv311)
+
+
+def test_table_of_a_tiny_bench_and_its_disk_cache(pv311, mh, tmp_path):
+    bench = mh.make_bench(pv311, rows=1, per_row=2)
+    o = Oracle(bench, cache_dir=tmp_path, params=OracleParams(start_holes=2, park_holes=2))
+    tab = o.table("R1")
+    arcs = {(k[0].ref, k[1].ref) for k in tab.transitions if k[0].is_hole and k[1].is_hole}
+    assert arcs == {("T00", "T01"), ("T01", "T00")}
+    assert (Endpoint.hole("T01", 0), Endpoint.hole("T00", 0)) in tab.transitions
+    assert any(k[0].kind == "start" for k in tab.transitions) and any(k[1].kind == "park" for k in tab.transitions)
+    assert set(tab.dwell_touches) == {Endpoint.hole(t, k) for t in ("T00", "T01") for k in range(8)}
+    assert tab.stats["feasible"] > 0 and tab.stats["hole_part_from_disk"] == 0.0
+    assert list(tmp_path.glob("*.npz"))
+    o2 = Oracle(bench, cache_dir=tmp_path, params=OracleParams(start_holes=2, park_holes=2))
+    tab2 = o2.table("R1")
+    assert tab2.stats["hole_part_from_disk"] == 1.0
+    assert tab2.transitions.keys() == tab.transitions.keys()
+    for k, t in tab.transitions.items():
+        u = tab2.transitions[k]
+        assert np.array_equal(t.path, u.path) and t.touches == u.touches and t.duration_s == u.duration_s
+        assert all(p.equals(q) for p, q in zip(t.sweeps, u.sweeps)) and np.array_equal(t.sweep_times, u.sweep_times)
+    assert tab2.dwell_touches == tab.dwell_touches

@@ -1,0 +1,65 @@
+"""The local planner: candidate words end exactly at the goal and keep the rules of RULES.md."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from dp3_cp.motion import path as pth
+from dp3_cp.motion.planner import LocalPlanner
+
+
+def _model(pv311, radius, length, vf, vr):
+    return dataclasses.replace(pv311, name=f"m{radius:.2f}-{length:.2f}", min_turn_radius=radius, length=length,
+                               max_speed=vf, reverse_speed=vr)
+
+
+@settings(max_examples=30, deadline=None)
+@given(x=st.floats(-35, 35), y=st.floats(-35, 35), h=st.floats(-math.pi, math.pi), leave=st.booleans(),
+       radius=st.floats(6.0, 12.0), length=st.floats(10.0, 16.0), vf=st.floats(0.5, 1.2), vr=st.floats(0.3, 0.8))
+def test_candidates_end_at_goal_and_keep_the_path_rules(pv311, mh, x, y, h, leave, radius, length, vf, vr):
+    model = _model(pv311, radius, length, vf, vr)
+    planner = LocalPlanner(model)
+    goal = (x, y, h)
+    cands = planner.candidates(goal, leave, 1) or planner.candidates(goal, leave, 2)
+    if math.hypot(x, y) > 3.0:
+        assert cands, "open ground: some word must exist"
+    for c in cands[:3]:
+        ex, ey, eh = pth.end_pose(c.segments)
+        assert math.hypot(ex - x, ey - y) < 1e-6
+        assert abs((eh - h + math.pi) % (2 * math.pi) - math.pi) < 1e-6
+        path, _ = pth.sample(c.segments, model, 0.25)  # not snapped: the integrated end itself
+        assert math.hypot(path[-1, 1] - x, path[-1, 2] - y) < 1e-4
+        assert mh.path_rule_problems(path, model, leave) == []
+        assert abs(path[-1, 0] - c.duration_s) < 1e-6
+        assert c.cusps == int(np.sum(np.diff(path[:, 4]) != 0))
+        if leave:
+            assert c.segments[0].gear == -1 and c.segments[0].alpha == 0.0
+            assert c.segments[0].length >= model.bit_to_front + model.pile_radius
+        for seg in c.segments:  # curvature bound of every spiral
+            if seg.alpha:
+                assert 1.5 * abs(seg.alpha) / seg.length <= model.max_curvature * (1 + 1e-9)
+
+
+def test_candidates_are_sorted_and_deterministic(pv311):
+    a = LocalPlanner(pv311).candidates((-8.0, 14.0, math.pi), True, 1)
+    b = LocalPlanner(pv311).candidates((-8.0, 14.0, math.pi), True, 1)
+    assert a == b and a
+    d = [c.duration_s for c in a]
+    assert d == sorted(d)
+
+
+def test_straight_reverse_into_the_next_hole_of_a_row(pv311):
+    best = LocalPlanner(pv311).candidates((-16.0, 0.0, 0.0), True, 1)[0]
+    assert best.cusps == 0 and best.family == "back+sls-R"
+    assert all(s.alpha == 0.0 and s.gear == -1 for s in best.segments)
+    assert abs(best.duration_s - 16.0 / pv311.reverse_speed) < 1e-9
+
+
+def test_lane_change_forward(pv311):
+    best = LocalPlanner(pv311).candidates((24.0, 4.0, 0.0), False, 1)[0]
+    assert best.family == "sls-F" and best.cusps == 0
+    alphas = [s.alpha for s in best.segments if s.alpha]
+    assert len(alphas) == 2 and alphas[0] == -alphas[1] and alphas[0] > 0
