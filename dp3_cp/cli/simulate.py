@@ -40,6 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-replan", action="store_true", help="do not re-plan the holes of a broken-down rig")
     p.add_argument("--replan-time-limit", type=float, default=20.0,
                    help="CP-SAT time limit (s) of a re-planning after a breakdown (default 20)")
+    p.add_argument("--replan-threshold", type=float, default=None, metavar="F",
+                   help="re-balance the remaining work (CP-SAT) when the TTC estimate exceeds the planned TTC "
+                        "by the fraction F (e.g. 0.1); kept only if the estimate improves")
     p.add_argument("--log", metavar="EVENTS.jsonl", help="write the event log (JSON lines, flushed every tick)")
     p.add_argument("--resume", metavar="EVENTS.jsonl", help="resume the run recorded in this event log "
                                                             "(same options as the run that wrote it)")
@@ -73,7 +76,11 @@ def run(args: argparse.Namespace) -> int:
     if problems:
         print(f"warning: {args.plan}: the plan breaks {len(problems)} rule(s); first: {problems[0]}",
               file=sys.stderr)
-    settings = RunSettings(args.seed, args.noise, tuple(contingencies), not args.no_replan, args.replan_time_limit)
+    if args.replan_threshold is not None and not args.replan_threshold > 0:
+        raise InputError(Problem("--replan-threshold", "", f"expected a positive fraction, got "
+                                                           f"{args.replan_threshold:g}"))
+    settings = RunSettings(args.seed, args.noise, tuple(contingencies), not args.no_replan, args.replan_time_limit,
+                           args.replan_threshold)
     res = simulate(instance, plan, settings, log_path=args.log, resume=args.resume)
     save_plan(res.executed, out, overwrite=args.force)
     if args.ttc:

@@ -12,6 +12,13 @@ remaining work is posed as a *sub-instance* it can solve:
   them exist by the time the new work starts), as polygons circumscribing the
   pile discs.
 
+Re-balancing (when the TTC estimate grows past a threshold) first takes from
+the critical rig (the one whose park arrival is latest) the holes it has not
+started moving to, sends it to park from its last started hole (a path from
+the motion oracle, :func:`oracle_park_path`), and re-plans those holes as above
+for every rig that can take work, itself included; the result is kept only if
+the STN's TTC estimate improves.
+
 The sub-plan is spliced in after each rig's own work: its move to park runs on
 into the first new hole (a stand-still on the park pose, long enough for a gear
 change, joins the two paths), and the new legs follow, all shifted to start
@@ -34,6 +41,9 @@ from ..plan import G, PARK, START, T, Activity, Move, Plan, RigPlan
 
 #: a function planning a sub-instance: instance -> plan (or None when it finds none)
 Planner = Callable[[Instance], "Plan | None"]
+#: a motion from a hole to a rig's park pose: (rig id, hole id, heading on the hole (rad), piles to avoid)
+#: -> path (N, 5) with times from 0 s, or None
+ParkPath = Callable[[str, str, float, frozenset], "np.ndarray | None"]
 
 
 def pile_polygons(instance: Instance, holes: list[str], radius: float, quad_segs: int = 8) -> list:
@@ -100,6 +110,36 @@ def splice(instance: Instance, plan: Plan, sub: Plan, after_s: float) -> Plan:
     solver = dict(plan.solver)
     solver["replanned"] = list(solver.get("replanned", [])) + [dict(sub.solver)]
     return Plan(plan.instance, ttc, tuple(new_rigs), solver, plan.executed)
+
+
+def truncate(instance: Instance, plan: Plan, rig: str, last_hole: str, path: np.ndarray) -> Plan:
+    """``plan`` with ``rig`` going to park straight after ``last_hole`` along ``path`` (times from 0 s)."""
+    rp = plan.rig(rig)
+    cut = next(i for i, leg in enumerate(rp.legs)
+               if isinstance(leg, Activity) and leg.kind == "delevel" and leg.target == last_hole)
+    p = np.array(path, float)
+    p[:, T] += rp.legs[cut].t_end - p[0, T]
+    legs = tuple(rp.legs[:cut + 1]) + (Move(last_hole, PARK, p),)
+    rigs = tuple(RigPlan(r.id, legs, r.removed_at_s) if r.id == rig else r for r in plan.rigs)
+    return Plan(plan.instance, max((r.t_end for r in rigs if r.removed_at_s is None), default=0.0), rigs,
+                plan.solver, plan.executed)
+
+
+def oracle_park_path(instance: Instance) -> ParkPath:
+    """A :data:`ParkPath` asking the motion oracle (built on first use)."""
+    holder: list = []
+
+    def park_path(rig: str, hole: str, heading: float, piles: frozenset) -> np.ndarray | None:
+        from ..motion.api import Endpoint
+        from ..motion.oracle import Oracle
+        if not holder:
+            holder.append(Oracle(instance))
+        k = instance.settings.grid_index(math.degrees(heading))
+        if k is None:
+            return None
+        tr = holder[0].transition(rig, Endpoint.hole(hole, k), Endpoint.park(rig), frozenset(piles))
+        return None if tr is None else tr.path
+    return park_path
 
 
 def cp_planner(time_limit: float = 20.0, seed: int = 0) -> Planner:

@@ -21,7 +21,7 @@ from ..plan import Plan
 from .contingency import Contingency, from_json
 from .durations import DurationModel
 from .records import EventLog, make_header, plan_digest, read_log
-from .replan import Planner, cp_planner
+from .replan import ParkPath, Planner, cp_planner, oracle_park_path
 from .simulator import Simulator
 
 MAX_TICKS_FACTOR = 20.0  #: a run stops (as a deadlock) after this many times the planned TTC + 1 h
@@ -29,22 +29,26 @@ MAX_TICKS_FACTOR = 20.0  #: a run stops (as a deadlock) after this many times th
 
 @dataclass(frozen=True)
 class RunSettings:
-    """Seed and noise of the duration model, contingencies, re-planning after breakdowns (CP-SAT, s)."""
+    """Seed and noise of the duration model, contingencies, re-planning after breakdowns (CP-SAT time
+    limit, s) and re-balancing past a TTC threshold (a fraction, e.g. 0.1 for 10 % over the reference)."""
 
     seed: int = 0
     noise: float = 0.0
     contingencies: tuple[Contingency, ...] = ()
     replan: bool = True
     replan_time_limit: float = 20.0
+    replan_threshold: float | None = None  #: re-balance when the TTC estimate exceeds the reference by this
 
     def to_json(self) -> dict:
         return {"seed": self.seed, "noise": self.noise, "contingencies": [c.to_json() for c in self.contingencies],
-                "replan": self.replan, "replan_time_limit": self.replan_time_limit}
+                "replan": self.replan, "replan_time_limit": self.replan_time_limit,
+                "replan_threshold": self.replan_threshold}
 
     @classmethod
     def from_json(cls, doc: dict) -> "RunSettings":
+        thr = doc.get("replan_threshold")
         return cls(int(doc["seed"]), float(doc["noise"]), tuple(from_json(c) for c in doc["contingencies"]),
-                   bool(doc["replan"]), float(doc["replan_time_limit"]))
+                   bool(doc["replan"]), float(doc["replan_time_limit"]), None if thr is None else float(thr))
 
 
 @dataclass
@@ -65,16 +69,20 @@ class RunResult:
 
 def simulate(instance: Instance, plan: Plan, settings: RunSettings = RunSettings(), *,
              log_path: str | Path | None = None, resume: str | Path | None = None,
-             stop_after_ticks: int | None = None, planner: Planner | None = None) -> RunResult:
+             stop_after_ticks: int | None = None, planner: Planner | None = None,
+             park_path: ParkPath | None = None) -> RunResult:
     """Simulate ``plan`` on ``instance``; see the module docstring.
 
     ``stop_after_ticks`` ends the run early (as if killed; the log keeps what was written).
-    ``planner`` plans the orphaned holes after a breakdown (default: CP-SAT, when ``settings.replan``).
+    ``planner`` plans the orphaned holes after a breakdown or a re-balancing (default: CP-SAT, when
+    ``settings.replan``); ``park_path`` gives a re-balanced rig its motion to park (default: the oracle).
     """
     t_wall = time.monotonic()
     sim = Simulator(instance, plan, DurationModel(settings.seed, settings.noise), settings.contingencies)
     if settings.replan:
         sim.planner = planner or cp_planner(settings.replan_time_limit, settings.seed)
+        sim.replan_threshold = settings.replan_threshold
+        sim.park_path = park_path or oracle_park_path(instance)
     header = make_header(plan, settings.to_json())
     log: EventLog | None = None
     if resume is not None:

@@ -38,7 +38,7 @@ from .contingency import Breakdown, Contingency, Delay, Stop
 from .durations import DurationModel
 from .executive import Executive
 from .plan_stn import PlanSTN, build_plan_stn
-from .replan import Planner, splice, sub_instance
+from .replan import ParkPath, Planner, splice, sub_instance, truncate
 
 HOLD, RUN, PARKED, REMOVED = "hold", "run", "parked", "removed"
 
@@ -102,6 +102,10 @@ class Simulator:
         #: plans the orphaned holes after a breakdown (see :mod:`.replan`); None: no re-planning
         self.planner: Planner | None = None
         self.notes: list[str] = []  #: what re-planning did (for people)
+        #: re-balance when the TTC estimate exceeds the reference by this fraction (None: never)
+        self.replan_threshold: float | None = None
+        self.park_path: ParkPath | None = None  #: motions to park for a re-balanced rig
+        self.ttc_ref = self.planned_ttc  #: the TTC (s) the threshold is measured against
 
     # ------------------------------------------------------------------ queries
     @property
@@ -180,6 +184,8 @@ class Simulator:
             self._rebuild(parse_plan(ev["plan"], "event log (replan)"))
         elif kind == "note":
             self.notes.append(ev["text"])
+        elif kind == "reference":
+            self.ttc_ref = ev["ttc"]
         elif kind == "breakdown":
             t = ev["t"]
             self.contingency_log.append((t, f"breakdown {rig}"))
@@ -273,14 +279,23 @@ class Simulator:
         return self.close_tick(events)
 
     def close_tick(self, events: list[dict], generate: bool = True) -> TickRecord:
-        """Finish the tick whose events were applied: re-plan after a breakdown, post, estimate."""
+        """Finish the tick whose events were applied: re-plan after a breakdown, post, estimate,
+        re-balance when the estimate passed the threshold."""
         t1 = self.t + 1.0
         if generate and any(ev["e"] == "breakdown" for ev in events):
             for ev in self._replan_events():
                 events.append(ev)
                 self.apply(ev)
         self.executive.post_tick(self.pending(), t1)
-        rec = TickRecord(self.t, events, self.executive.ttc())
+        ttc = self.executive.ttc()
+        if (generate and self.replan_threshold is not None and self.planner is not None
+                and ttc > self.ttc_ref * (1.0 + self.replan_threshold)):
+            for ev in self._rebalance_events(ttc) + [{"e": "reference", "ttc": ttc}]:
+                events.append(ev)
+                self.apply(ev)
+            self.executive.post_tick(self.pending(), t1)
+            ttc = self.executive.ttc()
+        rec = TickRecord(self.t, events, ttc)
         self.history.append((self.t, rec.ttc))
         self.t = t1
         return rec
@@ -448,20 +463,81 @@ class Simulator:
         return [{"e": "note", "text": f"t={self.t:.0f} s: re-planned {', '.join(orphans)} for {', '.join(rigs)}"},
                 {"e": "replan", "t": self.t, "plan": new.to_json()}]
 
+    def _critical(self) -> str | None:
+        best, rig = -math.inf, None
+        for rid, st in self.state.items():
+            if st.mode in (RUN, HOLD):
+                e = self.executive.stn.earliest(self.pstn.rigs[rid].final_point)
+                if e > best:
+                    best, rig = e, rid
+        return rig
+
+    def _move_started(self, rig: str, leg: int) -> bool:
+        st = self.state[rig]
+        first = next(iv.index for iv in self.intervals(rig) if iv.leg == leg)
+        return st.k > first or (st.k == first and st.mode == RUN)
+
+    def _rebalance_events(self, ttc: float) -> list[dict]:
+        """Give the critical rig's unstarted holes to every rig that can take work; keep it if it helps."""
+        rig = self._critical()
+        if rig is None or self.park_path is None:
+            return []
+        rp = self.plan.rig(rig)
+        moves = {leg.dest: i for i, leg in enumerate(rp.legs) if isinstance(leg, Move)}
+        holes = rp.drilled()
+        started = [h for h in holes if self._move_started(rig, moves[h])]
+        rest = [h for h in holes if h not in started]
+        if not started or not rest:
+            return [{"e": "note", "text": f"t={self.t:.0f} s: TTC {ttc:.0f} s past the threshold; "
+                                          f"nothing of {rig} to re-balance"}]
+        last = started[-1]
+        arrive = rp.legs[moves[last]]
+        heading = float(arrive.path[-1, 3])
+        keep = frozenset(t.id for t in self.instance.targets if t.id not in set(rest))
+        path = self.park_path(rig, last, heading, keep)
+        if path is None:
+            return [{"e": "note", "text": f"t={self.t:.0f} s: no motion from {last} to park for {rig}"}]
+        on_bench = Plan(self.plan.instance, self.plan.ttc_s,
+                        tuple(r for r in self.plan.rigs if self.state[r.id].mode != REMOVED), self.plan.solver)
+        cut = truncate(self.instance, on_bench, rig, last, path)
+        takers = [r.id for r in cut.rigs if self.state[r.id].mode in (RUN, HOLD)
+                  and (r.id == rig or not self._move_started(r.id, len(r.legs) - 1))]
+        sub = self.planner(sub_instance(self.instance, rest, takers))
+        if sub is None:
+            return [{"e": "note", "text": f"t={self.t:.0f} s: the planner found no plan for {', '.join(rest)}"}]
+        after = max(max(leg.t_end for r in cut.rigs for leg in r.legs), self.t + 1.0)
+        new = splice(self.instance, cut, sub, after)
+        removed = tuple(RigPlan(r.id, (), self.state[r.id].removed_at) for r in self.plan.rigs
+                        if self.state[r.id].mode == REMOVED)
+        new = Plan(new.instance, new.ttc_s, new.rigs + removed, new.solver, False)
+        _, trial = self._executive_for(new)
+        trial.post_tick(self.pending(), self.t + 1.0)
+        estimate = trial.ttc()
+        if estimate >= ttc - 1e-6:
+            return [{"e": "note", "text": f"t={self.t:.0f} s: re-balancing {', '.join(rest)} of {rig} would give "
+                                          f"TTC {estimate:.0f} s, not better than {ttc:.0f} s: kept the plan"}]
+        return [{"e": "note", "text": f"t={self.t:.0f} s: re-balanced {', '.join(rest)} of {rig} over "
+                                      f"{', '.join(takers)}: TTC {ttc:.0f} -> {estimate:.0f} s"},
+                {"e": "replan", "t": self.t, "plan": new.to_json()}]
+
+    def _executive_for(self, plan: Plan) -> tuple[PlanSTN, Executive]:
+        """The STN and executive of ``plan`` with everything that happened so far posted."""
+        skip = {rid for rid, st in self.state.items() if st.mode == REMOVED}
+        pstn = build_plan_stn(self.instance, plan, skip=skip)
+        exe = Executive(pstn)
+        for rid, tl in self.pstn.rigs.items():
+            if rid not in pstn.rigs:
+                continue
+            for j, p in enumerate(tl.points[1:], start=1):
+                t = self.executive.happened.get(p)
+                if t is not None:
+                    exe.post_happened(rid, j, t)
+        return pstn, exe
+
     def _rebuild(self, plan: Plan) -> None:
         """Switch to ``plan`` (same legs so far for every rig on the bench), keeping what happened."""
         order = {rp.id: k for k, rp in enumerate(self.plan.rigs)}
         plan = Plan(plan.instance, plan.ttc_s, tuple(sorted(plan.rigs, key=lambda r: order[r.id])),
                     plan.solver, plan.executed)
-        old_exec = self.executive
-        old = {rid: [old_exec.happened.get(p) for p in tl.points[1:]] for rid, tl in self.pstn.rigs.items()}
-        skip = {rid for rid, st in self.state.items() if st.mode == REMOVED}
+        self.pstn, self.executive = self._executive_for(plan)
         self.plan = plan
-        self.pstn = build_plan_stn(self.instance, plan, skip=skip)
-        self.executive = Executive(self.pstn)
-        for rid, times in old.items():
-            if rid not in self.pstn.rigs:
-                continue
-            for j, t in enumerate(times, start=1):
-                if t is not None:
-                    self.executive.post_happened(rid, j, t)

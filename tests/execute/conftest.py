@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 import pytest
 
 from dp3_cp.instance import Instance, Pose, Rig, Target, load_rig_model
@@ -53,7 +55,7 @@ def _row_legs(instance: Instance, rid: str, holes: list[str], t0: float = 0.0) -
 
 def make_plan(instance: Instance, rigs: dict[str, list]) -> Plan:
     rps = tuple(RigPlan(rid, tuple(legs)) for rid, legs in rigs.items())
-    ttc = max(rp.legs[-1].t_end for rp in rps)
+    ttc = max((rp.legs[-1].t_end for rp in rps if rp.legs), default=0.0)
     return Plan(instance.name, ttc, rps, {"name": "hand-built"})
 
 
@@ -129,11 +131,13 @@ def lanes_plan(instance: Instance) -> Plan:
                                 "B": _row_legs(instance, "B", ["B1", "B2"])})
 
 
-def lanes_planner(sub: Instance) -> Plan:
+def lanes_planner(sub: Instance) -> Plan | None:
     """A planner for the lanes bench only: B drives from its park down onto row y = 0 and drills the
     given holes of that row from east to west, then backs up the S-curve to park."""
     from dp3_cp.verify.sampling import arc_path, join
-    (rig,) = sub.rigs
+    if "B" not in {r.id for r in sub.rigs}:
+        return None
+    rig = sub.rig("B")
     p = rig.start
     holes = sorted(sub.targets, key=lambda t: -t.x)
     quarter = LANE_R * math.pi / 2
@@ -153,11 +157,21 @@ def lanes_planner(sub: Instance) -> Plan:
     r2 = arc_path(back[-1, 1], back[-1, 2], back[-1, 3], -quarter, 1 / LANE_R, back[-1, 0], MODEL)
     r1 = arc_path(r2[-1, 1], r2[-1, 2], r2[-1, 3], -quarter, -1 / LANE_R, r2[-1, 0], MODEL)
     legs.append(Move(here.id, PARK, join(back, r2, r1)))
-    return make_plan(sub, {rig.id: legs})
+    others = {r.id: [] for r in sub.rigs if r.id != "B"}   # start = park: nothing to do
+    return make_plan(sub, {rig.id: legs, **others})
+
+
+def row_park_path(instance: Instance):
+    """A ParkPath for rigs heading 0 deg on a row: back straight to 4 m past park, stop, 4 m forward."""
+    def park_path(rig: str, hole: str, heading: float, piles) -> np.ndarray:
+        tg, park = instance.target(hole), instance.rig(rig).park
+        back = straight_path(tg.x, tg.y, 0.0, park.x - 4.0 - tg.x, 0.0, MODEL)
+        return continue_from(hold(back, MODEL.gear_change_s), 4.0, MODEL)
+    return park_path
 
 
 @pytest.fixture
 def lanes():
-    """(instance, plan, planner) of the lanes bench."""
+    """(instance, plan, planner, park_path) of the lanes bench."""
     inst = lanes_instance()
-    return inst, lanes_plan(inst), lanes_planner
+    return inst, lanes_plan(inst), lanes_planner, row_park_path(inst)

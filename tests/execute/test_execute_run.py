@@ -127,7 +127,7 @@ def test_resume_refuses_a_log_of_other_settings(crossing, tmp_path):
 
 @pytest.mark.parametrize("t_break", [10.0, 300.0])
 def test_a_breakdown_hands_the_holes_to_the_other_rig(lanes, t_break):
-    inst, plan, planner = lanes
+    inst, plan, planner, _ = lanes
     from dp3_cp.verify import verify
     res = simulate(inst, plan, RunSettings(seed=3, noise=0.1, contingencies=(Breakdown("A", t_break),)),
                    planner=planner)
@@ -142,7 +142,7 @@ def test_a_breakdown_hands_the_holes_to_the_other_rig(lanes, t_break):
 
 
 def test_a_breakdown_without_replanning_leaves_holes_undrilled(lanes):
-    inst, plan, _ = lanes
+    inst, plan, _, _ = lanes
     from dp3_cp.verify import verify
     res = simulate(inst, plan, RunSettings(replan=False, contingencies=(Breakdown("A", 800.0),)))
     rules = {v.rule for v in verify(inst, res.executed)}
@@ -176,10 +176,30 @@ def test_ttc_csv_round_trip(tmp_path):
 
 def test_delay_experiments_on_the_lanes_bench(lanes):
     from dp3_cp.execute.experiments import delay_experiments
-    inst, plan, _ = lanes
+    inst, plan, _, _ = lanes
     runs = delay_experiments(inst, plan, 300.0)
     by = {r.delay.rig if r.delay else None: r for r in runs}
     assert by[None].increase_s == 0.0
     # B finishes last and shares nothing with A: its delay adds exactly to the TTC; A's is partly absorbed
     assert by["B"].increase_s == pytest.approx(300.0, abs=1e-6)
     assert 0.0 <= by["A"].increase_s < 300.0
+
+
+def test_rebalancing_past_the_threshold_is_kept_only_if_it_helps(lanes, tmp_path):
+    inst, plan, planner, park_path = lanes
+    from dp3_cp.verify import verify
+    delay = (Delay("A", "A1", "drill", 1000.0),)
+    plain = simulate(inst, plan, RunSettings(contingencies=delay), planner=planner, park_path=park_path)
+    st = RunSettings(contingencies=delay, replan_threshold=0.2)
+    res = simulate(inst, plan, st, planner=planner, park_path=park_path, log_path=tmp_path / "ev.jsonl")
+    # B would have to wait for A to back out past A2 first: handing A2 to B does not help, so it is refused
+    assert any("kept the plan" in n for n in res.notes)
+    assert verify(inst, res.executed) == []
+    assert res.final_ttc == pytest.approx(plain.final_ttc)
+    first = next(t for t, v in res.history if v > plain.planned_ttc * 1.2)
+    assert any(n.startswith(f"t={first:.0f} s") for n in res.notes)
+    # the decisions are in the log: a resumed run takes them again without planning
+    part = tmp_path / "part.jsonl"
+    simulate(inst, plan, st, planner=planner, park_path=park_path, log_path=part, stop_after_ticks=1300)
+    rest = simulate(inst, plan, st, planner=planner, park_path=park_path, resume=part)
+    assert json.dumps(rest.executed.to_json()) == json.dumps(res.executed.to_json())
