@@ -10,6 +10,7 @@ from .result import Result
 from .verify import Violation, verify
 from .check import CheckProblem, check_instance
 from .cp import solve_cp
+from .search import solve_search
 
 __all__ = [
     "ExitCode", "InfeasibleError", "InputError", "OutputExistsError",
@@ -19,4 +20,5 @@ __all__ = [
     "CheckProblem", "check_instance",
     "verify", "Violation",
     "solve_cp",
+    "solve_search",
 ]

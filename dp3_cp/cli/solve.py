@@ -13,6 +13,7 @@ import sys
 from typing import Callable
 
 from ..cp.solve import solve_cp
+from ..search.solve import search_solver
 from ..errors import ExitCode, InfeasibleError
 from ..instance import load_instance
 from ..plan import save_plan
@@ -20,7 +21,7 @@ from ..result import INFEASIBLE, Result
 from .common import add_force, output_path
 
 #: solver name -> solver function ``f(instance, time_limit=, workers=, seed=, log=) -> Result``
-SOLVERS: dict[str, Callable[..., Result]] = {"cp": solve_cp}
+SOLVERS: dict[str, Callable[..., Result]] = {"cp": solve_cp, "search": search_solver}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan (dp3-plan/1) here")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan over the bench to this image")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--no-patterns", action="store_true", help="search: plan without the sequence patterns")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -53,8 +55,9 @@ def run(args: argparse.Namespace) -> int:
     def log(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
+    extra = {"patterns": not args.no_patterns} if args.solver == "search" else {}
     res = SOLVERS[args.solver](inst, time_limit=args.time_limit, workers=args.workers, seed=args.seed,
-                               log=None if args.quiet else log)
+                               log=None if args.quiet else log, **extra)
     print(res.summary())
     if res.status == INFEASIBLE:
         raise InfeasibleError([f"{args.instance}: {d}" for d in res.diagnosis])

@@ -1,0 +1,106 @@
+"""Value ordering of the machine-allocation sub-problem (h_alloc^val of Mansouri et al. 2016).
+
+A value of the allocation variable is a complete assignment of rigs to the
+totally ordered holes. The heuristic proposes, best first, assignments where
+(1) each rig drills one contiguous run of the order, (2) the runs start and
+end on holes next to an open area, and (3) the work is evenly shared. Runs go
+to rigs by the permutation with the shortest straight-line distance from each
+rig's start pose to its first hole and from its last hole to its park pose;
+permutations that give a rig a hole it must not drill are skipped.
+
+These are pure functions of the order, the weights and the open holes (ids,
+metres, seconds); the search calls them, the tests call them directly.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Callable, Iterator, Mapping, Sequence
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """Rig id -> its run of holes (in drilling order); the ranking keys that put it where it is."""
+
+    runs: Mapping[str, tuple[str, ...]]
+    imbalance: float  #: (largest run work - smallest) / mean run work
+    closed_ends: int  #: run ends (first or last hole) not next to an open area
+    distance_m: float  #: start-to-first plus last-to-park distances, summed over rigs
+
+    def rig_of(self) -> dict[str, str]:
+        """Hole id -> rig id."""
+        return {h: r for r, run in self.runs.items() for h in run}
+
+
+def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, float] | None = None,
+                      open_set: frozenset[str] | set[str] = frozenset(), window: int | None = None
+                      ) -> list[tuple[tuple[tuple[str, ...], ...], float, int]]:
+    """Splits of ``order`` into ``n_runs`` non-empty contiguous runs, best first.
+
+    Each item is (runs, imbalance, closed ends). Only cuts within ``window`` holes of
+    the evenly balanced cut positions are tried (default: a third of a mean run, at least 2).
+    Ranked by (imbalance rounded to 5 %, closed ends, imbalance).
+    """
+    n = len(order)
+    k = max(1, min(n_runs, n))
+    if n == 0:
+        return [((), 0.0, 0)]
+    w = [float(weights[h]) if weights is not None else 1.0 for h in order]
+    cum = list(itertools.accumulate(w))
+    total = cum[-1]
+    if window is None:
+        window = max(2, n // (3 * k))
+    ideal = []
+    for j in range(1, k):  # cut j: the first index of run j, where the work passes j/k of the total
+        target = total * j / k
+        ideal.append(min(range(1, n), key=lambda c: abs(cum[c - 1] - target)) if n > 1 else 1)
+    ranges = [range(max(1, c - window), min(n - 1, c + window) + 1) for c in ideal]
+    out = []
+    for cuts in itertools.product(*ranges):
+        if any(b <= a for a, b in zip(cuts, cuts[1:])):
+            continue
+        bounds = (0, *cuts, n)
+        runs = tuple(tuple(order[a:b]) for a, b in zip(bounds, bounds[1:]))
+        if any(not r for r in runs):
+            continue
+        work = [sum(w[a:b]) for a, b in zip(bounds, bounds[1:])]
+        mean = total / k
+        imbalance = (max(work) - min(work)) / mean if mean > 0 else 0.0
+        closed = sum((r[0] not in open_set) + (r[-1] not in open_set) for r in runs)
+        out.append((runs, imbalance, closed))
+    out.sort(key=lambda s: (round(s[1] / 0.05), s[2], s[1]))
+    return out
+
+
+def allocations(order: Sequence[str], rigs: Sequence[str], *,
+                weights: Mapping[str, float] | None = None,
+                open_set: frozenset[str] | set[str] = frozenset(),
+                distance: Callable[[str, str, str], float] | None = None,
+                may_drill: Callable[[str, str], bool] | None = None,
+                per_split: int = 2, window: int | None = None) -> Iterator[Allocation]:
+    """Complete assignments of ``rigs`` to the holes of ``order``, best first (see module docstring).
+
+    ``distance(rig, first, last)``: metres from the rig's start to ``first`` plus from ``last``
+    to its park pose; ``may_drill(rig, hole)``: the forbid rules. At most ``per_split``
+    rig permutations are proposed per split. With fewer holes than rigs, the rigs
+    left over get empty runs.
+    """
+    k = max(1, min(len(rigs), len(order)))
+    for runs, imbalance, closed in contiguous_splits(order, k, weights, open_set, window):
+        options = []
+        for perm in itertools.permutations(rigs, len(runs)):
+            if may_drill is not None and any(not may_drill(r, h) for r, run in zip(perm, runs) for h in run):
+                continue
+            d = sum(distance(r, run[0], run[-1]) for r, run in zip(perm, runs)) if distance else 0.0
+            options.append((d, perm))
+        options.sort(key=lambda o: o[0])
+        for d, perm in options[:per_split]:
+            assigned = dict(zip(perm, runs))
+            full = {r: assigned.get(r, ()) for r in rigs}
+            yield Allocation(full, imbalance, closed, d)
+
+
+def euclid(a: tuple[float, float], b: tuple[float, float]) -> float:
+    """Straight-line distance (m)."""
+    return math.hypot(a[0] - b[0], a[1] - b[1])

@@ -1,0 +1,160 @@
+"""``solve_search``: the DP3-solver of Mansouri et al. 2016 as a baseline planner.
+
+Builds the topology and the common representation, runs the backtracking
+search of :mod:`.engine` over the five sub-problems in the order of the
+paper's ``h_prob`` (sequencing and motion before allocation before temporal
+before coordination; within the first pair, the new tail's heading is decided
+before the next hole is chosen), turns the earliest-time solution of the STN
+into a plan with the shared :func:`dp3_cp.realise.realise`, and checks it with
+:func:`dp3_cp.verify.verify`. The search stops at its first plan (it does not
+optimise TTC, as in the paper); it proves no lower bound.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Callable, Iterable, Sequence
+
+from ..instance import Instance
+from ..motion.api import MotionOracle
+from ..patterns import SequencePattern, load_patterns
+from ..plan import Plan
+from ..realise import RigSchedule, Visit, realise
+from ..result import FEASIBLE, NO_PLAN, Result
+from ..topology import hole_points, instance_rows, open_holes, row_end_distances
+from .engine import SearchStats, Timeout, backtrack
+from .problems import (AllocationProblem, Coordination, CountingOracle, Motion, Representation, Sequencing,
+                       Temporal)
+
+SOLVER_NAME = "search"
+
+
+def solve_search(instance: Instance, time_limit: float = 60.0,
+                 patterns: Sequence[SequencePattern] | Iterable[str | Path] | bool | None = True,
+                 seed: int = 0, oracle: MotionOracle | None = None,
+                 log: Callable[[str], None] | None = None) -> Result:
+    """Plan ``instance`` with the heuristic meta-CSP search; a :class:`~dp3_cp.result.Result`.
+
+    ``time_limit``: wall seconds for the search. ``patterns``: True (or None) for the bundled
+    sequence patterns, False or ``[]`` for none, a list of :class:`SequencePattern` or of
+    pattern files / folders. ``seed`` seeds K-means of the topology. ``oracle``: the motion oracle
+    (default: :func:`default_oracle`); ``log`` receives a progress line every few seconds.
+    Status FEASIBLE with a verified
+    plan, or NO_PLAN (time limit reached, search space exhausted, or a plan that failed the
+    verifier; ``diagnosis`` says which).
+    """
+    t_start = time.monotonic()
+    if oracle is None:
+        oracle = default_oracle(instance)
+    pats = _patterns(patterns)
+    counting = CountingOracle(oracle)
+    st = build_representation(instance, counting, pats, seed)
+    stats = SearchStats()
+    problems = [Motion(), Sequencing(), AllocationProblem(), Temporal(), Coordination()]
+    deadline = t_start + time_limit
+    diagnosis: list[str] = []
+    plan: Plan | None = None
+    try:
+        def progress(s: SearchStats) -> None:
+            if log is not None:
+                log(f"search {time.monotonic() - t_start:7.1f} s: {len(st.order)}/{len(instance.targets)} "
+                    f"sequenced, {len(st.heading)} headings, {'allocated' if st.allocation else 'no allocation'}, "
+                    f"{st.coordinations} coordinations; nodes {s.nodes}, backtracks {s.backtracks}, "
+                    f"oracle calls {counting.calls}")
+
+        found = backtrack(st, problems, deadline, stats, progress if log is not None else None)
+        if not found:
+            diagnosis.append("search space exhausted: no combination of the heuristics' values is feasible")
+    except Timeout:
+        found = False
+        diagnosis.append(f"time limit of {time_limit:g} s reached "
+                         f"({len(st.order)}/{len(instance.targets)} holes sequenced, "
+                         f"{len(st.heading)} with a heading)")
+    wall_search = time.monotonic() - t_start
+    if found:
+        plan, problems_found = realise_plan(instance, oracle, st, {
+            "name": SOLVER_NAME, "status": FEASIBLE, "wall_s": round(wall_search, 3),
+            "patterns": [p.name for p in pats]})
+        diagnosis += problems_found
+        if problems_found:
+            plan = None
+    wall = time.monotonic() - t_start
+    out_stats = stats.as_dict()
+    out_stats.update({"oracle_calls": counting.calls, "oracle_failures": counting.failures,
+                      "oracle_s": round(counting.time_s, 3), "oracle_failure_s": round(counting.failure_time_s, 3),
+                      "coordinations": st.coordinations, "replanned_in_realisation": st.replanned, "patterns": [p.name for p in pats],
+                      "order": list(st.order)})
+    if st.allocation is not None:
+        out_stats["runs"] = {r: list(run) for r, run in st.allocation.runs.items()}
+    if plan is None:
+        return Result(SOLVER_NAME, NO_PLAN, None, None, None, wall, iterations=stats.nodes,
+                      diagnosis=diagnosis, stats=out_stats)
+    return Result(SOLVER_NAME, FEASIBLE, plan, plan.ttc_s, None, wall, iterations=stats.nodes,
+                  time_to_first_s=wall, diagnosis=diagnosis, history=[(wall, plan.ttc_s, None)],
+                  stats=out_stats)
+
+
+def default_oracle(instance: Instance) -> MotionOracle:
+    """The oracle the search uses by default: :class:`~dp3_cp.motion.oracle.Oracle` of the instance
+    with its default parameters (the one the CP-SAT planner uses)."""
+    from ..motion.oracle import Oracle
+    return Oracle(instance)
+
+
+def _patterns(patterns) -> list[SequencePattern]:
+    if patterns is True or patterns is None:
+        return load_patterns(None)
+    if patterns is False:
+        return []
+    items = list(patterns)
+    if all(isinstance(p, SequencePattern) for p in items):
+        return items
+    return load_patterns(items)
+
+
+def build_representation(instance: Instance, oracle: CountingOracle, patterns: Sequence[SequencePattern],
+                         seed: int = 0) -> Representation:
+    """The empty common representation of ``instance``: topology, fence distances, open holes."""
+    graph, rows = instance_rows(instance, seed=seed)
+    ids, pts = hole_points(instance)
+    fence = instance.geofence_polygon()
+    ref = instance.rigs[0].id
+    room = instance.model_of(ref).length
+    return Representation(
+        instance=instance, oracle=oracle, rows=rows, graph=graph,
+        pos={h: (float(x), float(y)) for h, (x, y) in zip(ids, pts)},
+        fence=row_end_distances(fence, ids, pts, rows.direction),
+        open_set=open_holes(graph, fence, room), patterns=list(patterns), reference_rig=ref)
+
+
+def schedules(st: Representation) -> list[RigSchedule]:
+    """Per-rig visits and times from the STN's earliest-time solution."""
+    est = st.stn.earliest
+    out = []
+    for rig in st.instance.rigs:
+        pts = st.points[rig.id]
+        visits = tuple(Visit(v["hole"], st.heading[v["hole"]], est(v["S"]), est(v["A"]), transition=v["tr"])
+                       for v in pts["visits"])
+        park_s = est(pts["park_S"]) if "park_S" in pts else 0.0
+        out.append(RigSchedule(rig.id, visits, park_s, st.park_tr.get(rig.id)))
+    return out
+
+
+def realise_plan(instance: Instance, oracle: MotionOracle, st: Representation, solver: dict
+                 ) -> tuple[Plan, list[str]]:
+    """The plan of a solved representation and the problems found: realisation failures or
+    violations of :func:`dp3_cp.verify.verify` (empty: a verified plan)."""
+    from ..verify import verify
+    real = realise(instance, oracle, schedules(st), solver=solver)
+    problems = list(real.failures)
+    problems += [f"verify: {v}" for v in verify(instance, real.plan)]
+    st.replanned = len(real.replanned)
+    return real.plan, problems
+
+
+def search_solver(instance: Instance, *, time_limit: float = 60.0, workers: int = 1, seed: int = 0,
+                  log: Callable[[str], None] | None = None, patterns: bool = True) -> Result:
+    """:func:`solve_search` with the calling convention of ``dp3 solve``'s solver table
+    (``workers`` is accepted and ignored: the search is sequential)."""
+    del workers
+    return solve_search(instance, time_limit=time_limit, patterns=patterns, seed=seed, log=log)

@@ -1,0 +1,67 @@
+"""Allocation value ordering: contiguous runs per rig, balanced, starting and ending in open areas."""
+from __future__ import annotations
+
+from hypothesis import given, settings, strategies as st
+
+from dp3_cp.search.allocation import allocations, contiguous_splits
+
+
+def is_contiguous_partition(order, runs):
+    flat = [h for r in runs for h in r]
+    return flat == list(order)
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(1, 40), k=st.integers(1, 4))
+def test_splits_are_contiguous_and_balanced_first(n, k):
+    order = [f"H{i}" for i in range(n)]
+    splits = contiguous_splits(order, k)
+    assert splits
+    for runs, imbalance, _ in splits:
+        assert is_contiguous_partition(order, runs) and len(runs) == min(k, n)
+    best_runs, best_imb, _ = splits[0]
+    sizes = [len(r) for r in best_runs]
+    assert max(sizes) - min(sizes) <= 1  # evenly shared
+    assert best_imb == min(s[1] for s in splits)
+
+
+def test_open_ends_preferred_among_equally_balanced_splits():
+    order = [f"H{i}" for i in range(12)]
+    # cuts at 6 are balanced; the holes around a cut at 5 or 7 are open, not those at 6
+    open_set = {"H0", "H11", "H5", "H4"}
+    runs, imb, closed = contiguous_splits(order, 2, open_set=open_set)[0]
+    assert runs[0][-1] in open_set or runs[1][0] in open_set
+    # balance (within 5 %) comes first: an unbalanced split is never preferred for open ends
+    weights = {h: 1.0 for h in order}
+    splits = contiguous_splits(order, 2, weights=weights, open_set={"H0", "H11", "H2", "H3"})
+    assert abs(len(splits[0][0][0]) - 6) <= 1
+
+
+def test_weights_balance_the_work_not_the_count():
+    order = [f"H{i}" for i in range(10)]
+    weights = {h: (4.0 if i < 2 else 1.0) for i, h in enumerate(order)}  # two long holes first
+    runs, _, _ = contiguous_splits(order, 2, weights=weights)[0]
+    work = [sum(weights[h] for h in r) for r in runs]
+    assert work == [8.0, 8.0] and len(runs[0]) == 2
+
+
+def test_allocations_assign_runs_to_nearest_rigs_and_respect_forbid():
+    order = [f"H{i}" for i in range(9)]
+    pos = {h: (10.0 * i, 0.0) for i, h in enumerate(order)}
+    starts = {"R1": (90.0, 0.0), "R2": (0.0, 0.0), "R3": (45.0, 0.0)}
+
+    def dist(rig, first, last):
+        (sx, sy), (fx, fy), (lx, ly) = starts[rig], pos[first], pos[last]
+        return abs(sx - fx) + abs(sy - fy) + abs(sx - lx) + abs(sy - ly)
+
+    allocs = list(allocations(order, ["R1", "R2", "R3"], distance=dist))
+    best = allocs[0]
+    assert set(best.runs) == {"R1", "R2", "R3"}
+    assert best.runs["R2"] == ("H0", "H1", "H2") and best.runs["R1"] == ("H6", "H7", "H8")
+    assert sorted(best.rig_of()) == sorted(order)
+    # R2 may not drill H1: no allocation gives it H1
+    allocs = list(allocations(order, ["R1", "R2", "R3"], distance=dist, may_drill=lambda r, h: (r, h) != ("R2", "H1")))
+    assert allocs and all(a.rig_of()["H1"] != "R2" for a in allocs)
+    # fewer holes than rigs: the rig left over gets an empty run
+    few = list(allocations(["H0", "H1"], ["R1", "R2", "R3"], distance=dist))[0]
+    assert sorted(len(r) for r in few.runs.values()) == [0, 1, 1]
