@@ -10,7 +10,7 @@ import argparse
 import importlib
 
 #: benchmark modules in dp3_cp.bench, in the order ``dp3 bench --help`` lists them
-BENCHES: list[str] = ["verify", "stn", "solve"]
+BENCHES: list[str] = ["verify", "stn", "solve", "oracle"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:

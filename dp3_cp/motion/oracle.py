@@ -94,7 +94,8 @@ class Oracle:
         self.grid = [math.radians(h) for h in instance.settings.heading_grid_deg()]
         self._planners: dict[str, LocalPlanner] = {}
         self._worlds: dict[str, CollisionWorld] = {}
-        self._local: dict[tuple, LocalPath] = {}
+        self._local: dict[tuple, LocalPath] = {}  #: fine samplings of candidates, by relative pose
+        self._coarse: dict[tuple, LocalPath] = {}  #: coarse samplings (quick rejection)
         self._memo: dict[tuple, tuple[Transition | None, int, int]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
         self._tables: dict[str, TransitionTable] = {}
@@ -190,16 +191,23 @@ class Oracle:
         planner = self.planner(model)
         avoid_idx = np.array(sorted(world.index[a] for a in avoid if a in world.index), dtype=int)
         exclude = tuple(e.ref for e in (origin, dest) if e.is_hole)
+        gkey = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave)
         for tier in range(1, max_tier + 1):
             cands = planner.candidates(goal, leave, tier)
             for idx, cand in enumerate(cands[:max_checks]):
-                # quick rejection on a coarse sampling of the same path (its samples are exact poses)
-                coarse = self._local_path(model, goal, leave, tier, idx, cand, self.params.coarse_step)
-                if not coarse.origin_clear:
-                    continue
-                if not world.path_ok(self._to_world(coarse.path, o, g)):
-                    continue
-                lp = self._local_path(model, goal, leave, tier, idx, cand)
+                key = (gkey, tier, idx)
+                lp = self._local.get(key)
+                if lp is None:  # quick rejection on a coarse sampling of the same path (exact poses too)
+                    coarse = self._coarse.get(key)
+                    if coarse is None:
+                        coarse = self._coarse[key] = self._sample_local(model, goal, leave, cand,
+                                                                        self.params.coarse_step)
+                    if not coarse.origin_clear:
+                        self._local[key] = coarse  # marks the candidate as hitting its origin pile
+                        continue
+                    if not world.path_ok(self._to_world(coarse.path, o, g)):
+                        continue
+                    lp = self._local[key] = self._sample_local(model, goal, leave, cand, self.params.step)
                 if not lp.origin_clear:
                     continue
                 self.counters["checks"] += 1
@@ -222,13 +230,8 @@ class Oracle:
                                   touches=touches, avoided=avoid, family=cand.family)
         return None
 
-    def _local_path(self, model: RigModel, goal, leave: bool, tier: int, idx: int, cand: Candidate,
-                    step: float | None = None) -> LocalPath:
-        step = step or self.params.step
-        key = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave, tier, idx, step)
-        lp = self._local.get(key)
-        if lp is not None:
-            return lp
+    def _sample_local(self, model: RigModel, goal, leave: bool, cand: Candidate, step: float) -> LocalPath:
+        """A candidate sampled every ``step`` m in the origin's frame, with its reach and origin-pile test."""
         self.counters["local_paths"] += 1
         path, seg_of = pth.sample(cand.segments, model, step, goal=goal)
         r_fp = math.hypot(max(model.bit_to_front, model.bit_to_rear) + self.params.margin,
@@ -247,9 +250,7 @@ class Oracle:
                 du = np.maximum(np.maximum(-m.bit_to_rear - u, u - m.bit_to_front), 0.0)
                 dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
                 origin_clear = bool(np.hypot(du, dv).min() >= m.pile_radius + self.params.margin - 1e-9)
-        lp = LocalPath(path, None, None, None, reach, origin_clear)
-        self._local[key] = lp
-        return lp
+        return LocalPath(path, None, None, None, reach, origin_clear)
 
     @staticmethod
     def _to_world(local: np.ndarray, o: Pose, g: Pose) -> np.ndarray:
@@ -304,6 +305,22 @@ class Oracle:
         ts = self.instance.targets
         d = np.array([math.hypot(t.x - pose.x, t.y - pose.y) for t in ts])
         return [ts[k].id for k in np.argsort(d, kind="stable")[:n]]
+
+    def fan(self, rig_id: str, origin: Endpoint) -> list[Transition]:
+        """The transitions of the table's arcs out of one endpoint (planned directly, no full table)."""
+        model = self.model_of(rig_id)
+        rig = self.instance.rig(rig_id)
+        if origin.is_hole:
+            dests = [j for i, j in self.hole_arcs() if i == origin.ref]
+            eps = [e for j in dests for e in self.hole_endpoints(j)]
+            if origin.ref in self._nearest_holes(rig.park, self.params.park_holes):
+                eps.append(Endpoint.park(rig_id))
+        else:
+            eps = [e for t in self._nearest_holes(rig.start, self.params.start_holes) for e in self.hole_endpoints(t)]
+            eps.append(Endpoint.park(rig_id))
+        out = [self._plan(model, origin, e, frozenset(), self.params.table_max_tier, self.params.table_max_checks)
+               for e in eps]
+        return [t for t in out if t is not None]
 
     def table(self, rig_id: str) -> TransitionTable:
         """Transitions for the rig's model between neighbour holes, plus its start and park arcs.

@@ -101,8 +101,12 @@ def _integral_table() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _cs_table(alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tabulated spiral integrals, linearly interpolated (for bracketing roots only)."""
     a, c, s = _integral_table()
-    return np.interp(alpha, a, c), np.interp(alpha, a, s)
+    u = (np.asarray(alpha, float) - a[0]) * ((len(a) - 1) / (a[-1] - a[0]))
+    i = np.clip(u.astype(np.int64), 0, len(a) - 2)
+    w = u - i
+    return c[i] + w * (c[i + 1] - c[i]), s[i] + w * (s[i + 1] - s[i])
 
 
 def _residual(alpha1, delta, rx, ry, k1, k2, cs):
@@ -181,35 +185,25 @@ def solve_sls(starts: np.ndarray, goal: tuple[float, float, float], gears: np.nd
     sign = np.sign(f)
     ir, ia = np.nonzero((sign[:, :-1] * sign[:, 1:] < 0) | (f[:, :-1] == 0.0))
     if len(ir):
-        lo, hi = grid[ia].copy(), grid[ia + 1].copy()
+        lo, hi = grid[ia], grid[ia + 1]
+        flo, fhi = f[ir, ia], f[ir, ia + 1]
         dl, rxx, ryy, q1, q2 = D[ir], RX[ir], RY[ir], k1[ir], k2[ir]
-        for cs, iters in ((_cs_table, 14), (_exact_cs, 8)):  # Illinois: on the table, then exact
-            flo, _ = _residual(lo, dl, rxx, ryy, q1, q2, cs)
-            fhi, _ = _residual(hi, dl, rxx, ryy, q1, q2, cs)
-            side = np.zeros(len(lo))
-            for _ in range(iters):
-                denom = np.where(fhi - flo == 0, 1.0, fhi - flo)
-                mid = np.where(fhi - flo == 0, 0.5 * (lo + hi), hi - fhi * (hi - lo) / denom)
-                mid = np.clip(mid, np.minimum(lo, hi), np.maximum(lo, hi))
-                fm, _ = _residual(mid, dl, rxx, ryy, q1, q2, cs)
-                same_lo = np.sign(fm) == np.sign(flo)
-                lo = np.where(same_lo, mid, lo)
-                flo = np.where(same_lo, fm, np.where(side == 1, 0.5 * flo, flo))
-                hi = np.where(same_lo, hi, mid)
-                fhi = np.where(same_lo, np.where(side == -1, 0.5 * fhi, fhi), fm)
-                side = np.where(same_lo, -1, 1)
-                if np.all(np.abs(fm) < 1e-11):
-                    break
-            if cs is _cs_table:  # widen the bracket a little around the table's root for the exact pass
-                mid = np.where(np.abs(flo) < np.abs(fhi), lo, hi)
-                w = 1e-4
-                lo2, hi2 = np.maximum(mid - w, np.minimum(grid[ia], grid[ia + 1])), \
-                    np.minimum(mid + w, np.maximum(grid[ia], grid[ia + 1]))
-                fl2, _ = _residual(lo2, dl, rxx, ryy, q1, q2, _exact_cs)
-                fh2, _ = _residual(hi2, dl, rxx, ryy, q1, q2, _exact_cs)
-                keep = np.sign(fl2) * np.sign(fh2) <= 0
-                lo = np.where(keep, lo2, grid[ia])
-                hi = np.where(keep, hi2, grid[ia + 1])
+        # linear interpolation of the tabulated residual, then secant steps on the exact one
+        x0 = np.where(fhi != flo, lo - flo * (hi - lo) / np.where(fhi != flo, fhi - flo, 1.0), 0.5 * (lo + hi))
+        f0, _ = _residual(x0, dl, rxx, ryy, q1, q2, _exact_cs)
+        x1 = np.clip(x0 + 1e-4, lo, hi)
+        x1 = np.where(x1 == x0, x0 - 1e-4, x1)
+        f1, _ = _residual(x1, dl, rxx, ryy, q1, q2, _exact_cs)
+        for _ in range(8):
+            den = f1 - f0
+            x2 = np.where(den != 0, x1 - f1 * (x1 - x0) / np.where(den != 0, den, 1.0), x1)
+            x2 = np.clip(x2, lo, hi)
+            x0, f0 = x1, f1
+            x1 = x2
+            f1, _ = _residual(x1, dl, rxx, ryy, q1, q2, _exact_cs)
+            if np.all(np.abs(f1) < 1e-10):
+                break
+        lo, hi, flo, fhi = x0, x1, f0, f1
         a1 = np.where(np.abs(flo) < np.abs(fhi), lo, hi)
         fres, d = _residual(a1, dl, rxx, ryy, q1, q2, _exact_cs)
         ok = (np.abs(fres) < 1e-7) & (d > -1e-7)

@@ -16,12 +16,16 @@ lines of arithmetic (shapely would build one polygon per pair).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from ..geometry import footprint_polygons
+from ..geometry import footprint_corners, footprint_polygons
 from ..instance import Instance, RigModel
+
+RASTER_CELL = 0.5  #: m, cell of the raster of certainly clear bit positions
 
 
 class CollisionWorld:
@@ -33,6 +37,7 @@ class CollisionWorld:
         self.margin = float(margin)
         self.fence = instance.geofence_polygon()
         self.fence_boundary = self.fence.exterior
+        self.convex_fence = bool(self.fence.convex_hull.area - self.fence.area <= 1e-9 * self.fence.area)
         shapely.prepare(self.fence)
         obs = instance.obstacle_polygons()
         self.obstacles = shapely.union_all(obs) if obs else None
@@ -43,6 +48,9 @@ class CollisionWorld:
         self.tx = np.array([t.x for t in instance.targets])
         self.ty = np.array([t.y for t in instance.targets])
         self.tree = shapely.STRtree(shapely.points(self.tx, self.ty))
+        self._raster: np.ndarray | None = None
+        self._raster_origin = (0.0, 0.0)
+        self._near: dict[tuple, np.ndarray] = {}
         self.touch_dist = model.pile_radius + self.margin
         #: m: every footprint grown by the margin lies within this distance of its bit
         self.circumradius = float(np.hypot(max(model.bit_to_front, model.bit_to_rear) + self.margin,
@@ -50,24 +58,57 @@ class CollisionWorld:
 
     # -- standing and moving footprints ----------------------------------------------
     def footprints_ok(self, x, y, h) -> np.ndarray:
-        """Per pose: the footprint grown by the margin is inside the fence and off every obstacle."""
+        """Per pose: the footprint grown by the margin is inside the fence and off every obstacle.
+
+        With a convex fence and no obstacles a rectangle is inside when its four corners are
+        (shapely ``contains_xy``, no polygons built); otherwise shapely tests the polygons.
+        """
+        if self.convex_fence and self.obstacles is None:
+            c = footprint_corners(x, y, h, self.model, self.margin)
+            inside = shapely.contains_xy(self.fence, c[..., 0].ravel(), c[..., 1].ravel())
+            return inside.reshape(-1, 4).all(axis=1)
         polys = footprint_polygons(x, y, h, self.model, self.margin)
         ok = shapely.contains(self.fence, polys)
         if self.obstacles is not None:
             ok &= ~shapely.intersects(self.obstacles, polys)
         return ok
 
+    def _build_raster(self) -> None:
+        """Cells (``RASTER_CELL`` m) in which any bit position keeps every footprint clear of fence and obstacles."""
+        x0, y0, x1, y1 = self.fence.bounds
+        cs = RASTER_CELL
+        nx, ny = int(math.ceil((x1 - x0) / cs)) + 1, int(math.ceil((y1 - y0) / cs)) + 1
+        gx, gy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * cs, y0 + (np.arange(ny) + 0.5) * cs, indexing="ij")
+        pts = shapely.points(gx.ravel(), gy.ravel())
+        need = self.circumradius + cs * math.sqrt(0.5)
+        ok = shapely.contains_xy(self.fence, gx.ravel(), gy.ravel())
+        ok &= shapely.distance(self.fence_boundary, pts) >= need
+        if self.obstacles is not None:
+            ok &= shapely.distance(self.obstacles, pts) >= need
+        self._raster = ok.reshape(nx, ny)
+        self._raster_origin = (x0, y0)
+
+    def bits_clear(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Per bit position: certainly clear (its cell of the safe raster); False means "check exactly"."""
+        if self._raster is None:
+            self._build_raster()
+        x0, y0 = self._raster_origin
+        i = np.floor((x - x0) / RASTER_CELL).astype(int)
+        j = np.floor((y - y0) / RASTER_CELL).astype(int)
+        nx, ny = self._raster.shape
+        inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+        out = np.zeros(len(x), bool)
+        out[inside] = self._raster[i[inside], j[inside]]
+        return out
+
     def path_ok(self, path: np.ndarray) -> bool:
         """True when every footprint of ``path`` (grown by the margin) is inside the fence and off obstacles.
 
-        Samples whose bit is farther from the fence boundary and the obstacles than the
-        footprint's circumradius are clear without more ado; the others are checked exactly.
+        Samples whose bit lies in a cell of the safe raster (every point of the cell farther from
+        the fence and the obstacles than the footprint's circumradius) are clear without more
+        ado; the others are checked exactly with shapely.
         """
-        pts = shapely.points(path[:, 1], path[:, 2])
-        far = shapely.distance(self.fence_boundary, pts) >= self.circumradius
-        if self.obstacles is not None:
-            far &= shapely.distance(self.obstacles, pts) >= self.circumradius
-        far &= shapely.contains_xy(self.fence, path[:, 1], path[:, 2])
+        far = self.bits_clear(path[:, 1], path[:, 2])
         if far.all():
             return True
         idx = np.flatnonzero(~far)
@@ -75,8 +116,13 @@ class CollisionWorld:
 
     # -- piles ---------------------------------------------------------------------------
     def near_holes(self, x: float, y: float, radius: float) -> np.ndarray:
-        """Indices of the holes within ``radius`` m of a point (STRtree)."""
-        return np.sort(self.tree.query(Point(x, y), predicate="dwithin", distance=radius))
+        """Indices of the holes within ``radius`` m of a point (STRtree; cached by point and radius)."""
+        key = (round(x, 6), round(y, 6), round(radius, 3))
+        hit = self._near.get(key)
+        if hit is None:
+            hit = np.sort(self.tree.query(Point(x, y), predicate="dwithin", distance=radius))
+            self._near[key] = hit
+        return hit
 
     def hole_distances(self, path: np.ndarray, holes: np.ndarray) -> np.ndarray:
         """(N, M) distances (m) from holes ``holes`` (indices) to the footprints at each sample."""
@@ -92,9 +138,16 @@ class CollisionWorld:
 
     def touched(self, path: np.ndarray, reach: float, exclude: tuple[str, ...] = ()) -> frozenset[str]:
         """Holes (ids, other than ``exclude``) whose pile disc any footprint of ``path`` comes within the margin of."""
-        near = self.near_holes(float(path[0, 1]), float(path[0, 2]), reach + self.touch_dist)
-        ex = {self.index[e] for e in exclude if e in self.index}
-        near = np.array([k for k in near if k not in ex], dtype=int)
+        near = self.near_holes(float(path[0, 1]), float(path[0, 2]), math.ceil(reach + self.touch_dist))
+        ex = [self.index[e] for e in exclude if e in self.index]
+        near = near[~np.isin(near, ex)]
+        if len(near) == 0:
+            return frozenset()
+        # holes farther from every bit position than circumradius + touch distance cannot be touched;
+        # tested on every 4th sample (samples are <= 0.5 m apart, so each is within 1 m of one tested)
+        sub = path[::4]
+        bit = np.hypot(self.tx[near][None, :] - sub[:, 1:2], self.ty[near][None, :] - sub[:, 2:3]).min(axis=0)
+        near = near[bit < self.circumradius + self.touch_dist + 1.0]
         if len(near) == 0:
             return frozenset()
         d = self.hole_distances(path, near).min(axis=0)
