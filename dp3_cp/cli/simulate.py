@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     save_plan(res.executed, out, overwrite=args.force)
     if args.ttc:
         write_ttc_csv(res.history, args.ttc)
-    print(f"planned TTC {res.planned_ttc:.1f} s")
+    print(f"planned TTC {plan.ttc_s:.1f} s (plan file); {res.planned_ttc:.1f} s (earliest times of its STN)")
     print(f"final TTC   {res.final_ttc:.1f} s ({res.final_ttc - res.planned_ttc:+.1f} s)")
     print(f"ticks       {res.ticks} in {res.wall_s:.2f} s")
     for t, what in res.contingency_log:
