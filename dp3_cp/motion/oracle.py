@@ -45,8 +45,10 @@ class OracleParams:
     holes nearest to a rig's start / park pose given arcs from start / to park;
     ``max_checks``: candidates checked in the world per tier before giving up on it;
     ``table_max_tier`` / ``table_max_checks``: the same limits while building tables
-    (``max_tier`` / ``max_checks`` for single queries); ``coarse_step``: sample spacing
-    (m) of the quick rejection test run before the full check.
+    (``max_tier`` / ``max_checks`` for single queries); ``coarse_every``: the quick
+    rejection test before the full check looks at every k-th sample; ``table_slack_s``:
+    a hole-to-hole transition enters the table only if it is at most this much slower
+    than the fastest heading pair of its arc (single queries are not pruned).
     """
 
     margin: float = 0.08
@@ -60,7 +62,8 @@ class OracleParams:
     max_tier: int = 3
     table_max_tier: int = 2
     table_max_checks: int = 20
-    coarse_step: float = 2.0
+    coarse_every: int = 8
+    table_slack_s: float = 120.0
 
 
 @dataclass
@@ -73,6 +76,66 @@ class LocalPath:
     times: np.ndarray | None
     reach: float  #: m: every footprint lies within this distance of the origin
     origin_clear: bool  #: after the back-out the footprints keep off the origin pile
+    hull_nverts: np.ndarray | None = None  #: vertex count of each sweep hull (closing vertex included)
+    hull_coords: np.ndarray | None = None  #: their vertices, concatenated (local frame)
+
+
+class _LazySweeps:
+    """Data descriptor for ``Transition.sweeps``: a callable given at construction builds the polygons
+    on first access (most transitions of a table are never looked at that closely)."""
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            return self
+        d = obj.__dict__
+        if "_sweeps" not in d:
+            d["_sweeps"] = tuple(d.pop("_sweeps_factory")())
+        return d["_sweeps"]
+
+    def __set__(self, obj, value) -> None:
+        if callable(value):
+            obj.__dict__["_sweeps_factory"] = value
+            obj.__dict__.pop("_sweeps", None)
+        else:
+            obj.__dict__["_sweeps"] = tuple(value)
+
+
+class LazyTransition(Transition):
+    """A :class:`Transition` whose ``sweeps`` may be given as a callable building them when first read."""
+
+    sweeps = _LazySweeps()
+
+
+def sweep_arrays(tr: Transition) -> tuple[np.ndarray, np.ndarray]:
+    """Vertex counts (K,) and vertices (sum, 2) of a transition's sweep polygons, without building them
+    when they are still lazy."""
+    f = tr.__dict__.get("_sweeps_factory")
+    if f is not None and hasattr(f, "ragged"):
+        return f.ragged()
+    polys = np.array(tr.sweeps, dtype=object)
+    return shapely.get_num_coordinates(polys), shapely.get_coordinates(polys)
+
+
+class _WorldHulls:
+    """Sweep polygons of a local path placed at an origin pose (built on demand)."""
+
+    __slots__ = ("local", "pose")
+
+    def __init__(self, local: "LocalPath", pose: Pose):
+        self.local, self.pose = local, pose
+
+    def _coords(self) -> np.ndarray:
+        c, s = math.cos(self.pose.heading), math.sin(self.pose.heading)
+        return self.local.hull_coords @ np.array([[c, s], [-s, c]]) + np.array([self.pose.x, self.pose.y])
+
+    def ragged(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.local.hull_nverts, self._coords()
+
+    def __call__(self) -> tuple:
+        nv = self.local.hull_nverts
+        ring = np.concatenate([[0], np.cumsum(nv)])
+        return tuple(shapely.from_ragged_array(shapely.GeometryType.POLYGON, self._coords(),
+                                               (ring, np.arange(len(nv) + 1))))
 
 
 def _wrap(a: float) -> float:
@@ -95,7 +158,6 @@ class Oracle:
         self._planners: dict[str, LocalPlanner] = {}
         self._worlds: dict[str, CollisionWorld] = {}
         self._local: dict[tuple, LocalPath] = {}  #: fine samplings of candidates, by relative pose
-        self._coarse: dict[tuple, LocalPath] = {}  #: coarse samplings (quick rejection)
         self._memo: dict[tuple, tuple[Transition | None, int, int]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
         self._tables: dict[str, TransitionTable] = {}
@@ -197,18 +259,12 @@ class Oracle:
             for idx, cand in enumerate(cands[:max_checks]):
                 key = (gkey, tier, idx)
                 lp = self._local.get(key)
-                if lp is None:  # quick rejection on a coarse sampling of the same path (exact poses too)
-                    coarse = self._coarse.get(key)
-                    if coarse is None:
-                        coarse = self._coarse[key] = self._sample_local(model, goal, leave, cand,
-                                                                        self.params.coarse_step)
-                    if not coarse.origin_clear:
-                        self._local[key] = coarse  # marks the candidate as hitting its origin pile
-                        continue
-                    if not world.path_ok(self._to_world(coarse.path, o, g)):
-                        continue
+                if lp is None:
                     lp = self._local[key] = self._sample_local(model, goal, leave, cand, self.params.step)
                 if not lp.origin_clear:
+                    continue
+                # quick rejection on every k-th sample (exact poses), then the full test below
+                if not world.path_ok(self._to_world(lp.path[::self.params.coarse_every], o, g)):
                     continue
                 self.counters["checks"] += 1
                 wpath = self._to_world(lp.path, o, g)
@@ -217,17 +273,19 @@ class Oracle:
                                      < lp.reach + world.touch_dist]
                     if len(near) and world.hole_distances(wpath, near).min() < world.touch_dist:
                         continue
-                if not world.path_ok(wpath):
+                if not world.path_ok(wpath[world.bits_unclear(wpath)]):
                     continue
                 touches = world.touched(wpath, lp.reach, exclude)
                 if lp.hulls is None:
                     lp.bounds = piece_bounds(lp.path)
                     lp.hulls = sweep_hulls(lp.path, lp.bounds, model)
                     lp.times = piece_times(lp.path, lp.bounds)
-                whulls = self._hulls_to_world(lp.hulls, o)
-                return Transition(origin=origin, dest=dest, duration_s=cand.duration_s, length_m=cand.length_m,
-                                  cusps=cand.cusps, path=wpath, sweeps=tuple(whulls), sweep_times=lp.times,
-                                  touches=touches, avoided=avoid, family=cand.family)
+                    lp.hull_nverts = shapely.get_num_coordinates(lp.hulls)
+                    lp.hull_coords = shapely.get_coordinates(lp.hulls)
+                return LazyTransition(origin=origin, dest=dest, duration_s=cand.duration_s,
+                                      length_m=cand.length_m, cusps=cand.cusps, path=wpath,
+                                      sweeps=_WorldHulls(lp, o), sweep_times=lp.times,
+                                      touches=touches, avoided=avoid, family=cand.family)
         return None
 
     def _sample_local(self, model: RigModel, goal, leave: bool, cand: Candidate, step: float) -> LocalPath:
@@ -365,17 +423,26 @@ class Oracle:
         eps = {t.id: [e for e in self.hole_endpoints(t.id) if self.endpoint_ok(e, model)]
                for t in self.instance.targets}
         transitions: dict = {}
-        tried = 0
+        tried = pruned = 0
         for i, j in arcs:
+            found = []
             for a in eps[i]:
                 for b in eps[j]:
                     tried += 1
                     tr = self._plan(model, a, b, frozenset(), self.params.table_max_tier,
                                     self.params.table_max_checks)
                     if tr is not None:
-                        transitions[(a, b)] = tr
+                        found.append(tr)
+            if found:  # heading pairs far slower than the arc's best are left out of the table
+                cap = min(t.duration_s for t in found) + self.params.table_slack_s
+                for tr in found:
+                    if tr.duration_s <= cap:
+                        transitions[(tr.origin, tr.dest)] = tr
+                    else:
+                        pruned += 1
         dwell = {e: self.dwell_touches(e, model) for es in eps.values() for e in es}
         stats = {"arcs": float(len(arcs)), "pairs_tried": float(tried), "feasible": float(len(transitions)),
+                 "pruned_slow": float(pruned),
                  "build_s": time.perf_counter() - t0,
                  "endpoints": float(sum(len(v) for v in eps.values()))}
         return {"transitions": transitions, "dwell": dwell, "stats": stats}

@@ -25,9 +25,10 @@ import shapely
 from shapely import GeometryType
 
 from ..instance import RigModel
-from .api import Endpoint, Transition
+from .api import Endpoint
+from .oracle import LazyTransition
 
-VERSION = 2  #: bump when planner output or the file layout changes
+VERSION = 3  #: bump when planner output or the file layout changes
 
 
 def _instance_doc(oracle) -> dict:
@@ -66,9 +67,10 @@ def _save(path: Path, transitions: dict, dwell: dict | None, stats: dict, target
     trs = list(transitions.values())
     meta = {"endpoints": [[_ep(t.origin), _ep(t.dest)] for t in trs], "families": [t.family for t in trs],
             "stats": stats, "dwell": [_ep(e) for e in (dwell or {})]}
+    from .oracle import sweep_arrays
     n_path = np.array([len(t.path) for t in trs], dtype=np.int64)
-    n_sweep = np.array([len(t.sweeps) for t in trs], dtype=np.int64)
-    polys = [p for t in trs for p in t.sweeps]
+    ragged = [sweep_arrays(t) for t in trs]
+    n_sweep = np.array([len(r[0]) for r in ragged], dtype=np.int64)
     arrays = {
         "duration": np.array([t.duration_s for t in trs]),
         "length": np.array([t.length_m for t in trs]),
@@ -80,11 +82,8 @@ def _save(path: Path, transitions: dict, dwell: dict | None, stats: dict, target
         "n_touch": np.array([len(t.touches) for t in trs], dtype=np.int64),
         "touches": np.array([index[h] for t in trs for h in sorted(t.touches)], dtype=np.int64),
     }
-    if polys:
-        _, coords, offsets = shapely.to_ragged_array(polys)
-        arrays["poly_coords"] = coords
-        arrays["poly_ring_offsets"] = offsets[0]
-        arrays["poly_offsets"] = offsets[1]
+    arrays["poly_nverts"] = np.concatenate([r[0] for r in ragged]).astype(np.int64) if trs else np.zeros(0, int)
+    arrays["poly_coords"] = np.concatenate([r[1] for r in ragged]) if trs else np.zeros((0, 2))
     if dwell is not None:
         arrays["n_dwell"] = np.array([len(v) for v in dwell.values()], dtype=np.int64)
         arrays["dwell"] = np.array([index[h] for v in dwell.values() for h in sorted(v)], dtype=np.int64)
@@ -113,20 +112,17 @@ def _load(path: Path, target_ids: list[str]) -> tuple[dict, dict | None, dict] |
     po = np.concatenate([[0], np.cumsum(arr["n_path"])])
     so = np.concatenate([[0], np.cumsum(arr["n_sweep"])])
     to = np.concatenate([[0], np.cumsum(arr["n_touch"])])
-    if "poly_coords" in arr:
-        polys = shapely.from_ragged_array(GeometryType.POLYGON, arr["poly_coords"],
-                                          (arr["poly_ring_offsets"], arr["poly_offsets"]))
-    else:
-        polys = np.zeros(0, dtype=object)
+    polys = _Polygons(arr["poly_nverts"], arr["poly_coords"])
     paths, stimes, touches = arr["paths"], arr["sweep_times"], arr["touches"]
     dur, length, cusps = arr["duration"].tolist(), arr["length"].tolist(), arr["cusps"].tolist()
     transitions = {}
     for k in range(n):
         (o, d) = meta["endpoints"][k]
         origin, dest = Endpoint(*o), Endpoint(*d)
-        transitions[(origin, dest)] = Transition(
+        transitions[(origin, dest)] = LazyTransition(
             origin=origin, dest=dest, duration_s=dur[k], length_m=length[k], cusps=int(cusps[k]),
-            path=paths[po[k]:po[k + 1]], sweeps=tuple(polys[so[k]:so[k + 1]]), sweep_times=stimes[so[k]:so[k + 1]],
+            path=paths[po[k]:po[k + 1]], sweeps=_Slice(polys, int(so[k]), int(so[k + 1])),
+            sweep_times=stimes[so[k]:so[k + 1]],
             touches=frozenset(target_ids[i] for i in touches[to[k]:to[k + 1]]), family=meta["families"][k])
     dwell = None
     if "n_dwell" in arr:
@@ -134,6 +130,37 @@ def _load(path: Path, target_ids: list[str]) -> tuple[dict, dict | None, dict] |
         dwell = {Endpoint(*e): frozenset(target_ids[i] for i in arr["dwell"][do[k]:do[k + 1]])
                  for k, e in enumerate(meta["dwell"])}
     return transitions, dwell, meta["stats"]
+
+
+class _Polygons:
+    """All sweep polygons of a file, built at once on first use."""
+
+    def __init__(self, nverts: np.ndarray, coords: np.ndarray):
+        self.nverts, self.coords = nverts, coords
+        self.start = np.concatenate([[0], np.cumsum(nverts)])
+        self._polys = None
+
+    def polys(self) -> np.ndarray:
+        if self._polys is None:
+            self._polys = shapely.from_ragged_array(GeometryType.POLYGON, self.coords,
+                                                    (self.start, np.arange(len(self.nverts) + 1)))
+        return self._polys
+
+
+class _Slice:
+    """The sweeps of one transition: polygons ``a:b`` of a :class:`_Polygons`."""
+
+    __slots__ = ("src", "a", "b")
+
+    def __init__(self, src: _Polygons, a: int, b: int):
+        self.src, self.a, self.b = src, a, b
+
+    def __call__(self) -> tuple:
+        return tuple(self.src.polys()[self.a:self.b])
+
+    def ragged(self) -> tuple[np.ndarray, np.ndarray]:
+        s = self.src
+        return s.nverts[self.a:self.b], s.coords[s.start[self.a]:s.start[self.b]]
 
 
 def _ids(oracle) -> list[str]:

@@ -101,6 +101,10 @@ class CollisionWorld:
         out[inside] = self._raster[i[inside], j[inside]]
         return out
 
+    def bits_unclear(self, path: np.ndarray) -> np.ndarray:
+        """Mask of the samples whose bit is not certainly clear (see :meth:`bits_clear`)."""
+        return ~self.bits_clear(path[:, 1], path[:, 2])
+
     def path_ok(self, path: np.ndarray) -> bool:
         """True when every footprint of ``path`` (grown by the margin) is inside the fence and off obstacles.
 
