@@ -92,6 +92,8 @@ def test_an_unplanned_stop_while_drilling_pauses_the_drill(crossing):
     inst, make = crossing
     base = simulate(inst, make(), RunSettings())
     res = simulate(inst, make(), RunSettings(contingencies=(Stop("A", 300.0, 50.0),)))
+    from dp3_cp.verify import verify
+    assert verify(inst, res.executed) == []
     d0, d1 = _drill(base.executed, "A", "A1"), _drill(res.executed, "A", "A1")
     assert (d1.t_end - d1.t_start) - (d0.t_end - d0.t_start) == pytest.approx(50.0)
 
@@ -178,6 +180,8 @@ def test_delay_experiments_on_the_lanes_bench(lanes):
     from dp3_cp.execute.experiments import delay_experiments
     inst, plan, _, _ = lanes
     runs = delay_experiments(inst, plan, 300.0)
+    from dp3_cp.verify import verify
+    assert all(verify(inst, r.result.executed) == [] for r in runs)
     by = {r.delay.rig if r.delay else None: r for r in runs}
     assert by[None].increase_s == 0.0
     # B finishes last and shares nothing with A: its delay adds exactly to the TTC; A's is partly absorbed

@@ -20,6 +20,8 @@ def run(crossing):
     inst, make = crossing
     plan = make()
     res = simulate(inst, plan, RunSettings(contingencies=(Delay("A", "A1", "drill", 120.0), Stop("A", 20.0, 30.0))))
+    from dp3_cp.verify import verify
+    assert verify(inst, res.executed) == []
     return inst, plan, res
 
 
