@@ -48,7 +48,10 @@ class OracleParams:
     (``max_tier`` / ``max_checks`` for single queries); ``coarse_every``: the quick
     rejection test before the full check looks at every k-th sample; ``table_slack_s``:
     a hole-to-hole transition enters the table only if it is at most this much slower
-    than the fastest heading pair of its arc (single queries are not pruned).
+    than the fastest heading pair of its arc (single queries are not pruned);
+    ``relpose_step``: grid (m) of the rounded relative poses whose candidates are re-solved
+    for poses off the grid (0: always plan exactly); ``table_exact_fallback``: while building
+    tables, also plan exactly when no re-solved candidate passes (single queries always do).
     """
 
     margin: float = 0.08
@@ -64,6 +67,8 @@ class OracleParams:
     table_max_checks: int = 20
     coarse_every: int = 8
     table_slack_s: float = 120.0
+    relpose_step: float = 0.25
+    table_exact_fallback: bool = False
 
 
 @dataclass
@@ -117,24 +122,31 @@ def sweep_arrays(tr: Transition) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _WorldHulls:
-    """Sweep polygons of a local path placed at an origin pose (built on demand)."""
+    """Sweep polygons of a local path placed at an origin pose (hulls computed on demand, once per local path)."""
 
-    __slots__ = ("local", "pose")
+    __slots__ = ("local", "pose", "model")
 
-    def __init__(self, local: "LocalPath", pose: Pose):
-        self.local, self.pose = local, pose
+    def __init__(self, local: "LocalPath", pose: Pose, model: RigModel):
+        self.local, self.pose, self.model = local, pose, model
 
     def _coords(self) -> np.ndarray:
+        lp = self.local
+        if lp.hull_coords is None:
+            lp.hulls = sweep_hulls(lp.path, lp.bounds, self.model)
+            lp.hull_nverts = shapely.get_num_coordinates(lp.hulls)
+            lp.hull_coords = shapely.get_coordinates(lp.hulls)
         c, s = math.cos(self.pose.heading), math.sin(self.pose.heading)
         return self.local.hull_coords @ np.array([[c, s], [-s, c]]) + np.array([self.pose.x, self.pose.y])
 
     def ragged(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.local.hull_nverts, self._coords()
+        coords = self._coords()
+        return self.local.hull_nverts, coords
 
     def __call__(self) -> tuple:
+        coords = self._coords()
         nv = self.local.hull_nverts
         ring = np.concatenate([[0], np.cumsum(nv)])
-        return tuple(shapely.from_ragged_array(shapely.GeometryType.POLYGON, self._coords(),
+        return tuple(shapely.from_ragged_array(shapely.GeometryType.POLYGON, coords,
                                                (ring, np.arange(len(nv) + 1))))
 
 
@@ -158,7 +170,7 @@ class Oracle:
         self._planners: dict[str, LocalPlanner] = {}
         self._worlds: dict[str, CollisionWorld] = {}
         self._local: dict[tuple, LocalPath] = {}  #: fine samplings of candidates, by relative pose
-        self._memo: dict[tuple, tuple[Transition | None, int, int]] = {}
+        self._memo: dict[tuple, tuple[Transition | None, int, int, bool]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
         self._tables: dict[str, TransitionTable] = {}
         self._hole_tables: dict[str, dict] = {}
@@ -227,23 +239,32 @@ class Oracle:
         return self._plan(model, origin, dest, piles, self.params.max_tier)
 
     def _plan(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
-              max_tier: int, max_checks: int | None = None) -> Transition | None:
+              max_tier: int, max_checks: int | None = None, exact_fallback: bool = True) -> Transition | None:
         key = (model.name, origin, dest, avoid)
         hit = self._memo.get(key)
         # tiers are searched in order, so a transition found is the answer of every deeper query,
         # and a failure stands for the tiers it searched
         max_checks = max_checks or self.params.max_checks
-        if hit is not None and (hit[0] is not None or (hit[1] >= max_tier and hit[2] >= max_checks)):
+        if hit is not None and (hit[0] is not None or (hit[1] >= max_tier and hit[2] >= max_checks
+                                                       and hit[3] >= exact_fallback)):
             return hit[0]
         self.counters["queries"] += 1
         result = None
         if origin != dest and self.endpoint_ok(origin, model) and self.endpoint_ok(dest, model):
-            result = self._search(model, origin, dest, avoid, max_tier, max_checks)
-        self._memo[key] = (result, max_tier, max_checks)
+            result = self._search(model, origin, dest, avoid, max_tier, max_checks, exact_fallback)
+        self._memo[key] = (result, max_tier, max_checks, exact_fallback)
         return result
 
     def _search(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
-                max_tier: int, max_checks: int) -> Transition | None:
+                max_tier: int, max_checks: int, exact_fallback: bool = True) -> Transition | None:
+        """Fastest clear candidate, tier by tier.
+
+        When the relative pose is not on the ``relpose_step`` grid (jittered benches), the
+        candidates of the rounded pose are tried first: each one whose sampling (placed at the
+        origin) looks clear is re-solved exactly for the true pose (same prefix, gear, spiral
+        scales and winding) and checked exactly. Only if none passes, and ``exact_fallback``,
+        are the exact candidates of the true pose planned and checked.
+        """
         o, g = self.pose(origin), self.pose(dest)
         c, s = math.cos(o.heading), math.sin(o.heading)
         dx, dy = g.x - o.x, g.y - o.y
@@ -251,42 +272,73 @@ class Oracle:
         leave = origin.is_hole
         world = self.world(model)
         planner = self.planner(model)
-        avoid_idx = np.array(sorted(world.index[a] for a in avoid if a in world.index), dtype=int)
-        exclude = tuple(e.ref for e in (origin, dest) if e.is_hole)
-        gkey = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave)
-        for tier in range(1, max_tier + 1):
-            cands = planner.candidates(goal, leave, tier)
-            for idx, cand in enumerate(cands[:max_checks]):
-                key = (gkey, tier, idx)
-                lp = self._local.get(key)
-                if lp is None:
-                    lp = self._local[key] = self._sample_local(model, goal, leave, cand, self.params.step)
-                if not lp.origin_clear:
-                    continue
-                # quick rejection on every k-th sample (exact poses), then the full test below
-                if not world.path_ok(self._to_world(lp.path[::self.params.coarse_every], o, g)):
-                    continue
-                self.counters["checks"] += 1
-                wpath = self._to_world(lp.path, o, g)
-                if len(avoid_idx):
-                    near = avoid_idx[np.hypot(world.tx[avoid_idx] - o.x, world.ty[avoid_idx] - o.y)
-                                     < lp.reach + world.touch_dist]
-                    if len(near) and world.hole_distances(wpath, near).min() < world.touch_dist:
+        ctx = (model, origin, dest, o, g, avoid, np.array(sorted(world.index[a] for a in avoid if a in world.index),
+                                                           dtype=int), tuple(e.ref for e in (origin, dest) if e.is_hole))
+        q = self.params.relpose_step
+        qgoal = (round(goal[0] / q) * q, round(goal[1] / q) * q, goal[2]) if q else goal
+        on_grid = math.hypot(qgoal[0] - goal[0], qgoal[1] - goal[1]) < 1e-4
+        if not on_grid:
+            qkey = (model.name, round(qgoal[0], 4), round(qgoal[1], 4), round(qgoal[2], 6), leave)
+            for tier in range(1, max_tier + 1):
+                for idx, cq in enumerate(planner.candidates(qgoal, leave, tier)[:max_checks]):
+                    lpq = self._cached_local(model, qkey, qgoal, leave, tier, idx, cq)
+                    if not lpq.origin_clear:
                         continue
-                if not world.path_ok(wpath[world.bits_unclear(wpath)]):
-                    continue
-                touches = world.touched(wpath, lp.reach, exclude)
-                if lp.hulls is None:
-                    lp.bounds = piece_bounds(lp.path)
-                    lp.hulls = sweep_hulls(lp.path, lp.bounds, model)
-                    lp.times = piece_times(lp.path, lp.bounds)
-                    lp.hull_nverts = shapely.get_num_coordinates(lp.hulls)
-                    lp.hull_coords = shapely.get_coordinates(lp.hulls)
-                return LazyTransition(origin=origin, dest=dest, duration_s=cand.duration_s,
-                                      length_m=cand.length_m, cusps=cand.cusps, path=wpath,
-                                      sweeps=_WorldHulls(lp, o), sweep_times=lp.times,
-                                      touches=touches, avoided=avoid, family=cand.family)
+                    if not world.path_ok(self._to_world(lpq.path[::self.params.coarse_every], o, g)):
+                        continue
+                    cand = planner.retarget(cq, goal)
+                    if cand is None:
+                        continue
+                    lp = self._sample_local(model, goal, leave, cand, self.params.step)
+                    tr = self._accept(ctx, lp, cand, full_prefilter=True)
+                    if tr is not None:
+                        return tr
+            if not exact_fallback:
+                return None
+            gkey = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave, "exact")
+        else:
+            gkey = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave)
+        for tier in range(1, max_tier + 1):
+            for idx, cand in enumerate(planner.candidates(goal, leave, tier)[:max_checks]):
+                lp = self._cached_local(model, gkey, goal, leave, tier, idx, cand)
+                tr = self._accept(ctx, lp, cand, full_prefilter=True)
+                if tr is not None:
+                    return tr
         return None
+
+    def _cached_local(self, model: RigModel, gkey: tuple, goal, leave: bool, tier: int, idx: int,
+                      cand: Candidate) -> LocalPath:
+        key = (gkey, tier, idx)
+        lp = self._local.get(key)
+        if lp is None:
+            lp = self._local[key] = self._sample_local(model, goal, leave, cand, self.params.step)
+        return lp
+
+    def _accept(self, ctx, lp: LocalPath, cand: Candidate, full_prefilter: bool) -> Transition | None:
+        """The transition of a sampled candidate if it keeps clear of everything, else None."""
+        model, origin, dest, o, g, avoid, avoid_idx, exclude = ctx
+        if not lp.origin_clear:
+            return None
+        world = self.world(model)
+        # quick rejection on every k-th sample (exact poses), then the full test
+        if full_prefilter and not world.path_ok(self._to_world(lp.path[::self.params.coarse_every], o, g)):
+            return None
+        self.counters["checks"] += 1
+        wpath = self._to_world(lp.path, o, g)
+        if len(avoid_idx):
+            near = avoid_idx[np.hypot(world.tx[avoid_idx] - o.x, world.ty[avoid_idx] - o.y)
+                             < lp.reach + world.touch_dist]
+            if len(near) and world.hole_distances(wpath, near).min() < world.touch_dist:
+                return None
+        if not world.path_ok(wpath[world.bits_unclear(wpath)]):
+            return None
+        touches = world.touched(wpath, lp.reach, exclude)
+        if lp.times is None:
+            lp.bounds = piece_bounds(lp.path)
+            lp.times = piece_times(lp.path, lp.bounds)
+        return LazyTransition(origin=origin, dest=dest, duration_s=cand.duration_s, length_m=cand.length_m,
+                              cusps=cand.cusps, path=wpath, sweeps=_WorldHulls(lp, o, model),
+                              sweep_times=lp.times, touches=touches, avoided=avoid, family=cand.family)
 
     def _sample_local(self, model: RigModel, goal, leave: bool, cand: Candidate, step: float) -> LocalPath:
         """A candidate sampled every ``step`` m in the origin's frame, with its reach and origin-pile test."""
@@ -430,7 +482,7 @@ class Oracle:
                 for b in eps[j]:
                     tried += 1
                     tr = self._plan(model, a, b, frozenset(), self.params.table_max_tier,
-                                    self.params.table_max_checks)
+                                    self.params.table_max_checks, self.params.table_exact_fallback)
                     if tr is not None:
                         found.append(tr)
             if found:  # heading pairs far slower than the arc's best are left out of the table

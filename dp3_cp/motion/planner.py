@@ -42,7 +42,7 @@ order of generation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -65,6 +65,11 @@ class Candidate:
     cusps: int
     family: str
     exempt_segments: int = 0  #: leading segments that back straight out of a hole (origin pile exempt)
+    prefix: tuple[Segment, ...] = ()  #: the segments before the final spiral-line-spiral word
+    sls_gear: int = 1  #: gear of the final word
+    sls_scales: tuple[float, float] | None = None  #: its spiral scales (None: a straight line)
+    sls_alpha1: float = 0.0  #: its first turn (rad)
+    sls_delta: float = 0.0  #: its total turn (rad)
 
 
 @dataclass(frozen=True)
@@ -137,6 +142,7 @@ class SlsSolutions:
     d: np.ndarray
     a2: np.ndarray
     l2: np.ndarray
+    q: np.ndarray  #: index of the spiral scale pair (-1: the exact straight line)
 
     def segments(self, j: int, gear: int) -> tuple[Segment, ...]:
         return pth.clean((Segment(gear, float(self.a1[j]), float(self.l1[j])),
@@ -167,7 +173,7 @@ def solve_sls(starts: np.ndarray, goal: tuple[float, float, float], gears: np.nd
     line = np.flatnonzero((np.abs(ry) < 1e-7) & (np.abs(rth) < 1e-9) & (rx > 1e-9))
     if len(line):  # the straight line, exactly
         z = np.zeros(len(line))
-        parts.append((line, z, z, rx[line], z, z))
+        parts.append((line, z, z, rx[line], z, z, -np.ones(len(line))))
     kk = 1.5 / kappa_max
     mt = params.max_turn
     grid = np.arange(-mt, mt + 1e-12, params.grid_step)
@@ -208,12 +214,24 @@ def solve_sls(starts: np.ndarray, goal: tuple[float, float, float], gears: np.nd
         fres, d = _residual(a1, dl, rxx, ryy, q1, q2, _exact_cs)
         ok = (np.abs(fres) < 1e-7) & (d > -1e-7)
         a1, a2 = a1[ok], dl[ok] - a1[ok]
-        parts.append((K[ir][ok], a1, q1[ok] * np.abs(a1), np.maximum(d[ok], 0.0), a2, q2[ok] * np.abs(a2)))
+        parts.append((K[ir][ok], a1, q1[ok] * np.abs(a1), np.maximum(d[ok], 0.0), a2, q2[ok] * np.abs(a2),
+                      Q[ir][ok].astype(float)))
     if not parts:
         e = np.zeros(0)
-        return SlsSolutions(np.zeros(0, int), e, e, e, e, e)
-    cols = [np.concatenate([p[i] for p in parts]) for i in range(6)]
-    return SlsSolutions(cols[0].astype(int), *cols[1:])
+        return SlsSolutions(np.zeros(0, int), e, e, e, e, e, np.zeros(0, int))
+    cols = [np.concatenate([p[i] for p in parts]) for i in range(7)]
+    return SlsSolutions(cols[0].astype(int), *cols[1:6], cols[6].astype(int))
+
+
+def _canonical(word: tuple[Segment, ...]) -> tuple:
+    """A word with consecutive straight segments of one gear merged, rounded: equal paths, equal keys."""
+    out: list[list] = []
+    for sg in word:
+        if out and sg.alpha == 0.0 and out[-1][1] == 0.0 and out[-1][0] == sg.gear:
+            out[-1][2] += sg.length
+        else:
+            out.append([sg.gear, sg.alpha, sg.length])
+    return tuple((g, round(a, 6), round(ln, 4)) for g, a, ln in out)
 
 
 @dataclass
@@ -306,15 +324,40 @@ class LocalPlanner:
                 word = pth.clean(pf.segments + sol.segments(j, gear))
                 gname = "F" if gear > 0 else "R"
                 fam = f"{pf.family}+sls-{gname}" if pf.family else f"sls-{gname}"
-                sig = (round(float(dur[j]), 4), fam, int(pk[j]))
-                if sig in seen:  # the same word found twice (a line, or a root on a grid point)
+                sig = _canonical(word)
+                if sig in seen:  # the same path found twice (a line, a root on a grid point, back-out lengths)
                     continue
                 seen.add(sig)
+                qj = int(sol.q[j])
                 out.append(Candidate(word, pth.duration(word, m), pth.length(word), pth.cusps(word), fam,
-                                     pf.exempt))
+                                     pf.exempt, pf.segments, gear, p.spiral_scales[qj] if qj >= 0 else None,
+                                     float(sol.a1[j]), float(sol.a1[j] + sol.a2[j])))
         out.sort(key=lambda c: (round(c.duration_s, 6), c.cusps))
         tiers[tier] = out
         return out
+
+    def retarget(self, cand: Candidate, goal: tuple[float, float, float]) -> Candidate | None:
+        """The same family (prefix, gear, spiral scales, winding) as ``cand`` solved exactly for a nearby ``goal``.
+
+        Used to answer a relative pose from the candidates of a rounded one; None when
+        the family has no solution close to ``cand``'s (first turn within 0.35 rad).
+        """
+        m = self.model
+        end = np.array([pth.end_pose(cand.prefix)])
+        params = replace(self.params, spiral_scales=(cand.sls_scales,)) if cand.sls_scales else self.params
+        sol = solve_sls(end, goal, np.array([cand.sls_gear]), m.max_curvature, params)
+        if cand.sls_scales is None:
+            ok = np.flatnonzero(sol.q < 0)
+        else:
+            ok = np.flatnonzero((sol.q >= 0) & (np.abs(sol.a1 + sol.a2 - cand.sls_delta) < 0.5))
+        if len(ok) == 0:
+            return None
+        j = int(ok[np.argmin(np.abs(sol.a1[ok] - cand.sls_alpha1))])
+        if abs(sol.a1[j] - cand.sls_alpha1) > 0.35:
+            return None
+        word = pth.clean(cand.prefix + sol.segments(j, cand.sls_gear))
+        return replace(cand, segments=word, duration_s=pth.duration(word, m), length_m=pth.length(word),
+                       cusps=pth.cusps(word), sls_alpha1=float(sol.a1[j]), sls_delta=float(sol.a1[j] + sol.a2[j]))
 
     def cache_size(self) -> int:
         return len(self._cache)

@@ -181,3 +181,26 @@ def test_table_of_a_tiny_bench_and_its_disk_cache(pv311, mh, tmp_path):
         assert np.array_equal(t.path, u.path) and t.touches == u.touches and t.duration_s == u.duration_s
         assert all(p.equals(q) for p, q in zip(t.sweeps, u.sweeps)) and np.array_equal(t.sweep_times, u.sweep_times)
     assert tab2.dwell_touches == tab.dwell_touches
+
+
+def test_jittered_bench_answers_from_rounded_relative_poses(pv311, mh):
+    """Holes off the regular grid: candidates of the rounded relative pose, re-solved exactly."""
+    from dataclasses import replace
+    bench = mh.make_bench(pv311, rows=2, per_row=3)
+    rng = np.random.default_rng(3)
+    jittered = tuple(replace(t, x=t.x + float(rng.uniform(-0.6, 0.6)), y=t.y + float(rng.uniform(-0.6, 0.6)))
+                     for t in bench.targets)
+    bench = replace(bench, targets=jittered)
+    o = Oracle(bench)
+    exact = Oracle(bench, params=OracleParams(relpose_step=0.0))
+    found = 0
+    for (a, ka), (b, kb) in [(("T01", 0), ("T00", 0)), (("T01", 0), ("T11", 0)), (("T02", 4), ("T12", 2)),
+                             (("T10", 0), ("T01", 6)), (("T12", 4), ("T11", 4))]:
+        tr = o.transition("R1", Endpoint.hole(a, ka), Endpoint.hole(b, kb))
+        ref = exact.transition("R1", Endpoint.hole(a, ka), Endpoint.hole(b, kb))
+        assert (tr is None) == (ref is None)
+        if tr is not None:
+            found += 1
+            _check(tr, o, mh, pv311)
+            assert tr.duration_s <= ref.duration_s * 1.5 + 30.0
+    assert found >= 3
