@@ -14,6 +14,7 @@ Durations in seconds, lengths in metres, headings in radians.
 """
 from __future__ import annotations
 
+import collections
 import math
 import time
 from dataclasses import dataclass, replace
@@ -50,7 +51,8 @@ class OracleParams:
     a hole-to-hole transition enters the table only if it is at most this much slower
     than the fastest heading pair of its arc (single queries are not pruned);
     ``relpose_step``: grid (m) of the rounded relative poses whose candidates are re-solved
-    for poses off the grid (0: always plan exactly); ``table_exact_fallback``: while building
+    for poses off the grid (0: always plan exactly); ``retarget_cache``: how many re-solved
+    candidates are kept; ``table_exact_fallback``: while building
     tables, also plan exactly when no re-solved candidate passes (single queries always do).
     """
 
@@ -68,6 +70,7 @@ class OracleParams:
     coarse_every: int = 8
     table_slack_s: float = 120.0
     relpose_step: float = 0.25
+    retarget_cache: int = 4000
     table_exact_fallback: bool = False
 
 
@@ -83,6 +86,7 @@ class LocalPath:
     origin_clear: bool  #: after the back-out the footprints keep off the origin pile
     hull_nverts: np.ndarray | None = None  #: vertex count of each sweep hull (closing vertex included)
     hull_coords: np.ndarray | None = None  #: their vertices, concatenated (local frame)
+    used: bool = False  #: some transition was made of it
 
 
 class _LazySweeps:
@@ -122,29 +126,37 @@ def sweep_arrays(tr: Transition) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _WorldHulls:
-    """Sweep polygons of a local path placed at an origin pose (hulls computed on demand, once per local path)."""
+    """Sweep polygons of a transition, computed when first needed.
 
-    __slots__ = ("local", "pose", "model")
+    With a shared local path (a relative pose met again and again on regular benches) the
+    hulls are computed once in the local frame and placed at the origin; otherwise from
+    the transition's own world path (so that no local copy of the path is kept alive).
+    """
 
-    def __init__(self, local: "LocalPath", pose: Pose, model: RigModel):
-        self.local, self.pose, self.model = local, pose, model
+    __slots__ = ("local", "pose", "model", "path", "bounds", "_nv")
 
-    def _coords(self) -> np.ndarray:
+    def __init__(self, local: "LocalPath | None", pose: Pose, model: RigModel, path: np.ndarray | None = None,
+                 bounds: list | None = None):
+        self.local, self.pose, self.model, self.path, self.bounds = local, pose, model, path, bounds
+        self._nv = None
+
+    def ragged(self) -> tuple[np.ndarray, np.ndarray]:
         lp = self.local
+        if lp is None:
+            polys = sweep_hulls(self.path, self.bounds, self.model)
+            return shapely.get_num_coordinates(polys), shapely.get_coordinates(polys)
         if lp.hull_coords is None:
             lp.hulls = sweep_hulls(lp.path, lp.bounds, self.model)
             lp.hull_nverts = shapely.get_num_coordinates(lp.hulls)
             lp.hull_coords = shapely.get_coordinates(lp.hulls)
         c, s = math.cos(self.pose.heading), math.sin(self.pose.heading)
-        return self.local.hull_coords @ np.array([[c, s], [-s, c]]) + np.array([self.pose.x, self.pose.y])
-
-    def ragged(self) -> tuple[np.ndarray, np.ndarray]:
-        coords = self._coords()
-        return self.local.hull_nverts, coords
+        coords = lp.hull_coords @ np.array([[c, s], [-s, c]]) + np.array([self.pose.x, self.pose.y])
+        return lp.hull_nverts, coords
 
     def __call__(self) -> tuple:
-        coords = self._coords()
-        nv = self.local.hull_nverts
+        if self.local is None:
+            return tuple(sweep_hulls(self.path, self.bounds, self.model))
+        nv, coords = self.ragged()
         ring = np.concatenate([[0], np.cumsum(nv)])
         return tuple(shapely.from_ragged_array(shapely.GeometryType.POLYGON, coords,
                                                (ring, np.arange(len(nv) + 1))))
@@ -170,6 +182,8 @@ class Oracle:
         self._planners: dict[str, LocalPlanner] = {}
         self._worlds: dict[str, CollisionWorld] = {}
         self._local: dict[tuple, LocalPath] = {}  #: fine samplings of candidates, by relative pose
+        #: re-solved candidates of off-grid relative poses (bounded, least recently used dropped first)
+        self._retargeted: collections.OrderedDict[tuple, tuple] = collections.OrderedDict()
         self._memo: dict[tuple, tuple[Transition | None, int, int, bool]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
         self._tables: dict[str, TransitionTable] = {}
@@ -286,11 +300,22 @@ class Oracle:
                         continue
                     if not world.path_ok(self._to_world(lpq.path[::self.params.coarse_every], o, g)):
                         continue
-                    cand = planner.retarget(cq, goal)
+                    rkey = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave, tier, idx)
+                    hit = self._retargeted.get(rkey)
+                    if hit is None:
+                        cand = planner.retarget(cq, goal)
+                        lp = None if cand is None else self._sample_local(model, goal, leave, cand,
+                                                                          self.params.step)
+                        hit = (cand, lp)
+                        self._retargeted[rkey] = hit
+                        if len(self._retargeted) > self.params.retarget_cache:
+                            self._retargeted.popitem(last=False)
+                    else:
+                        self._retargeted.move_to_end(rkey)
+                    cand, lp = hit
                     if cand is None:
                         continue
-                    lp = self._sample_local(model, goal, leave, cand, self.params.step)
-                    tr = self._accept(ctx, lp, cand, full_prefilter=True)
+                    tr = self._accept(ctx, lp, cand, full_prefilter=True, shared=False)
                     if tr is not None:
                         return tr
             if not exact_fallback:
@@ -314,7 +339,8 @@ class Oracle:
             lp = self._local[key] = self._sample_local(model, goal, leave, cand, self.params.step)
         return lp
 
-    def _accept(self, ctx, lp: LocalPath, cand: Candidate, full_prefilter: bool) -> Transition | None:
+    def _accept(self, ctx, lp: LocalPath, cand: Candidate, full_prefilter: bool,
+                shared: bool = True) -> Transition | None:
         """The transition of a sampled candidate if it keeps clear of everything, else None."""
         model, origin, dest, o, g, avoid, avoid_idx, exclude = ctx
         if not lp.origin_clear:
@@ -333,11 +359,14 @@ class Oracle:
         if not world.path_ok(wpath[world.bits_unclear(wpath)]):
             return None
         touches = world.touched(wpath, lp.reach, exclude)
+        lp.used = True
         if lp.times is None:
             lp.bounds = piece_bounds(lp.path)
             lp.times = piece_times(lp.path, lp.bounds)
         return LazyTransition(origin=origin, dest=dest, duration_s=cand.duration_s, length_m=cand.length_m,
-                              cusps=cand.cusps, path=wpath, sweeps=_WorldHulls(lp, o, model),
+                              cusps=cand.cusps, path=wpath,
+                              sweeps=_WorldHulls(lp, o, model) if shared else
+                              _WorldHulls(None, o, model, wpath, lp.bounds),
                               sweep_times=lp.times, touches=touches, avoided=avoid, family=cand.family)
 
     def _sample_local(self, model: RigModel, goal, leave: bool, cand: Candidate, step: float) -> LocalPath:
@@ -492,7 +521,10 @@ class Oracle:
                         transitions[(tr.origin, tr.dest)] = tr
                     else:
                         pruned += 1
+                        self._memo.pop((model.name, tr.origin, tr.dest, frozenset()), None)
         dwell = {e: self.dwell_touches(e, model) for es in eps.values() for e in es}
+        # keep only the local paths some transition was made of (the others were rejected)
+        self._local = {k: lp for k, lp in self._local.items() if lp.used}
         stats = {"arcs": float(len(arcs)), "pairs_tried": float(tried), "feasible": float(len(transitions)),
                  "pruned_slow": float(pruned),
                  "build_s": time.perf_counter() - t0,
