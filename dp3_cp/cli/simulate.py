@@ -39,7 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the rig leaves the bench at time T; its holes are re-planned; repeatable")
     p.add_argument("--no-replan", action="store_true", help="do not re-plan the holes of a broken-down rig")
     p.add_argument("--replan-time-limit", type=float, default=20.0,
-                   help="CP-SAT time limit (s) of a re-planning after a breakdown (default 20)")
+                   help="time limit (s) of each re-planning (default 20)")
+    p.add_argument("--replan-solver", choices=("cp", "search"), default="cp",
+                   help="planner of the re-planned work: CP-SAT (default) or the paper's heuristic search")
     p.add_argument("--replan-threshold", type=float, default=None, metavar="F",
                    help="re-balance the remaining work (CP-SAT) when the TTC estimate exceeds the planned TTC "
                         "by the fraction F (e.g. 0.1); kept only if the estimate improves")
@@ -80,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(Problem("--replan-threshold", "", f"expected a positive fraction, got "
                                                            f"{args.replan_threshold:g}"))
     settings = RunSettings(args.seed, args.noise, tuple(contingencies), not args.no_replan, args.replan_time_limit,
-                           args.replan_threshold)
+                           args.replan_threshold, args.replan_solver)
     res = simulate(instance, plan, settings, log_path=args.log, resume=args.resume)
     save_plan(res.executed, out, overwrite=args.force)
     if args.ttc:

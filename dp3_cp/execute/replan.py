@@ -142,6 +142,14 @@ def oracle_park_path(instance: Instance) -> ParkPath:
     return park_path
 
 
+def search_planner(time_limit: float = 20.0, seed: int = 0) -> Planner:
+    """A :data:`Planner` running the paper's heuristic search, :func:`dp3_cp.search.solve.solve_search`."""
+    def plan_it(inst: Instance) -> Plan | None:
+        from ..search.solve import solve_search
+        return solve_search(inst, time_limit=time_limit, seed=seed).plan
+    return plan_it
+
+
 def cp_planner(time_limit: float = 20.0, seed: int = 0) -> Planner:
     """A :data:`Planner` running :func:`dp3_cp.cp.solve_cp` (imported on first use)."""
     def plan_it(inst: Instance) -> Plan | None:

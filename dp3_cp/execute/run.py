@@ -21,7 +21,7 @@ from ..plan import Plan
 from .contingency import Contingency, from_json
 from .durations import DurationModel
 from .records import EventLog, make_header, plan_digest, read_log
-from .replan import ParkPath, Planner, cp_planner, oracle_park_path
+from .replan import ParkPath, Planner, cp_planner, oracle_park_path, search_planner
 from .simulator import Simulator
 
 MAX_TICKS_FACTOR = 20.0  #: a run stops (as a deadlock) after this many times the planned TTC + 1 h
@@ -38,17 +38,19 @@ class RunSettings:
     replan: bool = True
     replan_time_limit: float = 20.0
     replan_threshold: float | None = None  #: re-balance when the TTC estimate exceeds the reference by this
+    replan_solver: str = "cp"  #: "cp" (CP-SAT) or "search" (the paper's heuristic search)
 
     def to_json(self) -> dict:
         return {"seed": self.seed, "noise": self.noise, "contingencies": [c.to_json() for c in self.contingencies],
                 "replan": self.replan, "replan_time_limit": self.replan_time_limit,
-                "replan_threshold": self.replan_threshold}
+                "replan_threshold": self.replan_threshold, "replan_solver": self.replan_solver}
 
     @classmethod
     def from_json(cls, doc: dict) -> "RunSettings":
         thr = doc.get("replan_threshold")
         return cls(int(doc["seed"]), float(doc["noise"]), tuple(from_json(c) for c in doc["contingencies"]),
-                   bool(doc["replan"]), float(doc["replan_time_limit"]), None if thr is None else float(thr))
+                   bool(doc["replan"]), float(doc["replan_time_limit"]), None if thr is None else float(thr),
+                   str(doc.get("replan_solver", "cp")))
 
 
 @dataclass
@@ -80,7 +82,8 @@ def simulate(instance: Instance, plan: Plan, settings: RunSettings = RunSettings
     t_wall = time.monotonic()
     sim = Simulator(instance, plan, DurationModel(settings.seed, settings.noise), settings.contingencies)
     if settings.replan:
-        sim.planner = planner or cp_planner(settings.replan_time_limit, settings.seed)
+        make = search_planner if settings.replan_solver == "search" else cp_planner
+        sim.planner = planner or make(settings.replan_time_limit, settings.seed)
         sim.replan_threshold = settings.replan_threshold
         sim.park_path = park_path or oracle_park_path(instance)
     header = make_header(plan, settings.to_json())
