@@ -31,10 +31,9 @@ def test_open_ends_preferred_among_equally_balanced_splits():
     open_set = {"H0", "H11", "H5", "H4"}
     runs, imb, closed = contiguous_splits(order, 2, open_set=open_set)[0]
     assert runs[0][-1] in open_set or runs[1][0] in open_set
-    # balance (within 5 %) comes first: an unbalanced split is never preferred for open ends
-    weights = {h: 1.0 for h in order}
-    splits = contiguous_splits(order, 2, weights=weights, open_set={"H0", "H11", "H2", "H3"})
-    assert abs(len(splits[0][0][0]) - 6) <= 1
+    # open ends come before balance: the best split has the fewest closed ends
+    splits = contiguous_splits(order, 2, open_set={"H0", "H11", "H4", "H3"})
+    assert splits[0][2] == min(s[2] for s in splits) == 0
 
 
 def test_weights_balance_the_work_not_the_count():
@@ -62,6 +61,9 @@ def test_allocations_assign_runs_to_nearest_rigs_and_respect_forbid():
     # R2 may not drill H1: no allocation gives it H1
     allocs = list(allocations(order, ["R1", "R2", "R3"], distance=dist, may_drill=lambda r, h: (r, h) != ("R2", "H1")))
     assert allocs and all(a.rig_of()["H1"] != "R2" for a in allocs)
+    # a single open-ended run beats three badly placed ones: a rig drills it all, the others idle
+    open_all = list(allocations(order, ["R1", "R2", "R3"], distance=dist, open_set={"H0", "H8"}))[0]
+    assert sorted(len(r) for r in open_all.runs.values()) == [0, 0, 9]
     # fewer holes than rigs: the rig left over gets an empty run
     few = list(allocations(["H0", "H1"], ["R1", "R2", "R3"], distance=dist))[0]
     assert sorted(len(r) for r in few.runs.values()) == [0, 1, 1]

@@ -102,7 +102,7 @@ def test_successors_prefer_row_neighbours_then_patterns_near_the_fence():
     done = {"H0_5", "H0_4", "H0_3", "H0_2"}
     left = set(ids) - done
     ranked = rank_successors("H0_2", "H0_3", left, done, rows, pos, bundled_patterns(), fence)
-    assert ranked[0] == ("H0_1", "pattern zigzag-far")
+    assert ranked[0] == ("H0_1", "pattern u-turn-far")  # u-turn (priority 10) and zigzag agree here
     assert ("H0_0", "pattern skip-return-far") in ranked[:3]
     # a finished row switches to the nearest end of the next row
     done = set(rows.rows[0])

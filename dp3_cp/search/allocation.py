@@ -3,7 +3,9 @@
 A value of the allocation variable is a complete assignment of rigs to the
 totally ordered holes. The heuristic proposes, best first, assignments where
 (1) each rig drills one contiguous run of the order, (2) the runs start and
-end on holes next to an open area, and (3) the work is evenly shared. Runs go
+end on holes next to an open area, and (3) the work is evenly shared, in this
+order of priority (closed run ends counted per run); splits that leave rigs
+idle come after those that use every rig with runs as well placed. Runs go
 to rigs by the permutation with the shortest straight-line distance from each
 rig's start pose to its first hole and from its last hole to its park pose;
 permutations that give a rig a hole it must not drill are skipped.
@@ -40,7 +42,7 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
 
     Each item is (runs, imbalance, closed ends). Only cuts within ``window`` holes of
     the evenly balanced cut positions are tried (default: a third of a mean run, at least 2).
-    Ranked by (imbalance rounded to 5 %, closed ends, imbalance).
+    Ranked by (closed ends, imbalance rounded to 5 %, imbalance).
     """
     n = len(order)
     k = max(1, min(n_runs, n))
@@ -69,7 +71,7 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
         imbalance = (max(work) - min(work)) / mean if mean > 0 else 0.0
         closed = sum((r[0] not in open_set) + (r[-1] not in open_set) for r in runs)
         out.append((runs, imbalance, closed))
-    out.sort(key=lambda s: (round(s[1] / 0.05), s[2], s[1]))
+    out.sort(key=lambda s: (s[2], round(s[1] / 0.05), s[1]))
     return out
 
 
@@ -83,11 +85,17 @@ def allocations(order: Sequence[str], rigs: Sequence[str], *,
 
     ``distance(rig, first, last)``: metres from the rig's start to ``first`` plus from ``last``
     to its park pose; ``may_drill(rig, hole)``: the forbid rules. At most ``per_split``
-    rig permutations are proposed per split. With fewer holes than rigs, the rigs
-    left over get empty runs.
+    rig permutations are proposed per split. Rigs left without a run (fewer holes than
+    rigs, or a split into fewer runs) get empty runs.
     """
-    k = max(1, min(len(rigs), len(order)))
-    for runs, imbalance, closed in contiguous_splits(order, k, weights, open_set, window):
+    k_max = max(1, min(len(rigs), len(order)))
+    splits = []
+    for k in range(k_max, 0, -1):  # every rig first; fewer rigs when that gives open run ends
+        splits += [(closed, k_max - k, imbalance, runs)
+                   for runs, imbalance, closed in contiguous_splits(order, k, weights, open_set, window)]
+    # closed ends per run first (a split into fewer runs wins only when its runs are better placed)
+    splits.sort(key=lambda s: (round(s[0] / max(1, len(s[3])), 6), s[1], round(s[2] / 0.05), s[2]))
+    for closed, _, imbalance, runs in splits:
         options = []
         for perm in itertools.permutations(rigs, len(runs)):
             if may_drill is not None and any(not may_drill(r, h) for r, run in zip(perm, runs) for h in run):

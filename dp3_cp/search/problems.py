@@ -154,9 +154,17 @@ class Representation:
 # --------------------------------------------------------------------------------------------
 
 class Sequencing:
-    """Decision variable: the tail of the order (or the empty order's first place); value: the next hole."""
+    """Decision variable: the tail of the order (or the empty order's first place); value: the next hole.
+
+    Values are the unsequenced holes ranked by h_seq^val, restricted to those within ``max_hop``
+    times the neighbour distance of the topology (a rig does not tram across the bench between two
+    holes of its sequence; pattern and row-switch suggestions are always kept).
+    """
 
     name = "sequencing"
+
+    def __init__(self, max_hop: float = 2.0):
+        self.max_hop = max_hop
 
     def variables(self, st: Representation) -> list:
         n = len(st.instance.targets)
@@ -176,7 +184,10 @@ class Sequencing:
             yield from rank_heads(sorted(left), st.rows, st.open_set, st.pos, starts)
             return
         prev = st.order[-2] if len(st.order) > 1 else None
-        for h, _why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, st.patterns, st.fence):
+        reach = self.max_hop * float(st.graph.graph.get("threshold", 0.0) or 0.0)
+        for h, why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, st.patterns, st.fence):
+            if not why.startswith("pattern") and reach > 0 and math.dist(st.pos[h], st.pos[var]) > reach:
+                continue
             yield h
 
     def apply(self, st: Representation, var: str | None, value: str) -> Any | None:
@@ -334,7 +345,9 @@ class AllocationProblem:
             last = Endpoint.hole(run[-1], st.heading[run[-1]])
             trp = _first_found(st.oracle, rig.id, last, Endpoint.park(rig.id),
                                [frozenset(st.order), frozenset(run)])
-            if trp is None:
+            if trp is None or trp.touches & others:
+                # a rig that can only park across another rig's holes would have to park before
+                # that rig drills them: refuse the allocation here rather than in coordination
                 return None
             start_tr[rig.id], park_tr[rig.id], run_tr[rig.id] = tr0, trp, trs
         st.allocation, st.start_tr, st.park_tr, st.run_tr = value, start_tr, park_tr, run_tr
