@@ -10,7 +10,7 @@ import argparse
 import importlib
 
 #: benchmark modules in dp3_cp.bench, in the order ``dp3 bench --help`` lists them
-BENCHES: list[str] = ["verify", "stn", "solve", "oracle"]
+BENCHES: list[str] = ["verify", "stn", "solve", "oracle", "compare"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:

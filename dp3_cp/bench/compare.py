@@ -1,0 +1,172 @@
+"""``dp3 bench compare``: the heuristic search (with and without sequence patterns) against CP-SAT.
+
+For each bench (default bench27, bench53, bench76, the paper's Table 1), runs
+``solve_search`` with the bundled sequence patterns, ``solve_search`` without
+them, and ``solve_cp``, each with the same wall-time limit and a fresh motion
+oracle, in a fresh process each (no cache shared between runs). Columns: status,
+time to the first verified plan, TTC, lower bound, gap, wall time, and for the
+search its nodes, backtracks and oracle calls. Writes ``compare.md``,
+``compare.csv`` and ``compare.png`` (time to first plan per bench and solver,
+runs without a plan drawn at the limit, hatched) to ``--out``, never replacing
+files without ``--force``. Timings depend on the machine: the table says which.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import multiprocessing as mp
+import os
+import platform
+import time
+from pathlib import Path
+
+from ..cli.common import add_force, output_path
+
+DEFAULT_BENCHES = ("bench27", "bench53", "bench76")
+VARIANTS = ("search+patterns", "search", "cp-sat")
+COLUMNS = ("bench", "holes", "rigs", "solver", "status", "first_s", "ttc_s", "bound_s", "gap_pct", "wall_s",
+           "nodes", "backtracks", "oracle_calls")
+
+
+def run_variant(path: str, variant: str, time_limit: float, workers: int, seed: int) -> dict:
+    """One solver variant on one bench (in this process); its table row."""
+    from ..instance import load_instance
+
+    inst = load_instance(path)
+    t0 = time.monotonic()
+    if variant == "cp-sat":
+        from ..cp.solve import solve_cp
+        res = solve_cp(inst, time_limit=time_limit, workers=workers, seed=seed)
+    else:
+        from ..search import solve_search
+        res = solve_search(inst, time_limit=time_limit, patterns=(variant == "search+patterns"), seed=seed)
+    wall = time.monotonic() - t0
+    if res.plan is not None:  # every plan in a table is a verified one
+        from ..verify import verify
+        if verify(inst, res.plan):
+            raise RuntimeError(f"{variant} returned a plan that fails verify on {inst.name}")
+    return {"bench": inst.name, "holes": len(inst.targets), "rigs": len(inst.rigs), "solver": variant,
+            "status": res.status, "first_s": res.time_to_first_s, "ttc_s": res.ttc_s,
+            "bound_s": res.lower_bound_s, "gap_pct": None if res.gap is None else 100 * res.gap, "wall_s": wall,
+            "nodes": res.stats.get("nodes"), "backtracks": res.stats.get("backtracks"),
+            "oracle_calls": res.stats.get("oracle_calls")}
+
+
+def _child(path, variant, time_limit, workers, seed, q) -> None:
+    try:
+        q.put(run_variant(path, variant, time_limit, workers, seed))
+    except Exception as exc:  # reported as a row, the table goes on
+        q.put({"bench": Path(path).stem, "solver": variant, "status": f"error: {exc}"})
+
+
+def run_isolated(path: str, variant: str, time_limit: float, workers: int, seed: int) -> dict:
+    """One run in a fresh process; its row."""
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=_child, args=(path, variant, time_limit, workers, seed, q))
+    p.start()
+    row = q.get()
+    p.join()
+    return row
+
+
+def machine() -> str:
+    """A one-line description of this machine (CPU count, platform, Python)."""
+    cpu = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), "")
+    except OSError:
+        pass
+    return f"{cpu or platform.processor() or 'unknown CPU'}, {os.cpu_count()} logical CPUs, " \
+           f"{platform.system()} {platform.release()}, Python {platform.python_version()}"
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.1f}"
+    return str(v)
+
+
+def markdown(rows: list[dict], time_limit: float, note: str) -> str:
+    out = io.StringIO()
+    out.write(f"Time limit {time_limit:g} s per run; {note}\n\n")
+    out.write("| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n")
+    for r in rows:
+        out.write("| " + " | ".join(_fmt(r.get(c)) for c in COLUMNS) + " |\n")
+    return out.getvalue()
+
+
+def plot(rows: list[dict], time_limit: float, path: Path) -> None:
+    """Bar chart of the time to the first verified plan (s) per bench and solver."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    benches = list(dict.fromkeys(r["bench"] for r in rows))
+    solvers = list(dict.fromkeys(r["solver"] for r in rows))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    width = 0.8 / max(1, len(solvers))
+    for j, s in enumerate(solvers):
+        for i, b in enumerate(benches):
+            r = next((r for r in rows if r["bench"] == b and r["solver"] == s), None)
+            if r is None:
+                continue
+            got = r.get("first_s")
+            h = got if got is not None else time_limit
+            ax.bar(i + j * width, h, width, color=f"C{j}", hatch=None if got is not None else "//",
+                   alpha=1.0 if got is not None else 0.4, label=s if i == 0 else None)
+    ax.set_xticks([i + width * (len(solvers) - 1) / 2 for i in range(len(benches))], benches)
+    ax.set_ylabel("time to first verified plan (s)")
+    ax.set_title(f"search vs CP-SAT (hatched: no plan within {time_limit:g} s)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("compare", help="heuristic search with/without sequence patterns vs CP-SAT",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("benches", nargs="*", default=list(DEFAULT_BENCHES),
+                   help="bench names in instances/ or instance files (default bench27 bench53 bench76)")
+    p.add_argument("--time-limit", type=float, default=300.0, metavar="S", help="per run, in s (default 300)")
+    p.add_argument("--solvers", nargs="+", choices=VARIANTS, default=list(VARIANTS), help="variants to run")
+    p.add_argument("--workers", type=int, default=2, metavar="N", help="CP-SAT worker threads (default 2)")
+    p.add_argument("--seed", type=int, default=0, metavar="N")
+    p.add_argument("--out", default="bench-out", metavar="DIR", help="folder for compare.md/.csv/.png")
+    add_force(p)
+    p.set_defaults(func=run)
+
+
+def _resolve(name: str) -> str:
+    p = Path(name)
+    if p.suffix == ".json" or p.exists():
+        return str(p)
+    return str(Path(__file__).resolve().parent.parent.parent / "instances" / f"{name}.json")
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    md_path = output_path(out / "compare.md", args.force)
+    csv_path = output_path(out / "compare.csv", args.force)
+    png_path = output_path(out / "compare.png", args.force)
+    rows = []
+    for b in args.benches:
+        for v in args.solvers:
+            row = run_isolated(_resolve(b), v, args.time_limit, args.workers, args.seed)
+            rows.append(row)
+            print(" ".join(f"{c}={_fmt(row.get(c))}" for c in COLUMNS if c in row), flush=True)
+    note = f"machine: {machine()}"
+    md_path.write_text(markdown(rows, args.time_limit, note), encoding="utf-8")
+    with csv_path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(COLUMNS), extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    plot(rows, args.time_limit, png_path)
+    print(f"{md_path}, {csv_path}, {png_path}")
+    return 0
