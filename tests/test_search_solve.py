@@ -49,3 +49,14 @@ def test_search_two_rigs_allocation_and_coordination_verify(instances_dir):
     assert res.stats["nodes_by"].get("coordination", 0) >= 1  # the rigs' motions had to be ordered
     for rig in inst.rigs:
         assert res.plan.rig(rig.id).drilled() == runs[rig.id]
+
+
+def test_row_plan_is_checked(instances_dir):
+    from dp3_cp.errors import InputError
+
+    inst = load_instance(instances_dir / "tiny4.json")
+    with pytest.raises(InputError, match="row_plan: expected every row 1..2 exactly once"):
+        solve_search(inst, time_limit=5, row_plan={"R1": [1]})
+    with pytest.raises(InputError, match="unknown rigs"):
+        solve_search(inst, time_limit=5, row_plan={"R1": [1], "R9": [2]})
+

@@ -122,6 +122,7 @@ class Representation:
     open_set: frozenset[str]
     patterns: Sequence[SequencePattern]
     reference_rig: str  #: the rig whose model validates motions before allocation
+    row_plan: Mapping[str, Sequence[int]] | None = None  #: rig -> rows (0-based) it drills, in order
     order: list[str] = field(default_factory=list)
     heading: dict[str, int] = field(default_factory=dict)
     link: dict[str, Transition] = field(default_factory=dict)  #: hole -> motion from its predecessor
@@ -179,6 +180,9 @@ class Sequencing:
 
     def values(self, st: Representation, var: str | None) -> Iterator[str]:
         left = {t.id for t in st.instance.targets} - st.in_order
+        if st.row_plan:
+            yield from self._planned(st, var, left)
+            return
         if var is None:
             starts = [(r.start.x, r.start.y) for r in st.instance.rigs]
             yield from rank_heads(sorted(left), st.rows, st.open_set, st.pos, starts)
@@ -188,6 +192,31 @@ class Sequencing:
         for h, why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, st.patterns, st.fence):
             if not why.startswith("pattern") and reach > 0 and math.dist(st.pos[h], st.pos[var]) > reach:
                 continue
+            yield h
+
+    @staticmethod
+    def _planned(st: Representation, var: str | None, left: set[str]) -> Iterator[str]:
+        """An operator's row plan as the sequencing heuristic: along the current row, then an end
+        of the next planned row (the nearest first)."""
+        assert st.row_plan is not None
+        plan = [(rig, k) for rig in (r.id for r in st.instance.rigs) for k in st.row_plan.get(rig, ())]
+        row_of, pos_of = st.rows.row_of(), st.rows.position_of()
+        if var is not None:
+            k = row_of[var]
+            row = st.rows.rows[k]
+            i = pos_of[var]
+            for j in (i - 1, i + 1):
+                if 0 <= j < len(row) and row[j] in left:
+                    yield row[j]
+            if any(h in left for h in row):
+                return
+        nxt = next(((rig, k) for rig, k in plan if any(h in left for h in st.rows.rows[k])), None)
+        if nxt is None:
+            return
+        rig, k = nxt
+        row = [h for h in st.rows.rows[k] if h in left]
+        ref = st.pos[var] if var is not None else (st.instance.rig(rig).start.x, st.instance.rig(rig).start.y)
+        for h in sorted({row[0], row[-1]}, key=lambda h: math.dist(st.pos[h], ref)):
             yield h
 
     def apply(self, st: Representation, var: str | None, value: str) -> Any | None:
@@ -299,6 +328,11 @@ class AllocationProblem:
             r = inst.rig(rig)
             return math.dist((r.start.x, r.start.y), st.pos[first]) + math.dist(st.pos[last], (r.park.x, r.park.y))
 
+        if st.row_plan:  # the operator's row plan fixes the allocation
+            row_of = st.rows.row_of()
+            runs = {r: tuple(h for h in st.order if row_of[h] in set(st.row_plan.get(r, ()))) for r in rigs}
+            yield Allocation(runs, 0.0, 0, 0.0)
+            return
         gen = allocations(st.order, rigs, weights=weights, open_set=st.open_set, distance=distance,
                           may_drill=inst.may_drill, per_split=self.per_split)
         yield from itertools.islice(gen, self.max_values)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 from ..instance import Instance
 from ..motion.api import MotionOracle
@@ -32,13 +32,18 @@ SOLVER_NAME = "search"
 def solve_search(instance: Instance, time_limit: float = 60.0,
                  patterns: Sequence[SequencePattern] | Iterable[str | Path] | bool | None = True,
                  seed: int = 0, oracle: MotionOracle | None = None,
-                 log: Callable[[str], None] | None = None) -> Result:
+                 log: Callable[[str], None] | None = None,
+                 row_plan: Mapping[str, Sequence[int]] | None = None) -> Result:
     """Plan ``instance`` with the heuristic meta-CSP search; a :class:`~dp3_cp.result.Result`.
 
     ``time_limit``: wall seconds for the search. ``patterns``: True (or None) for the bundled
     sequence patterns, False or ``[]`` for none, a list of :class:`SequencePattern` or of
     pattern files / folders. ``seed`` seeds K-means of the topology. ``oracle``: the motion oracle
     (default: :func:`default_oracle`); ``log`` receives a progress line every few seconds.
+    ``row_plan``: an operator's plan, rig id -> the rows (1-based, numbered as
+    :func:`dp3_cp.topology.instance_rows` finds them) it drills, in order; it replaces the
+    sequencing heuristic (along each row, then the next planned row) and fixes the allocation
+    (the paper's ad-hoc heuristic of its start-row experiment).
     Status FEASIBLE with a verified
     plan, or NO_PLAN (time limit reached, search space exhausted, or a plan that failed the
     verifier; ``diagnosis`` says which).
@@ -49,6 +54,16 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     pats = _patterns(patterns)
     counting = CountingOracle(oracle)
     st = build_representation(instance, counting, pats, seed)
+    if row_plan is not None:
+        n_rows = len(st.rows.rows)
+        bad = [f"{r}: row {k}" for r, ks in row_plan.items() for k in ks if not 1 <= k <= n_rows]
+        unknown = [r for r in row_plan if r not in {rg.id for rg in instance.rigs}]
+        planned = sorted(k for ks in row_plan.values() for k in ks)
+        if bad or unknown or planned != list(range(1, n_rows + 1)):
+            from ..errors import InputError
+            raise InputError(f"row_plan: expected every row 1..{n_rows} exactly once over known rigs; "
+                             f"got {dict(row_plan)}" + (f" (unknown rigs {unknown})" if unknown else ""))
+        st.row_plan = {r: [k - 1 for k in ks] for r, ks in row_plan.items()}
     stats = SearchStats()
     problems = [Motion(), Sequencing(), AllocationProblem(), Temporal(), Coordination()]
     deadline = t_start + time_limit
