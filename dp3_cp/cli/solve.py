@@ -1,7 +1,8 @@
 """``dp3 solve INSTANCE [--solver cp] [--time-limit S] [--workers N] [--seed N] [-o PLAN.json]
-[--plot FILE.png] [--force]``: plan a bench and write a plan that ``dp3 verify`` accepts.
+[--plot FILE.png] [--cache-dir DIR] [--force]``: plan a bench and write a plan that ``dp3 verify`` accepts.
 
-Progress (incumbent, bound, gap, lazy iteration) goes to stderr while it runs;
+The time limit counts everything, the motion oracle's tables included (``--cache-dir`` keeps
+them between runs). Progress (incumbent, bound, gap, lazy iteration) goes to stderr while it runs;
 the summary to stdout. Exit 0 with a verified plan; 2 invalid input; 3 the
 bench is infeasible (the reasons are named); 4 no verified plan within the
 time limit; 5 an output file exists and ``--force`` was not given.
@@ -20,7 +21,7 @@ from ..plan import save_plan
 from ..result import INFEASIBLE, Result
 from .common import add_force, output_path
 
-#: solver name -> solver function ``f(instance, time_limit=, workers=, seed=, log=) -> Result``
+#: solver name -> solver function ``f(instance, time_limit=, workers=, seed=, log=, oracle=) -> Result``
 SOLVERS: dict[str, Callable[..., Result]] = {"cp": solve_cp, "search": search_solver}
 
 
@@ -34,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan (dp3-plan/1) here")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan over the bench to this image")
+    p.add_argument("--cache-dir", metavar="DIR", help="keep the motion oracle's tables in this folder between runs")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     p.add_argument("--no-patterns", action="store_true", help="search: plan without the sequence patterns")
     add_force(p)

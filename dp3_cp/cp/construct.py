@@ -1,9 +1,8 @@
 """A constructive row-sweep solution, given to CP-SAT as a hint.
 
-Rows: holes sorted across the bench's principal axis (numpy SVD of the hole
-cloud), split where the across-axis gap exceeds a third of the median
-nearest-hole distance. The sweep visits the rows one after another, each in
-alternating direction (a serpentine), and is cut into contiguous blocks of
+Rows come from :mod:`dp3_cp.topology` (K-means over neighbour-edge
+directions). The sweep visits the rows one after another, each in
+alternating direction (a serpentine, :func:`dp3_cp.topology.order_rows`), and is cut into contiguous blocks of
 near-equal size, one per rig; the rig of each block, and the direction it
 sweeps it in, are chosen to minimise the straight-line start and park legs
 (all rig permutations for up to 6 rigs, else greedy). Holes forbidden to the
@@ -16,36 +15,18 @@ from __future__ import annotations
 import itertools
 import math
 
-import numpy as np
-
 from ..instance import Instance
+from ..topology import instance_rows, order_rows
 from .arcs import Arcs
 from .model import PARK, START
 
 
 def sweep_order(instance: Instance) -> list[str]:
-    """Target ids in serpentine row order."""
-    xy = np.array([[t.x, t.y] for t in instance.targets], dtype=float)
-    ids = [t.id for t in instance.targets]
-    if len(ids) <= 1:
-        return ids
-    c = xy - xy.mean(axis=0)
-    _, _, vt = np.linalg.svd(c, full_matrices=False)
-    along, across = c @ vt[0], c @ vt[1]
-    d = np.hypot(c[:, None, 0] - c[None, :, 0], c[:, None, 1] - c[None, :, 1])
-    np.fill_diagonal(d, np.inf)
-    gap = np.median(d.min(axis=1)) / 3.0
-    order = np.argsort(across, kind="stable")
-    rows: list[list[int]] = [[int(order[0])]]
-    for a, b in zip(order[:-1], order[1:]):
-        if across[b] - across[a] > gap:
-            rows.append([])
-        rows[-1].append(int(b))
-    out: list[str] = []
-    for k, row in enumerate(rows):
-        row.sort(key=lambda i: along[i], reverse=bool(k % 2))
-        out += [ids[i] for i in row]
-    return out
+    """Target ids in serpentine row order (rows from :func:`dp3_cp.topology.instance_rows`)."""
+    if len(instance.targets) <= 2:
+        return [t.id for t in instance.targets]
+    _, rows = instance_rows(instance)
+    return order_rows(rows)
 
 
 def assign_blocks(instance: Instance, order: list[str]) -> dict[str, list[str]]:
@@ -90,9 +71,9 @@ def assign_blocks(instance: Instance, order: list[str]) -> dict[str, list[str]]:
     return out
 
 
-def row_sweep_hint(instance: Instance, arcs: Arcs) -> dict[str, int]:
+def row_sweep_hint(instance: Instance, arcs: Arcs, blocks: dict[str, list[str]] | None = None) -> dict[str, int]:
     """Hint values by model variable name: arcs, skips, headings and the options along each block."""
-    blocks = assign_blocks(instance, sweep_order(instance))
+    blocks = blocks if blocks is not None else assign_blocks(instance, sweep_order(instance))
     hint: dict[str, int] = {}
     for rig in instance.rigs:
         r = rig.id
@@ -141,3 +122,39 @@ def zones(instance: Instance, overlap: float = 0.25) -> dict[str, set[str]]:
         lo, hi = max(0, min(ks) - m), min(len(order), max(ks) + m + 1)
         out[r] = set(order[lo:hi]) | set(blk)
     return out
+
+
+def add_block_legs(instance: Instance, oracle, arcs: Arcs, blocks: dict[str, list[str]]) -> int:
+    """Ask the oracle for the start leg to the first hole and the park leg from the last hole of
+    each rig's block when the tables lack them (tables only join a rig's start and park to the
+    holes nearest to them), and for park legs from the last hole around every other hole's pile;
+    returns how many options were added."""
+    from ..motion.api import Endpoint
+    from .arcs import make_option
+
+    added = 0
+    for r, blk in blocks.items():
+        if not blk:
+            continue
+        first, last = blk[0], blk[-1]
+        if not arcs.start[r].get(first):
+            for b in arcs.headings[first]:
+                tr = oracle.transition(r, Endpoint.start(r), Endpoint.hole(first, b))
+                if tr is not None:
+                    arcs.start[r].setdefault(first, []).append(make_option(tr, 0))
+                    added += 1
+        if not arcs.park[r].get(last):
+            for a in arcs.headings[last]:
+                tr = oracle.transition(r, Endpoint.hole(last, a), Endpoint.park(r))
+                if tr is not None:
+                    arcs.park[r].setdefault(last, []).append(make_option(tr, 0))
+                    added += 1
+        # the park leg runs when (nearly) every pile exists: also plan it around all of them
+        everything = frozenset(t.id for t in instance.targets) - {last}
+        opts = arcs.park[r].get(last, [])
+        for a in sorted({o.origin.heading for o in opts if o.touches}):
+            tr = oracle.transition(r, Endpoint.hole(last, a), Endpoint.park(r), everything)
+            if tr is not None and not (frozenset(tr.touches) & everything):
+                opts.append(make_option(tr, len(opts)))
+                added += 1
+    return added

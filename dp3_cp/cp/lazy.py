@@ -30,8 +30,8 @@ from .model import PlanModel, build_model
 from .solution import Solution, add_hint, items_of, read_solution, schedules
 from .space import Space
 
-FIRST_BUDGET_S = 3.0  #: time budget of the second CP-SAT call (s; the first stops at its first
-#: solution); doubled whenever a call ends on its time limit
+FIRST_BUDGET_S = 6.0  #: time budget of a CP-SAT call (s), doubled whenever a call ends on its limit
+STAGE_BUDGET_S = 8.0  #: time budget of a call with the constructive routes pinned (s)
 DETOURS_PER_ITERATION = 60  #: at most this many detour re-plans asked of the oracle per iteration
 
 
@@ -71,16 +71,12 @@ class LazyOutcome:
 class _Progress(cp_model.CpSolverSolutionCallback):
     """Logs each incumbent of one CP-SAT call (objective TTC, model bound)."""
 
-    def __init__(self, pm: PlanModel, log: Callable[[str], None] | None, t0: float, it: int,
-                 stop_at_first: bool = False):
+    def __init__(self, pm: PlanModel, log: Callable[[str], None] | None, t0: float, it: int):
         super().__init__()
         self.pm, self.log, self.t0, self.it, self.count = pm, log, t0, it, 0
-        self.stop_at_first = stop_at_first
 
     def on_solution_callback(self) -> None:
         self.count += 1
-        if self.stop_at_first:
-            self.stop_search()
         if self.log is not None:
             ttc = scaling.seconds(self.value(self.pm.ttc))
             self.log(f"  iter {self.it}: model incumbent TTC {ttc:.1f} s "
@@ -141,56 +137,74 @@ def _append_option(arcs: Arcs, scope: str, tr):
     return new
 
 
+def _stages(hint: dict[str, int] | None) -> list[tuple[str, dict[str, int] | None]]:
+    """The model stages of the loop: the constructive routes pinned (assignment and order), the
+    assignment pinned, then the full model."""
+    out: list[tuple[str, dict[str, int] | None]] = []
+    if hint:
+        out.append(("routes pinned", {k: v for k, v in hint.items() if k.startswith(("x_", "skip_"))}))
+        out.append(("assignment pinned", {k: v for k, v in hint.items() if k.startswith("skip_")}))
+    out.append(("full", None))
+    return out
+
+
 def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, *,
              lower_bound_s: float, time_limit: float, workers: int, seed: int,
              verify: Callable, log: Callable[[str], None] | None = None,
              hint: dict[str, int] | None = None, t0: float | None = None,
              solver_name: str = "cp-sat", zones: dict[str, set[str]] | None = None) -> LazyOutcome:
-    """Run the loop until a verified plan is optimal for the model or ``time_limit`` (s) is spent."""
+    """Run the loop until a verified plan is optimal for the full model (or meets the lower bound)
+    or ``time_limit`` (s) is spent.
+
+    Stages (:func:`_stages`): CP-SAT first only chooses headings and times along the
+    constructive routes, then also the order within the constructive assignment, then everything;
+    a stage is left when it is solved to optimality with a verified plan, or when it has no
+    solution (a pinned stage cut off by the lazy cuts). Budgets start at ``FIRST_BUDGET_S`` and
+    double whenever a call ends on its time limit.
+    """
     t0 = time.monotonic() if t0 is None else t0
     deadline = time.monotonic() + time_limit
     out = LazyOutcome()
     lb_u = scaling.down(lower_bound_s)
     cuts: list = []
     values = dict(hint or {})
+    stages = _stages(hint)
+    stage = 0
     budget = FIRST_BUDGET_S
     it = 0
     retried_infeasible = False
-    while True:
-        remaining = deadline - time.monotonic()
-        if remaining <= 0.05:
-            break
+    while time.monotonic() < deadline - 0.5:
         it += 1
-        pm = build_model(instance, arcs, space, cuts=cuts, lower_bound_u=lb_u, zones=zones)
+        label, fixed = stages[stage]
+        full = fixed is None
+        pm = build_model(instance, arcs, space, cuts=cuts, lower_bound_u=lb_u, zones=zones, fixed=fixed)
         if values:
             add_hint(pm, values)
         solver = cp_model.CpSolver()
-        first = out.best is None  # until a plan verifies, each call stops at its first solution
-        limit = deadline - time.monotonic() if first else min(budget, deadline - time.monotonic())
+        limit = min(STAGE_BUDGET_S if stage == 0 else budget, deadline - time.monotonic())
         solver.parameters.max_time_in_seconds = max(0.05, limit)
         solver.parameters.num_workers = max(1, workers)
         solver.parameters.random_seed = seed
-        cb = _Progress(pm, log, t0, it, stop_at_first=first)
-        status = solver.solve(pm.model, cb)
+        status = solver.solve(pm.model, _Progress(pm, log, t0, it))
         name = solver.status_name(status)
         wall = time.monotonic() - t0
-        if status == cp_model.INFEASIBLE:
-            if not retried_infeasible and not cuts:
+        if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+            added = 0
+            if status == cp_model.INFEASIBLE and full and not cuts and not retried_infeasible:
                 retried_infeasible = True
                 added = add_detours(instance, oracle, arcs, None, 10 ** 6, all_options=True)
-                out.iterations.append(Iteration(it, name, None, None, 0, 0, added, False, 0, wall))
-                if log:
-                    log(f"iter {it}: model infeasible; {added} detours around piles added")
-                if added:
-                    continue
-            out.infeasible = not cuts
-            out.iterations.append(Iteration(it, name, None, None, 0, len(cuts), 0, False, 0, wall))
-            break
-        if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-            out.iterations.append(Iteration(it, name, None, None, 0, len(cuts), 0, False, 0, wall))
+            out.iterations.append(Iteration(it, f"{name} ({label})", None, None, 0, len(cuts), added, False, 0,
+                                            wall))
             if log:
-                log(f"iter {it}: {name} after {budget:.1f} s, no model solution; doubling the budget")
-            budget *= 2
+                log(f"iter {it}: {name} ({label}, {limit:.1f} s)"
+                    + (f"; {added} detours around piles added" if added else ""))
+            if not full:
+                stage += 1
+            elif status == cp_model.INFEASIBLE and not added:
+                out.infeasible = not cuts
+                break
+            elif status != cp_model.INFEASIBLE:
+                budget *= 2
             continue
         sol = read_solution(pm, solver)
         values = sol.values
@@ -202,8 +216,9 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
                 scope = arcs.group_of[rid] if (o.is_hole and d.is_hole) else rid
                 options_added += _append_option(arcs, scope, tr) is not None
         violations = verify(instance, rz.plan) if rz.ok else ["realisation failed"]
+        verified = rz.ok and not violations
         new_cuts: list = []
-        if rz.ok and not violations:
+        if verified:
             ttc = rz.plan.ttc_s
             if out.best_ttc_s is None or ttc < out.best_ttc_s - 1e-9:
                 out.best, out.best_ttc_s = rz, ttc
@@ -213,32 +228,37 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
         else:
             new_cuts = [c for c in find_conflicts(pm, oracle, sol) if c not in cuts]
             if rz.ok:
-                legs = _leg_items(pm, sol)
-                new_cuts += [c for c in cuts_from_violations(pm, sol, violations, legs)
+                new_cuts += [c for c in cuts_from_violations(pm, sol, violations, _leg_items(pm, sol))
                              if c not in cuts and c not in new_cuts]
             cuts += new_cuts
         options_added += add_detours(instance, oracle, arcs, sol, DETOURS_PER_ITERATION)
-        verified = rz.ok and not violations
-        out.iterations.append(Iteration(it, name, scaling.seconds(sol.ttc_u), None, len(new_cuts), len(cuts),
-                                        options_added, verified, len(violations), wall))
+        out.iterations.append(Iteration(it, f"{name} ({label})", scaling.seconds(sol.ttc_u), None,
+                                        len(new_cuts), len(cuts), options_added, verified, len(violations), wall))
         if log:
             best = "-" if out.best_ttc_s is None else f"{out.best_ttc_s:.1f} s"
             gap = "-" if out.best_ttc_s is None else \
                 f"{100 * max(0.0, out.best_ttc_s - lower_bound_s) / out.best_ttc_s:.2f} %"
-            log(f"iter {it}: {name} model TTC {scaling.seconds(sol.ttc_u):.1f} s, plan "
+            log(f"iter {it}: {name} ({label}) model TTC {scaling.seconds(sol.ttc_u):.1f} s, plan "
                 f"{'verified' if verified else f'{len(violations)} violations'}, +{len(new_cuts)} cuts "
                 f"({len(cuts)} total), +{options_added} options | best {best}, bound {lower_bound_s:.1f} s, "
                 f"gap {gap}, {wall:.1f} s")
-        if verified and status == cp_model.OPTIMAL and not options_added and not first:
-            out.model_optimal = True
+        if out.best_ttc_s is not None and out.best_ttc_s <= lower_bound_s + 1e-6:
             break
-        if verified and out.best_ttc_s is not None and out.best_ttc_s <= lower_bound_s + 1e-6:
-            break
-        if not new_cuts and not options_added and not verified:
+        if not verified and not new_cuts and not options_added:
+            if not full:
+                stage += 1
+                continue
             if log:
                 log(f"iter {it}: plan rejected but no cut found; stopping")
             break
-        if status == cp_model.FEASIBLE and not first:
+        if verified and stage == 0:
+            stage += 1
+        elif verified and status == cp_model.OPTIMAL and not options_added:
+            if full:
+                out.model_optimal = True
+                break
+            stage += 1
+        elif status == cp_model.FEASIBLE and verified:
             budget *= 2
     out.cuts = cuts
     out.stats = {"options": arcs.count()}

@@ -444,10 +444,11 @@ def horizon_units(instance: Instance, arcs: Arcs) -> int:
 
 def build_model(instance: Instance, arcs: Arcs, space: Space, *, cuts: Iterable[Cut] = (),
                 lower_bound_u: int = 0, horizon: int | None = None,
-                zones: dict[str, set[str]] | None = None) -> PlanModel:
+                zones: dict[str, set[str]] | None = None, fixed: dict[str, int] | None = None) -> PlanModel:
     """Build the whole model: every family, then the lazy cuts found so far, then the objective.
     ``zones`` (rig -> hole ids) restricts each rig's route to its zone (a decomposition of large
-    benches; the model is then a restriction, its solutions still valid plans)."""
+    benches; the model is then a restriction, its solutions still valid plans). ``fixed`` (variable
+    name -> value) pins route variables (arcs, skips): the constructive first stage."""
     pm = PlanModel(instance, arcs, space, horizon if horizon is not None else horizon_units(instance, arcs),
                    zones=zones)
     add_times(pm)
@@ -460,4 +461,9 @@ def build_model(instance: Instance, arcs: Arcs, space: Space, *, cuts: Iterable[
     add_rules(pm)
     pm.stats_cuts = add_cuts(pm, cuts)  # type: ignore[attr-defined]
     add_objective(pm, lower_bound_u)
+    if fixed:
+        for group in (pm.x, pm.skip):
+            for v in group.values():
+                if v.name in fixed:
+                    pm.model.add(v == fixed[v.name])
     return pm

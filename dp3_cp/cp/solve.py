@@ -9,7 +9,6 @@ verifier accepted.
 from __future__ import annotations
 
 import time
-import tracemalloc
 from typing import Callable
 
 from ..check import check_instance
@@ -19,7 +18,7 @@ from ..result import FEASIBLE, INFEASIBLE, NO_PLAN, OPTIMAL, Result
 from ..verify import verify as verify_plan
 from .arcs import Arcs, build_arcs, prune_options
 from .bounds import lower_bound
-from .construct import row_sweep_hint, zones
+from .construct import add_block_legs, assign_blocks, row_sweep_hint, sweep_order, zones
 from .lazy import run_lazy
 from .space import Space, build_space
 
@@ -66,68 +65,63 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     ``lower_bound_s`` is the assignment-relaxation bound of :mod:`.bounds`, a bound on every plan.
     """
     t0 = time.monotonic()
-    tracing = not tracemalloc.is_tracing()
-    if tracing:
-        tracemalloc.start()
     verify = verify or verify_plan
-    try:
-        problems = check_instance(instance)
-        if problems:
-            return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0,
-                          diagnosis=[str(p) for p in problems])
-        if oracle is None:
-            from ..motion.oracle import Oracle
-            oracle = Oracle(instance)
-        arcs = build_arcs(instance, oracle)
-        space = build_space(instance, oracle, arcs)
-        t_tables = time.monotonic() - t0
-        if log:
-            log(f"tables: {arcs.count()} options in {t_tables:.1f} s")
-        reasons = diagnose(instance, arcs, space)
-        bound = lower_bound(instance, time_limit=min(5.0, max(0.5, 0.05 * time_limit)), workers=1, seed=seed)
-        if bound.infeasible:
-            reasons.append("no assignment of holes to rigs respects the forbid rules")
-        if reasons:
-            return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0, diagnosis=reasons)
-        if log:
-            log(f"lower bound {bound.ttc_s:.1f} s ({bound.relaxation})")
-        pruned = prune_options(arcs, MAX_OPTIONS)
-        zone_map = zones(instance) if len(instance.targets) > ZONE_HOLES else None
-        if log and (pruned or zone_map):
-            log(f"model size: {'kept the ' + str(pruned) + ' fastest options per arc and heading; ' if pruned else ''}"
-                f"{'rig zones from the row sweep' if zone_map else ''}")
-        hint = row_sweep_hint(instance, arcs)
-        remaining = time_limit - (time.monotonic() - t0)
-        out = run_lazy(instance, oracle, arcs, space, lower_bound_s=bound.ttc_s, time_limit=max(0.1, remaining),
-                       workers=workers, seed=seed, verify=verify, log=log, hint=hint, t0=t0,
-                       solver_name=SOLVER_NAME, zones=zone_map)
-        wall = time.monotonic() - t0
-        stats = {"iterations": [vars(i) for i in out.iterations], "cuts": len(out.cuts),
-                 "pruned_to": pruned, "zones": zone_map is not None,
-                 "options": out.stats.get("options"), "tables_s": t_tables,
-                 "relaxation": bound.relaxation, "model_optimal": out.model_optimal}
-        if tracing:
-            stats["peak_python_mib"] = tracemalloc.get_traced_memory()[1] / 2 ** 20
-        if out.best is None:
-            if out.infeasible:
-                reasons = diagnose(instance, arcs, space) or [
-                    "the CP-SAT model is infeasible: no allocation, order and headings satisfy the "
-                    "pile, coordination and rule constraints with the motions the oracle found"]
-                return Result(SOLVER_NAME, INFEASIBLE, None, None, bound.ttc_s, wall,
-                              iterations=len(out.iterations), diagnosis=reasons, stats=stats)
-            return Result(SOLVER_NAME, NO_PLAN, None, None, bound.ttc_s, wall, iterations=len(out.iterations),
-                          stats=stats)
-        ttc = out.best_ttc_s
-        status = OPTIMAL if ttc <= bound.ttc_s + 1e-6 else FEASIBLE
-        plan = out.best.plan
-        solver_info = dict(plan.solver)
-        solver_info.update({"name": SOLVER_NAME, "status": status, "wall_s": round(wall, 3),
-                            "lower_bound_s": bound.ttc_s, "iterations": len(out.iterations),
-                            "cuts": len(out.cuts)})
-        from dataclasses import replace
-        plan = replace(plan, solver=solver_info)
-        return Result(SOLVER_NAME, status, plan, ttc, bound.ttc_s, wall, iterations=len(out.iterations),
-                      time_to_first_s=out.time_to_first_s, history=out.history, stats=stats)
-    finally:
-        if tracing:
-            tracemalloc.stop()
+    problems = check_instance(instance)
+    if problems:
+        return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0,
+                      diagnosis=[str(p) for p in problems])
+    if oracle is None:
+        from ..motion.oracle import Oracle
+        oracle = Oracle(instance)
+    arcs = build_arcs(instance, oracle)
+    space = build_space(instance, oracle, arcs)
+    t_tables = time.monotonic() - t0
+    if log:
+        log(f"tables: {arcs.count()} options in {t_tables:.1f} s")
+    reasons = diagnose(instance, arcs, space)
+    bound = lower_bound(instance, time_limit=min(5.0, max(0.5, 0.05 * time_limit)), workers=1, seed=seed)
+    if bound.infeasible:
+        reasons.append("no assignment of holes to rigs respects the forbid rules")
+    if reasons:
+        return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0, diagnosis=reasons)
+    if log:
+        log(f"lower bound {bound.ttc_s:.1f} s ({bound.relaxation})")
+    pruned = prune_options(arcs, MAX_OPTIONS)
+    zone_map = zones(instance) if len(instance.targets) > ZONE_HOLES else None
+    if log and (pruned or zone_map):
+        log(f"model size: {'kept the ' + str(pruned) + ' fastest options per arc and heading; ' if pruned else ''}"
+            f"{'rig zones from the row sweep' if zone_map else ''}")
+    blocks = assign_blocks(instance, sweep_order(instance))
+    legs = add_block_legs(instance, oracle, arcs, blocks)
+    if log and legs:
+        log(f"constructive sweep: {legs} start/park options added for the rigs' blocks")
+    hint = row_sweep_hint(instance, arcs, blocks)
+    remaining = time_limit - (time.monotonic() - t0)
+    out = run_lazy(instance, oracle, arcs, space, lower_bound_s=bound.ttc_s, time_limit=max(0.1, remaining),
+                   workers=workers, seed=seed, verify=verify, log=log, hint=hint, t0=t0,
+                   solver_name=SOLVER_NAME, zones=zone_map)
+    wall = time.monotonic() - t0
+    stats = {"iterations": [vars(i) for i in out.iterations], "cuts": len(out.cuts),
+             "pruned_to": pruned, "zones": zone_map is not None,
+             "options": out.stats.get("options"), "tables_s": t_tables,
+             "relaxation": bound.relaxation, "model_optimal": out.model_optimal}
+    if out.best is None:
+        if out.infeasible:
+            reasons = diagnose(instance, arcs, space) or [
+                "the CP-SAT model is infeasible: no allocation, order and headings satisfy the "
+                "pile, coordination and rule constraints with the motions the oracle found"]
+            return Result(SOLVER_NAME, INFEASIBLE, None, None, bound.ttc_s, wall,
+                          iterations=len(out.iterations), diagnosis=reasons, stats=stats)
+        return Result(SOLVER_NAME, NO_PLAN, None, None, bound.ttc_s, wall, iterations=len(out.iterations),
+                      stats=stats)
+    ttc = out.best_ttc_s
+    status = OPTIMAL if ttc <= bound.ttc_s + 1e-6 else FEASIBLE
+    plan = out.best.plan
+    solver_info = dict(plan.solver)
+    solver_info.update({"name": SOLVER_NAME, "status": status, "wall_s": round(wall, 3),
+                        "lower_bound_s": bound.ttc_s, "iterations": len(out.iterations),
+                        "cuts": len(out.cuts)})
+    from dataclasses import replace
+    plan = replace(plan, solver=solver_info)
+    return Result(SOLVER_NAME, status, plan, ttc, bound.ttc_s, wall, iterations=len(out.iterations),
+                  time_to_first_s=out.time_to_first_s, history=out.history, stats=stats)

@@ -12,12 +12,19 @@ ROOT = Path(__file__).resolve().parent.parent.parent
 _ORACLES: dict = {}
 
 
+CACHE = ROOT / ".dp3_cache" / "oracle"  #: git-ignored; the oracle's tables persist here between runs
+
+
 def oracle_for(instance: Instance):
-    """One oracle per bench name for the whole session (tables are built once)."""
+    """One oracle per bench name for the session, its tables built (or read from the disk cache)
+    before the solver's clock starts."""
     from dp3_cp.motion.oracle import Oracle
 
     if instance.name not in _ORACLES:
-        _ORACLES[instance.name] = Oracle(instance)
+        o = Oracle(instance, cache_dir=CACHE)
+        for rig in instance.rigs:
+            o.table(rig.id)
+        _ORACLES[instance.name] = o
     return _ORACLES[instance.name]
 
 

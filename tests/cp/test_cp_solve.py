@@ -1,0 +1,107 @@
+"""End-to-end CP planner runs: every plan goes through the verifier.
+
+Benches: the bundled tiny ones, purpose-made ones for constraint families
+(two rigs whose paths cross, a pile that blocks the short way), the rules
+bench, the infeasible bench (CLI exit 3 with its reason).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from dp3_cp.cli.main import main as dp3_main
+from dp3_cp.cp.solve import solve_cp
+from dp3_cp.instance import Instance, Pose, Rig, Rules, Settings, Target, load_rig_model
+from dp3_cp.plan import load_plan
+from dp3_cp.result import FEASIBLE, INFEASIBLE, OPTIMAL
+from dp3_cp.verify import verify
+
+MODELS = Path(__file__).resolve().parent.parent.parent / "models"
+
+
+def _solve(inst: Instance, oracle, time_limit: float = 20.0):
+    res = solve_cp(inst, time_limit=time_limit, workers=2, seed=0, oracle=oracle(inst))
+    assert res.status in (OPTIMAL, FEASIBLE), res.summary()
+    assert res.plan is not None
+    assert verify(inst, res.plan) == []
+    assert res.lower_bound_s is not None and res.ttc_s >= res.lower_bound_s - 1e-6
+    assert abs(res.plan.ttc_s - res.ttc_s) < 1e-6
+    assert res.plan.solver["lower_bound_s"] == res.lower_bound_s
+    return res
+
+
+def _custom(name, targets, rigs, fence, rules=Rules()) -> Instance:
+    model = load_rig_model(MODELS / "pitviper-311.json")
+    return Instance(name, fence, tuple(targets), tuple(rigs), {model.name: model}, Settings(), rules)
+
+
+@pytest.mark.parametrize("name", ["tiny1", "tiny2_row", "tiny4", "tiny8"])
+def test_tiny_benches_get_verified_plans(bench, oracle, name):
+    _solve(bench(name), oracle)
+
+
+def test_rules_bench_keeps_drill_last_forbid_and_headings(bench, oracle):
+    inst = bench("tiny_rules")
+    res = _solve(inst, oracle)
+    drills = res.plan.drill_legs()
+    for last in inst.rules.drill_last:
+        assert all(drills[last][1].t_start >= a.t_start for t, (_, a) in drills.items())
+    for rig, holes in inst.rules.forbid.items():
+        assert not set(res.plan.rig(rig).drilled()) & holes
+    for tid, allowed in inst.rules.headings.items():
+        arrivals = [m for r in res.plan.rigs for m in r.moves() if m.dest == tid]
+        h = math.degrees(arrivals[0].path[-1, 3]) % 360.0
+        assert any(min(abs(h - a) % 360.0, 360.0 - abs(h - a) % 360.0) < 0.5 for a in allowed)
+
+
+def test_crossing_rigs_yield_through_lazy_cuts(oracle):
+    """R1 crosses the bench west to east, R2 north to south, each drilling one hole on the way:
+    their motions meet at the centre at about the same time unless one yields."""
+    fence = ((-50.0, -50.0), (50.0, -50.0), (50.0, 50.0), (-50.0, 50.0))
+    targets = [Target("T1", -18.0, 0.0, 15.0), Target("T2", 0.0, 18.0, 15.0)]
+    rigs = [Rig("R1", "pitviper-311", Pose.from_deg(-35.0, 0.0, 0.0), Pose.from_deg(44.0, 0.0, 0.0)),
+            Rig("R2", "pitviper-311", Pose.from_deg(0.0, 35.0, 270.0), Pose.from_deg(0.0, -44.0, 270.0))]
+    inst = _custom("cross", targets, rigs, fence, Rules(forbid={"R1": frozenset({"T2"}), "R2": frozenset({"T1"})}))
+    res = _solve(inst, oracle, time_limit=40.0)
+    assert res.stats["cuts"] >= 1  # the first solution collided; the loop cut it off
+    assert [it["verified"] for it in res.stats["iterations"]].index(True) >= 1
+
+
+def test_pile_blocks_the_straight_way(oracle):
+    """One rig, a row A K B; A and B are drilled last, so K's pile stands between them when the
+    rig drives from one to the other: the motion must go around it."""
+    fence = ((-40.0, -30.0), (75.0, -30.0), (75.0, 30.0), (-40.0, 30.0))
+    targets = [Target("A", 0.0, 0.0, 15.0), Target("K", 16.0, 0.0, 15.0), Target("B", 32.0, 0.0, 15.0)]
+    rigs = [Rig("R1", "pitviper-311", Pose.from_deg(-25.0, -15.0, 0.0), Pose.from_deg(60.0, -15.0, 0.0))]
+    inst = _custom("pile", targets, rigs, fence, Rules(drill_last=("A", "B")))
+    res = _solve(inst, oracle, time_limit=40.0)
+    order = res.plan.rig("R1").drilled()
+    assert order[0] == "K"
+    move = next(m for m in res.plan.rig("R1").moves() if {m.origin, m.dest} == {"A", "B"})
+    k = inst.target("K")
+    # the bit passed K's pile at a distance: the footprint (5.6 m wide) could not have run straight over it
+    assert min(math.hypot(x - k.x, y - k.y) for x, y in move.path[:, 1:3]) > 1.0
+
+
+def test_infeasible_bench_exits_3_naming_the_hole(capsys, root):
+    code = dp3_main(["solve", str(root / "instances" / "tiny_infeasible.json"), "--time-limit", "5", "-q"])
+    assert code == 3
+    assert "T001" in capsys.readouterr().err
+
+
+def test_infeasible_result_carries_the_reason(bench):
+    res = solve_cp(bench("tiny_infeasible"), time_limit=5.0)
+    assert res.status == INFEASIBLE and res.plan is None
+    assert any("T001" in d for d in res.diagnosis)
+
+
+def test_cli_writes_a_plan_that_verifies_and_refuses_to_overwrite(tmp_path, root, capsys):
+    out = tmp_path / "plan.json"
+    inst_path = str(root / "instances" / "tiny2_row.json")
+    assert dp3_main(["solve", inst_path, "--time-limit", "20", "-o", str(out), "-q"]) == 0
+    from dp3_cp.instance import load_instance
+    assert verify(load_instance(inst_path), load_plan(out)) == []
+    assert dp3_main(["solve", inst_path, "--time-limit", "5", "-o", str(out), "-q"]) == 5
+    assert dp3_main(["solve", inst_path, "--time-limit", "0", "-q"]) == 2
