@@ -47,7 +47,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from ..geometry import footprint, wrap_angle
+from ..geometry import footprint
 from ..instance import Instance, Pose, RigModel
 from ..motion.sweep import HULL_INFLATE, hulls, piece_bounds
 from ..plan import H, T, X, Y, Activity, Move, Plan, RigPlan
