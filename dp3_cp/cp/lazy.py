@@ -239,7 +239,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
             gap = "-" if out.best_ttc_s is None else \
                 f"{100 * max(0.0, out.best_ttc_s - lower_bound_s) / out.best_ttc_s:.2f} %"
             log(f"iter {it}: {name} ({label}) model TTC {scaling.seconds(sol.ttc_u):.1f} s, plan "
-                f"{'verified' if verified else f'{len(violations)} violations'}, +{len(new_cuts)} cuts "
+                f"{'verified' if verified else f'{len(violations)} violations ({_rules(violations)})'}, +{len(new_cuts)} cuts "
                 f"({len(cuts)} total), +{options_added} options | best {best}, bound {lower_bound_s:.1f} s, "
                 f"gap {gap}, {wall:.1f} s")
         if out.best_ttc_s is not None and out.best_ttc_s <= lower_bound_s + 1e-6:
@@ -263,6 +263,10 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
     out.cuts = cuts
     out.stats = {"options": arcs.count()}
     return out
+
+
+def _rules(violations) -> str:
+    return ", ".join(sorted({getattr(v, "rule", str(v)) for v in violations}))
 
 
 def _leg_items(pm: PlanModel, sol: Solution) -> dict[str, list]:
