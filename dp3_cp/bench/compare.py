@@ -9,6 +9,10 @@ search its nodes, backtracks and oracle calls. Writes ``compare.md``,
 ``compare.csv`` and ``compare.png`` (time to first plan per bench and solver,
 runs without a plan drawn at the limit, hatched) to ``--out``, never replacing
 files without ``--force``. Timings depend on the machine: the table says which.
+
+``--start-rows`` runs the paper's start-row experiment instead, on bench91 (2 rigs,
+8 rows): the search with the row plan rig 1 rows 1-4 / rig 2 rows 5-8, then with
+rig 1 rows 4-1 / rig 2 rows 5-8, and CP-SAT told nothing; ``start_rows.md`` / ``.csv``.
 """
 from __future__ import annotations
 
@@ -53,8 +57,32 @@ def run_variant(path: str, variant: str, time_limit: float, workers: int, seed: 
             "oracle_calls": res.stats.get("oracle_calls")}
 
 
+START_ROW_PLANS = {"rig 1 rows 1-4, rig 2 rows 5-8": ((1, 2, 3, 4), (5, 6, 7, 8)),
+                   "rig 1 rows 4-1, rig 2 rows 5-8": ((4, 3, 2, 1), (5, 6, 7, 8))}
+
+
+def run_row_plan(path: str, label: str, time_limit: float, seed: int) -> dict:
+    """The search with one of :data:`START_ROW_PLANS` (the first two rigs of the bench)."""
+    from ..instance import load_instance
+    from ..search import solve_search
+
+    inst = load_instance(path)
+    a, b = START_ROW_PLANS[label]
+    t0 = time.monotonic()
+    res = solve_search(inst, time_limit=time_limit, seed=seed,
+                       row_plan={inst.rigs[0].id: list(a), inst.rigs[1].id: list(b)})
+    wall = time.monotonic() - t0
+    return {"bench": inst.name, "holes": len(inst.targets), "rigs": len(inst.rigs), "solver": f"search ({label})",
+            "status": res.status, "first_s": res.time_to_first_s, "ttc_s": res.ttc_s, "bound_s": None,
+            "gap_pct": None, "wall_s": wall, "nodes": res.stats.get("nodes"),
+            "backtracks": res.stats.get("backtracks"), "oracle_calls": res.stats.get("oracle_calls")}
+
+
 def _child(path, variant, time_limit, workers, seed, q) -> None:
     try:
+        if variant in START_ROW_PLANS:
+            q.put(run_row_plan(path, variant, time_limit, seed))
+            return
         q.put(run_variant(path, variant, time_limit, workers, seed))
     except Exception as exc:  # reported as a row, the table goes on
         q.put({"bench": Path(path).stem, "solver": variant, "status": f"error: {exc}"})
@@ -139,6 +167,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, metavar="N", help="CP-SAT worker threads (default 2)")
     p.add_argument("--seed", type=int, default=0, metavar="N")
     p.add_argument("--out", default="bench-out", metavar="DIR", help="folder for compare.md/.csv/.png")
+    p.add_argument("--start-rows", action="store_true",
+                   help="run the start-row experiment on bench91 instead (start_rows.md/.csv)")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -150,7 +180,28 @@ def _resolve(name: str) -> str:
     return str(Path(__file__).resolve().parent.parent.parent / "instances" / f"{name}.json")
 
 
+def run_start_rows(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    md_path = output_path(out / "start_rows.md", args.force)
+    csv_path = output_path(out / "start_rows.csv", args.force)
+    path = _resolve("bench91")
+    rows = []
+    for v in (*START_ROW_PLANS, "cp-sat"):
+        row = run_isolated(path, v, args.time_limit, args.workers, args.seed)
+        rows.append(row)
+        print(" ".join(f"{c}={_fmt(row.get(c))}" for c in COLUMNS if c in row), flush=True)
+    md_path.write_text(markdown(rows, args.time_limit, f"machine: {machine()}"), encoding="utf-8")
+    with csv_path.open("w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=list(COLUMNS), extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    print(f"{md_path}, {csv_path}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.start_rows:
+        return run_start_rows(args)
     out = Path(args.out)
     md_path = output_path(out / "compare.md", args.force)
     csv_path = output_path(out / "compare.csv", args.force)
