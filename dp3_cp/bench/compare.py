@@ -190,11 +190,7 @@ def run_start_rows(args: argparse.Namespace) -> int:
         row = run_isolated(path, v, args.time_limit, args.workers, args.seed)
         rows.append(row)
         print(" ".join(f"{c}={_fmt(row.get(c))}" for c in COLUMNS if c in row), flush=True)
-    md_path.write_text(markdown(rows, args.time_limit, f"machine: {machine()}"), encoding="utf-8")
-    with csv_path.open("w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=list(COLUMNS), extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
+        _write(rows, args.time_limit, f"machine: {machine()}", md_path, csv_path)
     print(f"{md_path}, {csv_path}")
     return 0
 
@@ -207,17 +203,21 @@ def run(args: argparse.Namespace) -> int:
     csv_path = output_path(out / "compare.csv", args.force)
     png_path = output_path(out / "compare.png", args.force)
     rows = []
+    note = f"machine: {machine()}"
     for b in args.benches:
         for v in args.solvers:
             row = run_isolated(_resolve(b), v, args.time_limit, args.workers, args.seed)
             rows.append(row)
             print(" ".join(f"{c}={_fmt(row.get(c))}" for c in COLUMNS if c in row), flush=True)
-    note = f"machine: {machine()}"
-    md_path.write_text(markdown(rows, args.time_limit, note), encoding="utf-8")
+            _write(rows, args.time_limit, note, md_path, csv_path)  # after every run: nothing lost if stopped
+    plot([r for r in rows if "solver" in r], args.time_limit, png_path)
+    print(f"{md_path}, {csv_path}, {png_path}")
+    return 0
+
+
+def _write(rows: list[dict], time_limit: float, note: str, md_path: Path, csv_path: Path) -> None:
+    md_path.write_text(markdown(rows, time_limit, note), encoding="utf-8")
     with csv_path.open("w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=list(COLUMNS), extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
-    plot(rows, args.time_limit, png_path)
-    print(f"{md_path}, {csv_path}, {png_path}")
-    return 0
