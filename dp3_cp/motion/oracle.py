@@ -51,9 +51,10 @@ class OracleParams:
     a hole-to-hole transition enters the table only if it is at most this much slower
     than the fastest heading pair of its arc (single queries are not pruned);
     ``relpose_step``: grid (m) of the rounded relative poses whose candidates are re-solved
-    for poses off the grid (0: always plan exactly); ``retarget_cache``: how many re-solved
-    candidates are kept; ``table_exact_fallback``: while building
-    tables, also plan exactly when no re-solved candidate passes (single queries always do).
+    for poses off the grid that a table meets fewer than four times (0: always plan
+    exactly); ``retarget_cache``: how many re-solved (and rounded) candidate samplings are kept;
+    ``table_exact_fallback``: while building tables, also plan exactly when no re-solved
+    candidate passes (single queries always do).
     """
 
     margin: float = 0.08
@@ -69,7 +70,7 @@ class OracleParams:
     table_max_checks: int = 20
     coarse_every: int = 8
     table_slack_s: float = 120.0
-    relpose_step: float = 0.25
+    relpose_step: float = 1.0
     retarget_cache: int = 4000
     table_exact_fallback: bool = False
 
@@ -184,6 +185,8 @@ class Oracle:
         self._local: dict[tuple, LocalPath] = {}  #: fine samplings of candidates, by relative pose
         #: re-solved candidates of off-grid relative poses (bounded, least recently used dropped first)
         self._retargeted: collections.OrderedDict[tuple, tuple] = collections.OrderedDict()
+        self._repeated: set[tuple] = set()  #: relative poses a table meets more than once
+        self._predicted: collections.OrderedDict[tuple, LocalPath] = collections.OrderedDict()  #: rounded poses
         self._memo: dict[tuple, tuple[Transition | None, int, int, bool]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
         self._tables: dict[str, TransitionTable] = {}
@@ -290,28 +293,27 @@ class Oracle:
                                                            dtype=int), tuple(e.ref for e in (origin, dest) if e.is_hole))
         q = self.params.relpose_step
         qgoal = (round(goal[0] / q) * q, round(goal[1] / q) * q, goal[2]) if q else goal
-        on_grid = math.hypot(qgoal[0] - goal[0], qgoal[1] - goal[1]) < 1e-4
+        on_grid = math.hypot(qgoal[0] - goal[0], qgoal[1] - goal[1]) < 1e-4 or \
+            self._relkey(goal, leave) in self._repeated
         if not on_grid:
             qkey = (model.name, round(qgoal[0], 4), round(qgoal[1], 4), round(qgoal[2], 6), leave)
             for tier in range(1, max_tier + 1):
                 for idx, cq in enumerate(planner.candidates(qgoal, leave, tier)[:max_checks]):
-                    lpq = self._cached_local(model, qkey, qgoal, leave, tier, idx, cq)
+                    lpq = self._lru_get(self._predicted, (qkey, tier, idx))
+                    if lpq is None:
+                        lpq = self._lru_put(self._predicted, (qkey, tier, idx),
+                                            self._sample_local(model, qgoal, leave, cq, self.params.step))
                     if not lpq.origin_clear:
                         continue
                     if not world.path_ok(self._to_world(lpq.path[::self.params.coarse_every], o, g)):
                         continue
                     rkey = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave, tier, idx)
-                    hit = self._retargeted.get(rkey)
+                    hit = self._lru_get(self._retargeted, rkey)
                     if hit is None:
                         cand = planner.retarget(cq, goal)
                         lp = None if cand is None else self._sample_local(model, goal, leave, cand,
                                                                           self.params.step)
-                        hit = (cand, lp)
-                        self._retargeted[rkey] = hit
-                        if len(self._retargeted) > self.params.retarget_cache:
-                            self._retargeted.popitem(last=False)
-                    else:
-                        self._retargeted.move_to_end(rkey)
+                        hit = self._lru_put(self._retargeted, rkey, (cand, lp))
                     cand, lp = hit
                     if cand is None:
                         continue
@@ -330,6 +332,28 @@ class Oracle:
                 if tr is not None:
                     return tr
         return None
+
+    def _lru_get(self, cache: collections.OrderedDict, key):
+        hit = cache.get(key)
+        if hit is not None:
+            cache.move_to_end(key)
+        return hit
+
+    def _lru_put(self, cache: collections.OrderedDict, key, value):
+        cache[key] = value
+        if len(cache) > self.params.retarget_cache:
+            cache.popitem(last=False)
+        return value
+
+    @staticmethod
+    def _relkey(goal, leave: bool) -> tuple:
+        return (round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave)
+
+    def _relative(self, origin: Endpoint, dest: Endpoint) -> tuple[float, float, float]:
+        o, g = self.pose(origin), self.pose(dest)
+        c, s = math.cos(o.heading), math.sin(o.heading)
+        dx, dy = g.x - o.x, g.y - o.y
+        return (c * dx + s * dy, -s * dx + c * dy, _wrap(g.heading - o.heading))
 
     def _cached_local(self, model: RigModel, gkey: tuple, goal, leave: bool, tier: int, idx: int,
                       cand: Candidate) -> LocalPath:
@@ -503,6 +527,11 @@ class Oracle:
         arcs = self.hole_arcs()
         eps = {t.id: [e for e in self.hole_endpoints(t.id) if self.endpoint_ok(e, model)]
                for t in self.instance.targets}
+        # relative poses met four times or more (regular patterns) are planned exactly and cached;
+        # the others (jitter) are answered from the rounded pose's candidates
+        counts = collections.Counter(self._relkey(self._relative(a, b), True)
+                                     for i, j in arcs for a in eps[i] for b in eps[j])
+        self._repeated |= {k for k, n in counts.items() if n >= 4}
         transitions: dict = {}
         tried = pruned = 0
         for i, j in arcs:

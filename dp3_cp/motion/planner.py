@@ -41,6 +41,7 @@ order of generation.
 """
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -82,7 +83,8 @@ class PlannerParams:
     ``grid_step``: bracketing grid of the root search on the first turn angle;
     ``max_turn``: largest heading change of one spiral; ``multi_turn_angles``: turns of
     the multi-cusp tiers; ``max_candidates``, ``slack_factor``, ``slack_s``: how many
-    candidates of a tier are kept (see :meth:`LocalPlanner.candidates`).
+    candidates of a tier are kept (see :meth:`LocalPlanner.candidates`); ``cache_size``: how
+    many relative poses' candidate lists are kept.
     """
 
     margin: float = 0.08
@@ -96,6 +98,7 @@ class PlannerParams:
     max_candidates: int = 40
     slack_factor: float = 3.0
     slack_s: float = 60.0
+    cache_size: int = 20000
 
 
 @lru_cache(maxsize=1)
@@ -247,7 +250,8 @@ class LocalPlanner:
     def __init__(self, model: RigModel, params: PlannerParams | None = None):
         self.model = model
         self.params = params or PlannerParams()
-        self._cache: dict[tuple, dict[int, list[Candidate]]] = {}
+        #: candidate lists by relative pose; bounded, least recently used dropped first
+        self._cache: collections.OrderedDict[tuple, dict[int, list[Candidate]]] = collections.OrderedDict()
 
     @property
     def backout_min(self) -> float:
@@ -295,7 +299,13 @@ class LocalPlanner:
         ``params.slack_factor`` times the fastest of the tier plus ``params.slack_s``.
         """
         key = (round(goal[0], 4), round(goal[1], 4), round((goal[2] + math.pi) % TWO_PI - math.pi, 6), leave_hole)
-        tiers = self._cache.setdefault(key, {})
+        tiers = self._cache.get(key)
+        if tiers is None:
+            tiers = self._cache[key] = {}
+            if len(self._cache) > self.params.cache_size:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(key)
         if tier in tiers:
             return tiers[tier]
         m, p = self.model, self.params

@@ -28,6 +28,16 @@ from ..instance import Instance, RigModel
 RASTER_CELL = 0.5  #: m, cell of the raster of certainly clear bit positions
 
 
+def _segment_distance(xs: np.ndarray, y: float, seg: np.ndarray) -> np.ndarray:
+    """Distance (m) from points ``(xs, y)`` to the nearest of segments ``seg`` (E, 2, 2)."""
+    ax, ay = seg[:, 0, 0][None, :], seg[:, 0, 1][None, :]
+    dx, dy = (seg[:, 1, 0] - seg[:, 0, 0])[None, :], (seg[:, 1, 1] - seg[:, 0, 1])[None, :]
+    px, py = xs[:, None] - ax, y - ay
+    ll = dx * dx + dy * dy
+    t = np.clip((px * dx + py * dy) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
+    return np.hypot(px - t * dx, py - t * dy).min(axis=1)
+
+
 class CollisionWorld:
     """What the bench forbids to one rig model (lengths in m, headings in rad)."""
 
@@ -74,18 +84,30 @@ class CollisionWorld:
         return ok
 
     def _build_raster(self) -> None:
-        """Cells (``RASTER_CELL`` m) in which any bit position keeps every footprint clear of fence and obstacles."""
+        """Cells (``RASTER_CELL`` m) in which any bit position keeps every footprint clear of fence and obstacles.
+
+        Cell centres are tested row by row: inside the fence (shapely ``contains_xy``) and far
+        enough from every boundary edge (point-to-segment distances in numpy, so that no
+        shapely point objects are made for the hundreds of thousands of cells of a big bench).
+        """
         x0, y0, x1, y1 = self.fence.bounds
         cs = RASTER_CELL
         nx, ny = int(math.ceil((x1 - x0) / cs)) + 1, int(math.ceil((y1 - y0) / cs)) + 1
-        gx, gy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * cs, y0 + (np.arange(ny) + 0.5) * cs, indexing="ij")
-        pts = shapely.points(gx.ravel(), gy.ravel())
+        xs = x0 + (np.arange(nx) + 0.5) * cs
         need = self.circumradius + cs * math.sqrt(0.5)
-        ok = shapely.contains_xy(self.fence, gx.ravel(), gy.ravel())
-        ok &= shapely.distance(self.fence_boundary, pts) >= need
-        if self.obstacles is not None:
-            ok &= shapely.distance(self.obstacles, pts) >= need
-        self._raster = ok.reshape(nx, ny)
+        rings = [np.asarray(self.fence.exterior.coords)]
+        for geom in ([] if self.obstacles is None else list(getattr(self.obstacles, "geoms", [self.obstacles]))):
+            rings.append(np.asarray(geom.exterior.coords))
+            rings += [np.asarray(r.coords) for r in geom.interiors]
+        seg = np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in rings])  # (E, 2, 2)
+        ok = np.zeros((nx, ny), bool)
+        for j in range(ny):
+            y = y0 + (j + 0.5) * cs
+            inside = shapely.contains_xy(self.fence, xs, np.full(nx, y))
+            if self.obstacles is not None:
+                inside &= ~shapely.contains_xy(self.obstacles, xs, np.full(nx, y))
+            ok[:, j] = inside & (_segment_distance(xs, y, seg) >= need)
+        self._raster = ok
         self._raster_origin = (x0, y0)
 
     def bits_clear(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
