@@ -92,7 +92,7 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
         log(f"model size: {'kept the ' + str(pruned) + ' fastest options per arc and heading; ' if pruned else ''}"
             f"{'rig zones from the row sweep' if zone_map else ''}")
     blocks = assign_blocks(instance, sweep_order(instance))
-    legs = add_block_legs(instance, oracle, arcs, blocks)
+    legs = add_block_legs(instance, oracle, arcs, blocks) if time.monotonic() - t0 < 0.5 * time_limit else 0
     if log and legs:
         log(f"constructive sweep: {legs} start/park options added for the rigs' blocks")
     hint = row_sweep_hint(instance, arcs, blocks)

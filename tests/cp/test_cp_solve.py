@@ -21,7 +21,7 @@ from dp3_cp.verify import verify
 MODELS = Path(__file__).resolve().parent.parent.parent / "models"
 
 
-def _solve(inst: Instance, oracle, time_limit: float = 20.0):
+def _solve(inst: Instance, oracle, time_limit: float = 15.0):
     res = solve_cp(inst, time_limit=time_limit, workers=2, seed=0, oracle=oracle(inst))
     assert res.status in (OPTIMAL, FEASIBLE), res.summary()
     assert res.plan is not None
