@@ -2,8 +2,9 @@
 
 Each notebook is executed with nbclient (kernel ``python3`` of ipykernel, started with this
 interpreter) in a temporary working folder, with ``DP3_NOTEBOOK_QUICK=1`` so that it picks small
-benches and short time limits, and ``DP3_NOTEBOOK_CACHE`` pointing at one motion-table cache shared
-by the four notebooks of this session (a bench's tables are built once). Cells tagged ``picture``
+benches and short time limits, ``DP3_NOTEBOOK_CACHE`` pointing at one motion-table cache shared
+by the four notebooks of this session (a bench's tables are built once), and ``TMPDIR`` in the
+test's folder (the notebooks export to temporary folders). Cells tagged ``picture``
 must output a PNG image, cells tagged ``animation`` an HTML animation with embedded frames.
 """
 from __future__ import annotations
@@ -49,10 +50,14 @@ def test_notebook_runs_and_shows_its_pictures(name, tmp_path, oracle_cache, monk
     monkeypatch.setenv("DP3_NOTEBOOK_QUICK", "1")
     monkeypatch.setenv("DP3_NOTEBOOK_CACHE", str(oracle_cache))
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
+    monkeypatch.setenv("TMPDIR", str(tmp_path))  # the notebooks' temporary folders (exports) land here
     nb = _read(name)
     client = NotebookClient(nb, timeout=TIMEOUT_S, kernel_name="python3",
                             resources={"metadata": {"path": str(tmp_path)}})
-    client.execute()  # raises CellExecutionError naming the cell if any cell raises
+    try:
+        client.execute()  # raises CellExecutionError naming the cell (and its output) if any cell raises
+    finally:  # the executed notebook, with its outputs, for a look after a failure
+        nbformat.write(nb, tmp_path / f"{name}.executed.ipynb")
     pictures = 0
     for k, c in enumerate(c for c in nb.cells if c.cell_type == "code"):
         assert not [o for o in c.outputs if o.output_type == "error"], f"{name}: code cell {k} raised"
