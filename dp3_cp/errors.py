@@ -20,6 +20,7 @@ class ExitCode(IntEnum):
     INFEASIBLE = 3  #: the bench cannot be solved (a hole with no heading, ...)
     NO_PLAN = 4  #: no verified plan was found within the time limit
     OUTPUT_EXISTS = 5  #: an output file exists and ``--force`` was not given
+    STALLED = 6  #: ``dp3 simulate``: the run did not finish (rigs waiting on each other)
 
 
 @dataclass(frozen=True)
@@ -72,3 +73,9 @@ class OutputExistsError(Dp3Error):
     def __init__(self, path: str):
         self.path = path
         super().__init__(f"{path}: file exists; pass --force (overwrite=True) to replace it")
+
+
+class SimulationStalled(Dp3Error):
+    """A simulated run did not finish within its tick budget (a deadlock, or a stop longer than the budget)."""
+
+    exit_code = ExitCode.STALLED

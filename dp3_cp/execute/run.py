@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import InputError, Problem
+from ..errors import InputError, Problem, SimulationStalled
 from ..instance import Instance
 from ..plan import Plan
 from .contingency import Contingency, from_json
@@ -103,7 +103,7 @@ def simulate(instance: Instance, plan: Plan, settings: RunSettings = RunSettings
             if stop_after_ticks is not None and n >= stop_after_ticks:
                 break
             if sim.t > max_ticks:
-                raise RuntimeError(f"simulation did not finish by t={sim.t:.0f} s (a deadlock?)")
+                raise SimulationStalled(f"simulation did not finish by t={sim.t:.0f} s ({MAX_TICKS_FACTOR:g} x the planned TTC + 1 h): rigs waiting on each other, or a stop longer than that")
             rec = sim.tick()
             n += 1
             if log is not None:

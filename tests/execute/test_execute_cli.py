@@ -59,3 +59,14 @@ def test_malformed_contingencies_exit_2(tmp_path, crossing, capsys):
         err = capsys.readouterr().err
         assert code == 2 and why in err and val in err
     assert not (tmp_path / "x.json").exists()
+
+
+def test_a_stop_longer_than_the_tick_budget_exits_6_without_traceback(tmp_path, crossing, capsys):
+    ipath, ppath = _files(tmp_path, crossing)
+    ttc = load_plan(ppath).ttc_s
+    code = main(["simulate", ipath, ppath, "-o", str(tmp_path / "ex.json"),
+                 "--stop", f"A:10:{int(40 * ttc + 7200)}"])
+    err = capsys.readouterr().err
+    assert code == 6
+    assert "simulation did not finish by t=" in err and "Traceback" not in err
+    assert not (tmp_path / "ex.json").exists()
