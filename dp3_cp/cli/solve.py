@@ -57,7 +57,11 @@ def run(args: argparse.Namespace) -> int:
     def log(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
-    extra = {"patterns": not args.no_patterns} if args.solver == "search" else {}
+    extra: dict = {"patterns": not args.no_patterns} if args.solver == "search" else {}
+    if args.cache_dir:
+        from ..motion.oracle import Oracle
+
+        extra["oracle"] = Oracle(inst, cache_dir=args.cache_dir)
     res = SOLVERS[args.solver](inst, time_limit=args.time_limit, workers=args.workers, seed=args.seed,
                                log=None if args.quiet else log, **extra)
     print(res.summary())

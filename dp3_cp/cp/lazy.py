@@ -152,7 +152,8 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
              lower_bound_s: float, time_limit: float, workers: int, seed: int,
              verify: Callable, log: Callable[[str], None] | None = None,
              hint: dict[str, int] | None = None, t0: float | None = None,
-             solver_name: str = "cp-sat", zones: dict[str, set[str]] | None = None) -> LazyOutcome:
+             solver_name: str = "cp-sat", zones: dict[str, set[str]] | None = None,
+             initial: Realised | None = None) -> LazyOutcome:
     """Run the loop until a verified plan is optimal for the full model (or meets the lower bound)
     or ``time_limit`` (s) is spent.
 
@@ -160,11 +161,16 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
     constructive routes, then also the order within the constructive assignment, then everything;
     a stage is left when it is solved to optimality with a verified plan, or when it has no
     solution (a pinned stage cut off by the lazy cuts). Budgets start at ``FIRST_BUDGET_S`` and
-    double whenever a call ends on its time limit.
+    double whenever a call ends on its time limit. ``initial``: a verified plan found before the
+    loop (the constructive solution), kept as the best plan until the loop beats it.
     """
     t0 = time.monotonic() if t0 is None else t0
     deadline = time.monotonic() + time_limit
     out = LazyOutcome()
+    if initial is not None:
+        out.best, out.best_ttc_s = initial, initial.plan.ttc_s
+        out.time_to_first_s = time.monotonic() - t0
+        out.history.append((out.time_to_first_s, out.best_ttc_s, lower_bound_s))
     lb_u = scaling.down(lower_bound_s)
     cuts: list = []
     values = dict(hint or {})

@@ -20,11 +20,18 @@ from .arcs import Arcs, build_arcs, prune_options
 from .bounds import lower_bound
 from .construct import add_block_legs, assign_blocks, row_sweep_hint, sweep_order, zones
 from .lazy import run_lazy
+from .serpentine import serpentines
+from ..realise import realise
 from .space import Space, build_space
 
 SOLVER_NAME = "cp-sat"
 MAX_OPTIONS = 60_000  #: hole-to-hole options kept in the model (the fastest per arc and origin heading)
+SERPENTINE_SHARE = 0.4  #: share of the time left after the tables that the constructive candidates may take
 ZONE_HOLES = 150  #: benches with more holes are decomposed into overlapping rig zones (row sweep)
+
+
+def _first(problems) -> str:
+    return str(problems[0])[:120]
 
 
 def diagnose(instance: Instance, arcs: Arcs, space: Space) -> list[str]:
@@ -91,15 +98,37 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     if log and (pruned or zone_map):
         log(f"model size: {'kept the ' + str(pruned) + ' fastest options per arc and heading; ' if pruned else ''}"
             f"{'rig zones from the row sweep' if zone_map else ''}")
-    blocks = assign_blocks(instance, sweep_order(instance))
-    legs = add_block_legs(instance, oracle, arcs, blocks) if time.monotonic() - t0 < 0.5 * time_limit else 0
-    if log and legs:
-        log(f"constructive sweep: {legs} start/park options added for the rigs' blocks")
-    hint = row_sweep_hint(instance, arcs, blocks)
+    hint, initial = None, None
+    t_snake = time.monotonic() + SERPENTINE_SHARE * (time_limit - (time.monotonic() - t0))
+    for snake in serpentines(instance, oracle, arcs):
+        rz = realise(instance, oracle, snake.schedules(),
+                     solver={"name": SOLVER_NAME, "status": FEASIBLE, "lower_bound_s": bound.ttc_s})
+        problems = rz.failures or verify(instance, rz.plan)
+        if hint is None or not problems:
+            hint = snake.hint(instance, arcs)
+        if log:
+            log(f"serpentine: TTC {rz.plan.ttc_s:.1f} s, "
+                + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
+                + f" ({time.monotonic() - t0:.1f} s)")
+        if not problems:
+            initial = rz
+            break
+        if rz.ok and all(getattr(v, "rule", "") == "rig-overlap" for v in problems):
+            break  # coordination only: the lazy loop's first stage adds the waits
+        if time.monotonic() > t_snake:
+            break
+    if hint is None and log:
+        log("serpentine: no complete construction; row sweep hint")
+    if hint is None:
+        blocks = assign_blocks(instance, sweep_order(instance))
+        legs = add_block_legs(instance, oracle, arcs, blocks) if time.monotonic() - t0 < 0.5 * time_limit else 0
+        if log and legs:
+            log(f"constructive sweep: {legs} start/park options added for the rigs' blocks")
+        hint = row_sweep_hint(instance, arcs, blocks)
     remaining = time_limit - (time.monotonic() - t0)
     out = run_lazy(instance, oracle, arcs, space, lower_bound_s=bound.ttc_s, time_limit=max(0.1, remaining),
                    workers=workers, seed=seed, verify=verify, log=log, hint=hint, t0=t0,
-                   solver_name=SOLVER_NAME, zones=zone_map)
+                   solver_name=SOLVER_NAME, zones=zone_map, initial=initial)
     wall = time.monotonic() - t0
     stats = {"iterations": [vars(i) for i in out.iterations], "cuts": len(out.cuts),
              "pruned_to": pruned, "zones": zone_map is not None,

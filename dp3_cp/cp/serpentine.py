@@ -1,0 +1,347 @@
+"""A serpentine constructive solution (the paper's Figure 10), as an early plan and a CP-SAT hint.
+
+Rows come from :func:`dp3_cp.topology.instance_rows`, in their order across
+the bench. Each row is oriented from its *open end* (the end nearer the rigs'
+start and park poses) to its *tight end*. The rows are cut into one contiguous
+block per rig (every split is tried: first balanced by work, then with an
+even number of rows per block), and blocks go to rigs by the permutation with
+the shortest straight-line start and park legs. Within a block the rig drills
+row after row in alternating directions so that its last row runs from the
+tight end to the open end: it ends next to its park pose, and its park leg
+need not cross piles (a block with an odd number of rows starts by driving
+out along its undrilled first row).
+
+Headings: a depth-first search per rig over the grid headings of each hole,
+preferring headings along the row pointing back at the drilled holes (the rig
+backs into undrilled ground), then the other along-row heading, then the rest;
+a step is allowed when a motion from the previous endpoint touches none of the
+piles the rig has drilled so far nor any pile of the other rigs' blocks (so the
+plan holds whenever those are drilled; without them when that fails); the
+tables' options are tried first, then the oracle is asked around those piles;
+the park leg must avoid every other pile. Search
+is written by hand: it is a tiny backtracking over at most 8 values per hole,
+which no library in the stack provides directly.
+
+Units: metres, seconds; headings are grid indices.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+from ..instance import Instance
+from ..motion.api import Endpoint, MotionOracle, Transition
+from ..realise import RigSchedule, Visit
+from ..topology import instance_rows
+from .arcs import Arcs, Option, make_option
+from .model import PARK, START
+
+MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in order)
+NODE_FACTOR = 30  #: the heading search per rig explores at most this many nodes per hole
+
+
+@dataclass
+class Serpentine:
+    """Per rig: holes in drilling order, the option driven into each, and the park option."""
+
+    sequences: dict[str, list[str]]
+    options: dict[str, list[Option]]
+    park: dict[str, Option | None]
+    complete: bool
+
+    def hint(self, instance: Instance, arcs: Arcs) -> dict[str, int]:
+        """CP-SAT hint values by model variable name (arcs, skips, headings, options)."""
+        hint: dict[str, int] = {}
+        for rig in instance.rigs:
+            r, g = rig.id, arcs.group_of[rig.id]
+            seq = self.sequences.get(r, [])
+            for t in instance.targets:
+                if instance.may_drill(r, t.id):
+                    hint[f"skip_{r}_{t.id}"] = 0 if t.id in seq else 1
+            nodes = [START, *seq, PARK]
+            for a, b in zip(nodes[:-1], nodes[1:]):
+                hint[f"x_{r}_{a}_{b}"] = 1
+            for k, o in enumerate(self.options.get(r, [])):
+                hint[f"o_{r if k == 0 else g}_{o.name}"] = 1
+                hint[f"h_{o.dest.ref}_{o.dest.heading}"] = 1
+            if self.park.get(r) is not None and seq:
+                hint[f"o_{r}_{self.park[r].name}"] = 1
+        return hint
+
+    def schedules(self) -> list[RigSchedule]:
+        """Earliest-time schedules (every rig starts at 0 s and never waits) for :func:`realise`."""
+        out = []
+        for r, seq in self.sequences.items():
+            visits = tuple(Visit(o.dest.ref, o.dest.heading, 0.0, 0.0, transition=o.transition)
+                           for o in self.options[r])
+            park = self.park.get(r)
+            out.append(RigSchedule(r, visits, 0.0, park.transition if park is not None else None))
+        return out
+
+
+def _oriented_rows(instance: Instance) -> tuple[list[list[str]], float] | None:
+    """Rows across the bench, each from its open end to its tight end, and the row direction (rad)."""
+    if len(instance.targets) < 2:
+        return None
+    _, rows = instance_rows(instance)
+    pos = {t.id: (t.x, t.y) for t in instance.targets}
+    cx = sum(p.x for r in instance.rigs for p in (r.start, r.park)) / (2 * len(instance.rigs))
+    cy = sum(p.y for r in instance.rigs for p in (r.start, r.park)) / (2 * len(instance.rigs))
+    out = []
+    for row in rows.rows:
+        row = list(row)
+        a, b = pos[row[0]], pos[row[-1]]
+        if math.hypot(b[0] - cx, b[1] - cy) < math.hypot(a[0] - cx, a[1] - cy):
+            row.reverse()
+        out.append(row)
+    return out, rows.direction
+
+
+def _split_rows(instance: Instance, rows: list[list[str]], m: int) -> list[list[list[str]]]:
+    """Contiguous blocks of rows, one per rig (fewer when there are fewer rows): least
+    imbalance of drilling work (to 5 %), then fewest blocks with an odd number of rows."""
+    model = instance.model_of(instance.rigs[0].id)
+    work = [sum(instance.drill_time(h, model) + model.level_s + model.delevel_s for h in row) for row in rows]
+    n = len(rows)
+    k = max(1, min(m, n))
+    total = sum(work)
+    best, best_key = None, None
+    for cuts in itertools.islice(itertools.combinations(range(1, n), k - 1), MAX_SPLITS):
+        bounds = (0, *cuts, n)
+        w = [sum(work[a:b]) for a, b in zip(bounds, bounds[1:])]
+        odd = sum((b - a) % 2 for a, b in zip(bounds, bounds[1:]))
+        imb = (max(w) - min(w)) / (total / k) if total > 0 else 0.0
+        key = (round(imb / 0.05), odd, imb)
+        if best_key is None or key < best_key:
+            best, best_key = bounds, key
+    return [rows[a:b] for a, b in zip(best, best[1:])]
+
+
+def _block_sequence(block: list[list[str]]) -> tuple[list[str], list[int]]:
+    """Holes of a block in drilling order and, per hole, +1 when drilled open -> tight end."""
+    seq, sense = [], []
+    k = len(block)
+    for j, row in enumerate(block):
+        outward = (k - 1 - j) % 2 == 1  # the last row comes back towards the open end
+        holes = row if outward else row[::-1]
+        seq += holes
+        sense += [1 if outward else -1] * len(holes)
+    return seq, sense
+
+
+def _assign(instance: Instance, blocks: list[list[list[str]]]) -> dict[str, list[list[str]]]:
+    """Blocks to rigs: the permutation with the shortest start and park legs (forbid rules kept)."""
+    rigs = [r.id for r in instance.rigs]
+    pos = {t.id: (t.x, t.y) for t in instance.targets}
+
+    def cost(r: str, block: list[list[str]]) -> float:
+        seq, _ = _block_sequence(block)
+        rg = instance.rig(r)
+        a, b = pos[seq[0]], pos[seq[-1]]
+        return math.hypot(a[0] - rg.start.x, a[1] - rg.start.y) + math.hypot(b[0] - rg.park.x, b[1] - rg.park.y)
+
+    best, best_c = None, math.inf
+    perms = itertools.permutations(rigs, len(blocks)) if len(rigs) <= 6 else [tuple(rigs[:len(blocks)])]
+    for perm in perms:
+        bad = sum(not instance.may_drill(r, h) for r, blk in zip(perm, blocks) for row in blk for h in row)
+        c = bad * 1e6 + sum(cost(r, blk) for r, blk in zip(perm, blocks))
+        if c < best_c:
+            best, best_c = perm, c
+    out = {r: [] for r in rigs}
+    for r, blk in zip(best, blocks):
+        out[r] = blk
+    return out
+
+
+class _Steps:
+    """Motions between endpoints that avoid a set of piles: table options first, then the oracle."""
+
+    def __init__(self, arcs: Arcs, oracle: MotionOracle):
+        self.arcs, self.oracle = arcs, oracle
+        self.asked: dict[tuple, Option | None] = {}
+
+    def _list(self, rig: str, o: Endpoint, d: Endpoint) -> list[Option]:
+        if o.is_hole and d.is_hole:
+            return self.arcs.hole[self.arcs.group_of[rig]].setdefault((o.ref, d.ref), [])
+        if o.kind == "start":
+            return self.arcs.start[rig].setdefault(d.ref, [])
+        return self.arcs.park[rig].setdefault(o.ref, [])
+
+    def options(self, rig: str, o: Endpoint, d: Endpoint, piles: frozenset[str]) -> list[Option]:
+        """Known options from ``o`` to any heading of ``d.ref`` (``d.heading`` ignored for holes)."""
+        lst = self._list(rig, o, d)
+        return [x for x in lst if x.origin == o and (not d.is_hole or x.dest.ref == d.ref)
+                and not (x.touches & piles)]
+
+    def ask(self, rig: str, o: Endpoint, d: Endpoint, piles: frozenset[str]) -> Option | None:
+        """The oracle's motion from ``o`` to ``d`` around ``piles``, added to the options."""
+        key = (rig, o, d, piles)
+        if key in self.asked:
+            return self.asked[key]
+        tr: Transition | None = self.oracle.transition(rig, o, d, piles)
+        opt = None
+        if tr is not None and not (frozenset(tr.touches) & piles):
+            lst = self._list(rig, o, d)
+            new = make_option(tr, len(lst))
+            same = [x for x in lst if x.origin == new.origin and x.dest == new.dest
+                    and x.duration_u == new.duration_u and x.touches == new.touches]
+            if same:
+                opt = same[0]
+            else:
+                lst.append(new)
+                opt = new
+        self.asked[key] = opt
+        return opt
+
+
+def _preferred(instance: Instance, heads: tuple[int, ...], direction: float, sense: int) -> list[int]:
+    """Grid headings ordered: pointing back along the row at the drilled holes, the other along-row
+    heading, then by angle to the row axis."""
+    grid = instance.settings.heading_grid_deg()
+    back = math.degrees(direction) + (180.0 if sense > 0 else 0.0)
+
+    def key(k: int) -> tuple[float, float]:
+        d = abs((grid[k] - back + 180.0) % 360.0 - 180.0)
+        return (min(d, 180.0 - d), d)
+    return sorted(heads, key=key)
+
+
+def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: list[int],
+           direction: float, others: frozenset[str] = frozenset()) -> tuple[list[Option], Option | None] | None:
+    """Options along ``seq`` (start leg first) and the park option, by depth-first search; every
+    motion after the start leg also avoids the piles of ``others`` (the other rigs' holes)."""
+    heads = steps.arcs.headings
+    budget = [NODE_FACTOR * (len(seq) + 1)]
+    everything = frozenset(t.id for t in instance.targets)
+
+    def park_from(here: Endpoint) -> Option | None:
+        piles = everything - {here.ref}
+        opts = steps.options(rig, here, Endpoint.park(rig), piles)
+        if opts:
+            return min(opts, key=lambda o: o.duration_u)
+        return steps.ask(rig, here, Endpoint.park(rig), piles)
+
+    def dfs(i: int, here: Endpoint, piles: frozenset[str]) -> tuple[list[Option], Option | None] | None:
+        if i == len(seq):
+            p = park_from(here)
+            return ([], p) if p is not None else None
+        budget[0] -= 1
+        if budget[0] < 0:
+            return None
+        h = seq[i]
+        known = steps.options(rig, here, Endpoint.hole(h, 0), piles)
+        for b in _preferred(instance, heads[h], direction, sense[i]):
+            cands = sorted((o for o in known if o.dest.heading == b), key=lambda o: o.duration_u)
+            if not cands:
+                o = steps.ask(rig, here, Endpoint.hole(h, b), piles)
+                cands = [o] if o is not None else []
+            for o in cands[:1]:
+                rest = dfs(i + 1, o.dest, piles | {h} | others)
+                if rest is not None:
+                    return [o, *rest[0]], rest[1]
+            if budget[0] < 0:
+                return None
+        return None
+
+    if not seq:
+        return [], None
+    return dfs(0, Endpoint.start(rig), frozenset())
+
+
+def _sense_of(rows: list[list[str]], seq: list[str]) -> list[int]:
+    """Per hole of ``seq``: +1 when the rig moves towards the tight end there, -1 otherwise (read
+    off the next hole of the same row, or the previous one for a row's last hole)."""
+    where = {h: (k, i) for k, row in enumerate(rows) for i, h in enumerate(row)}
+    out = []
+    for j, h in enumerate(seq):
+        k, i = where[h]
+        nxt = seq[j + 1] if j + 1 < len(seq) and where[seq[j + 1]][0] == k else None
+        prv = seq[j - 1] if j > 0 and where[seq[j - 1]][0] == k else None
+        if nxt is not None:
+            out.append(1 if where[nxt][1] > i else -1)
+        elif prv is not None:
+            out.append(1 if i > where[prv][1] else -1)
+        else:
+            out.append(-1)
+    return out
+
+
+def _candidates(instance: Instance, rows: list[list[str]]):
+    """Rig id -> holes in drilling order, best first: the row blocks (when there are at least as
+    many rows as rigs), then the allocations of :func:`dp3_cp.search.allocation.allocations` over
+    the serpentine of the rows (contiguous runs, open run ends first), each run driven in the
+    direction that ends it nearer the open end."""
+    from ..search.allocation import allocations
+    from ..topology import instance_rows as _rows, open_holes
+
+    rigs = [r.id for r in instance.rigs]
+    if len(rows) >= len(rigs):
+        blocks = _assign(instance, _split_rows(instance, rows, len(rigs)))
+        yield {r: _block_sequence(b)[0] if b else [] for r, b in blocks.items()}
+    order = [h for j, row in enumerate(rows) for h in (row if j % 2 == 0 else row[::-1])]
+    pos = {t.id: (t.x, t.y) for t in instance.targets}
+    depth = {h: i / max(1, len(row) - 1) for row in rows for i, h in enumerate(row)}
+    model = instance.model_of(rigs[0])
+    weights = {t.id: instance.drill_time(t.id, model) + model.level_s + model.delevel_s for t in instance.targets}
+    graph, _ = _rows(instance)
+    open_set = open_holes(graph, instance.geofence_polygon(), model.length)
+
+    def distance(r: str, first: str, last: str) -> float:
+        rg = instance.rig(r)
+        return (math.hypot(pos[first][0] - rg.start.x, pos[first][1] - rg.start.y)
+                + math.hypot(pos[last][0] - rg.park.x, pos[last][1] - rg.park.y))
+
+    for alloc in allocations(order, rigs, weights=weights, open_set=open_set, distance=distance,
+                             may_drill=instance.may_drill):
+        out = {}
+        for r, run in alloc.runs.items():
+            run = list(run)
+            if run and depth[run[0]] < depth[run[-1]]:
+                run.reverse()
+            out[r] = run
+        yield out
+
+
+def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int = 6):
+    """Complete constructive solutions (see module docstring), best first, at most ``limit`` tried.
+
+    Each rig's holes come from :func:`_candidates`; a candidate is skipped when the heading search
+    finds no motions for some rig (or leaves a hole to no rig)."""
+    got = _oriented_rows(instance)
+    if got is None:
+        return
+    rows, direction = got
+    steps = _Steps(arcs, oracle)
+    everything = {t.id for t in instance.targets}
+    seen = []
+    from .model import _same_pose
+
+    def idle_ok(r: str) -> bool:
+        rg = instance.rig(r)
+        return arcs.direct[r] is not None or _same_pose(rg.start, rg.park)
+
+    for cand in itertools.islice(_candidates(instance, rows), 20 * limit):
+        if cand in seen or any(not seq and not idle_ok(r) for r, seq in cand.items()):
+            continue
+        seen.append(cand)
+        if len(seen) > limit:
+            return
+        if set().union(*cand.values()) != everything or any(
+                not instance.may_drill(r, h) for r, seq in cand.items() for h in seq):
+            continue
+        opts, parks, ok = {}, {}, True
+        for rig in instance.rigs:
+            r = rig.id
+            seq = cand[r]
+            sense = _sense_of(rows, seq)
+            others = frozenset(h for q, hs in cand.items() if q != r for h in hs)
+            found = _route(instance, steps, r, seq, sense, direction, others)
+            if found is None:  # the other rigs' piles may not all exist yet: its own piles only
+                found = _route(instance, steps, r, seq, sense, direction)
+            if found is None:
+                ok = False
+                break
+            opts[r], parks[r] = found
+        if ok:
+            yield Serpentine({r: list(cand[r]) for r in cand}, opts, parks, True)
