@@ -17,15 +17,12 @@ rig 1 rows 4-1 / rig 2 rows 5-8, and CP-SAT told nothing; ``start_rows.md`` / ``
 from __future__ import annotations
 
 import argparse
-import csv
-import io
-import multiprocessing as mp
-import os
-import platform
 import time
 from pathlib import Path
 
 from ..cli.common import add_force, output_path
+from . import tables
+from .tables import machine
 
 DEFAULT_BENCHES = ("bench27", "bench53", "bench76")
 VARIANTS = ("search+patterns", "search", "cp-sat")
@@ -78,54 +75,20 @@ def run_row_plan(path: str, label: str, time_limit: float, seed: int) -> dict:
             "backtracks": res.stats.get("backtracks"), "oracle_calls": res.stats.get("oracle_calls")}
 
 
-def _child(path, variant, time_limit, workers, seed, q) -> None:
-    try:
-        if variant in START_ROW_PLANS:
-            q.put(run_row_plan(path, variant, time_limit, seed))
-            return
-        q.put(run_variant(path, variant, time_limit, workers, seed))
-    except Exception as exc:  # reported as a row, the table goes on
-        q.put({"bench": Path(path).stem, "solver": variant, "status": f"error: {exc}"})
+def _run(path: str, variant: str, time_limit: float, workers: int, seed: int) -> dict:
+    if variant in START_ROW_PLANS:
+        return run_row_plan(path, variant, time_limit, seed)
+    return run_variant(path, variant, time_limit, workers, seed)
 
 
 def run_isolated(path: str, variant: str, time_limit: float, workers: int, seed: int) -> dict:
     """One run in a fresh process; its row."""
-    ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    p = ctx.Process(target=_child, args=(path, variant, time_limit, workers, seed, q))
-    p.start()
-    row = q.get()
-    p.join()
-    return row
-
-
-def machine() -> str:
-    """A one-line description of this machine (CPU count, platform, Python)."""
-    cpu = ""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), "")
-    except OSError:
-        pass
-    return f"{cpu or platform.processor() or 'unknown CPU'}, {os.cpu_count()} logical CPUs, " \
-           f"{platform.system()} {platform.release()}, Python {platform.python_version()}"
-
-
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.1f}"
-    return str(v)
+    return tables.run_isolated(_run, (path, variant, time_limit, workers, seed),
+                               {"bench": Path(path).stem, "solver": variant})
 
 
 def markdown(rows: list[dict], time_limit: float, note: str) -> str:
-    out = io.StringIO()
-    out.write(f"Time limit {time_limit:g} s per run; {note}\n\n")
-    out.write("| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n")
-    for r in rows:
-        out.write("| " + " | ".join(_fmt(r.get(c)) for c in COLUMNS) + " |\n")
-    return out.getvalue()
+    return f"Time limit {time_limit:g} s per run; {note}\n\n" + tables.markdown(rows, COLUMNS)
 
 
 def plot(rows: list[dict], time_limit: float, path: Path) -> None:
@@ -173,23 +136,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _resolve(name: str) -> str:
-    p = Path(name)
-    if p.suffix == ".json" or p.exists():
-        return str(p)
-    return str(Path(__file__).resolve().parent.parent.parent / "instances" / f"{name}.json")
-
-
 def run_start_rows(args: argparse.Namespace) -> int:
     out = Path(args.out)
     md_path = output_path(out / "start_rows.md", args.force)
     csv_path = output_path(out / "start_rows.csv", args.force)
-    path = _resolve("bench91")
+    path = tables.resolve("bench91")
     rows = []
     for v in (*START_ROW_PLANS, "cp-sat"):
         row = run_isolated(path, v, args.time_limit, args.workers, args.seed)
         rows.append(row)
-        print(" ".join(f"{c}={_fmt(row.get(c))}" for c in COLUMNS if c in row), flush=True)
+        print(" ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS if c in row), flush=True)
         _write(rows, args.time_limit, f"machine: {machine()}", md_path, csv_path)
     print(f"{md_path}, {csv_path}")
     return 0
@@ -206,9 +162,9 @@ def run(args: argparse.Namespace) -> int:
     note = f"machine: {machine()}"
     for b in args.benches:
         for v in args.solvers:
-            row = run_isolated(_resolve(b), v, args.time_limit, args.workers, args.seed)
+            row = run_isolated(tables.resolve(b), v, args.time_limit, args.workers, args.seed)
             rows.append(row)
-            print(" ".join(f"{c}={_fmt(row.get(c))}" for c in COLUMNS if c in row), flush=True)
+            print(" ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS if c in row), flush=True)
             _write(rows, args.time_limit, note, md_path, csv_path)  # after every run: nothing lost if stopped
     plot([r for r in rows if "solver" in r], args.time_limit, png_path)
     print(f"{md_path}, {csv_path}, {png_path}")
@@ -217,7 +173,4 @@ def run(args: argparse.Namespace) -> int:
 
 def _write(rows: list[dict], time_limit: float, note: str, md_path: Path, csv_path: Path) -> None:
     md_path.write_text(markdown(rows, time_limit, note), encoding="utf-8")
-    with csv_path.open("w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=list(COLUMNS), extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
+    tables.write_csv(rows, COLUMNS, csv_path)

@@ -12,14 +12,12 @@ the gap, lazy iterations and cuts, peak memory. Writes ``solve.md`` and
 from __future__ import annotations
 
 import argparse
-import csv
-import io
-import multiprocessing as mp
 import resource
 import time
 from pathlib import Path
 
 from ..cli.common import add_force, output_path
+from . import tables
 
 DEFAULT_BENCHES = ("tiny4", "tiny8", "tiny_rules", "bench27", "bench53", "bench76", "bench91", "bench300")
 COLUMNS = ("bench", "holes", "rigs", "status", "tables_s", "first_s", "ttc_10s", "ttc_60s", "ttc_s", "bound_s", "gap_pct",
@@ -49,39 +47,8 @@ def _run_one(path: str, time_limit: float, workers: int, seed: int, cache_dir: s
             "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
-def _child(path, time_limit, workers, seed, cache_dir, q) -> None:
-    try:
-        q.put(_run_one(path, time_limit, workers, seed, cache_dir))
-    except Exception as exc:  # reported as a row, the table goes on
-        q.put({"bench": Path(path).stem, "status": f"error: {exc}"})
-
-
-def run_bench(path: str, time_limit: float, workers: int, seed: int, cache_dir: str | None = None) -> dict:
-    """One bench in a fresh process; its row."""
-    ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    p = ctx.Process(target=_child, args=(path, time_limit, workers, seed, cache_dir, q))
-    p.start()
-    row = q.get()
-    p.join()
-    return row
-
-
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.1f}"
-    return str(v)
-
-
 def markdown(rows: list[dict], note: str) -> str:
-    out = io.StringIO()
-    out.write("| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n")
-    for r in rows:
-        out.write("| " + " | ".join(_fmt(r.get(c)) for c in COLUMNS) + " |\n")
-    out.write(f"\n{note}\n")
-    return out.getvalue()
+    return tables.markdown(rows, COLUMNS) + f"\n{note}\n"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -100,26 +67,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    root = Path(__file__).resolve().parent.parent.parent / "instances"
     md_path = output_path(Path(args.out) / "solve.md", args.force)
     csv_path = output_path(Path(args.out) / "solve.csv", args.force)
     rows = []
     for b in args.benches or DEFAULT_BENCHES:
-        path = Path(b) if Path(b).suffix == ".json" else root / f"{b}.json"
+        path = Path(tables.resolve(b))
         limit = args.time_limit_300 if path.stem == "bench300" else args.time_limit
-        row = run_bench(str(path), limit, args.workers, args.seed, args.cache_dir)
+        row = tables.run_isolated(_run_one, (str(path), limit, args.workers, args.seed, args.cache_dir),
+                                  {"bench": path.stem})
         rows.append(row)
-        print(" | ".join(f"{c}={_fmt(row.get(c))}" for c in COLUMNS), flush=True)
+        print(" | ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS), flush=True)
     note = (f"time limit {args.time_limit:g} s per bench ({args.time_limit_300:g} s for bench300), counted "
             f"from the start of solve_cp, motion-oracle tables included (tables_s; "
             f"{'cache ' + args.cache_dir if args.cache_dir else 'no table cache'}); "
             f"{args.workers} CP-SAT workers, seed {args.seed}; bound: assignment relaxation "
             f"(dp3_cp.cp.bounds); peak_mib: max resident set of the bench's process.")
     md_path.write_text(markdown(rows, note), encoding="utf-8")
-    with csv_path.open("w", newline="", encoding="utf-8") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        for r in rows:
-            w.writerow({c: r.get(c) for c in COLUMNS})
+    tables.write_csv(rows, COLUMNS, csv_path)
     print(f"{md_path}, {csv_path}")
     return 0
