@@ -16,7 +16,9 @@ preferring headings along the row pointing back at the drilled holes (the rig
 backs into undrilled ground), then the other along-row heading, then the rest;
 a step is allowed when a motion from the previous endpoint touches none of the
 piles the rig has drilled so far nor any pile of the other rigs' blocks (so the
-plan holds whenever those are drilled; without them when that fails); the
+plan holds whenever those are drilled), or when that fails, none of the other
+rigs' piles that may exist by then (their no-wait drill ends, less a margin;
+the rigs are routed twice so each sees the others' routed times); the
 tables' options are tried first, then the oracle is asked around those piles;
 the park leg must avoid every other pile. Search
 is written by hand: it is a tiny backtracking over at most 8 values per hole,
@@ -29,6 +31,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Mapping
 
 from ..instance import Instance
 from ..motion.api import Endpoint, MotionOracle, Transition
@@ -38,6 +41,9 @@ from .arcs import Arcs, Option, make_option
 from .model import PARK, START
 
 MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in order)
+PILE_MARGIN_S = 300.0  #: an other rig's pile counts from this long (s) before its earliest drill end
+BLOCK_IMBALANCE = 0.3  #: row blocks with a larger (max - min) / mean hole count are tried late
+LATE_BLOCKS = 2  #: ... after this many allocations of the serpentine order
 NODE_FACTOR = 30  #: the heading search per rig explores at most this many nodes per hole
 
 
@@ -69,14 +75,19 @@ class Serpentine:
                 hint[f"o_{r}_{self.park[r].name}"] = 1
         return hint
 
-    def schedules(self) -> list[RigSchedule]:
-        """Earliest-time schedules (every rig starts at 0 s and never waits) for :func:`realise`."""
+    def schedules(self, instance: Instance) -> list[RigSchedule]:
+        """No-wait schedules (every rig starts at 0 s, legs back to back at the options' durations
+        and nominal dwell) for :func:`realise`, which reads the piles off these times."""
         out = []
         for r, seq in self.sequences.items():
-            visits = tuple(Visit(o.dest.ref, o.dest.heading, 0.0, 0.0, transition=o.transition)
-                           for o in self.options[r])
+            model = instance.model_of(r)
+            visits, t = [], 0.0
+            for o in self.options[r]:
+                level = t + o.transition.duration_s
+                visits.append(Visit(o.dest.ref, o.dest.heading, t, level, transition=o.transition))
+                t = level + model.level_s + instance.drill_time(o.dest.ref, model) + model.delevel_s
             park = self.park.get(r)
-            out.append(RigSchedule(r, visits, 0.0, park.transition if park is not None else None))
+            out.append(RigSchedule(r, tuple(visits), t, park.transition if park is not None else None))
         return out
 
 
@@ -208,12 +219,18 @@ def _preferred(instance: Instance, heads: tuple[int, ...], direction: float, sen
 
 
 def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: list[int],
-           direction: float, others: frozenset[str] = frozenset()) -> tuple[list[Option], Option | None] | None:
-    """Options along ``seq`` (start leg first) and the park option, by depth-first search; every
-    motion after the start leg also avoids the piles of ``others`` (the other rigs' holes)."""
+           direction: float, pile_time: Mapping[str, float] | None = None
+           ) -> tuple[list[Option], Option | None] | None:
+    """Options along ``seq`` (start leg first) and the park option, by depth-first search.
+
+    ``pile_time``: the other rigs' holes and when (s) their piles may exist at the earliest; a
+    motion leaving at time t avoids those with a time before t + ``PILE_MARGIN_S`` (and the rig's
+    own piles). The start leg, driven at 0 s, avoids nothing."""
     heads = steps.arcs.headings
+    model = instance.model_of(rig)
     budget = [NODE_FACTOR * (len(seq) + 1)]
     everything = frozenset(t.id for t in instance.targets)
+    pile_time = pile_time or {}
 
     def park_from(here: Endpoint) -> Option | None:
         piles = everything - {here.ref}
@@ -222,7 +239,8 @@ def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: l
             return min(opts, key=lambda o: o.duration_u)
         return steps.ask(rig, here, Endpoint.park(rig), piles)
 
-    def dfs(i: int, here: Endpoint, piles: frozenset[str]) -> tuple[list[Option], Option | None] | None:
+    def dfs(i: int, here: Endpoint, own: frozenset[str], t: float
+            ) -> tuple[list[Option], Option | None] | None:
         if i == len(seq):
             p = park_from(here)
             return ([], p) if p is not None else None
@@ -230,14 +248,17 @@ def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: l
         if budget[0] < 0:
             return None
         h = seq[i]
+        piles = own | {k for k, tk in pile_time.items() if tk < t + PILE_MARGIN_S} if i else frozenset()
+        piles = frozenset(piles) - {h}
         known = steps.options(rig, here, Endpoint.hole(h, 0), piles)
+        dwell = model.level_s + instance.drill_time(h, model) + model.delevel_s
         for b in _preferred(instance, heads[h], direction, sense[i]):
             cands = sorted((o for o in known if o.dest.heading == b), key=lambda o: o.duration_u)
             if not cands:
                 o = steps.ask(rig, here, Endpoint.hole(h, b), piles)
                 cands = [o] if o is not None else []
             for o in cands[:1]:
-                rest = dfs(i + 1, o.dest, piles | {h} | others)
+                rest = dfs(i + 1, o.dest, own | {h}, t + o.transition.duration_s + dwell)
                 if rest is not None:
                     return [o, *rest[0]], rest[1]
             if budget[0] < 0:
@@ -246,7 +267,20 @@ def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: l
 
     if not seq:
         return [], None
-    return dfs(0, Endpoint.start(rig), frozenset())
+    return dfs(0, Endpoint.start(rig), frozenset(), 0.0)
+
+
+def _drill_ends(instance: Instance, rig: str, seq: list[str], options: list[Option] | None) -> dict[str, float]:
+    """Drill end (s) of each hole of a rig that never waits: with its options' durations, or with
+    dwell times only (no motion time: the earliest the piles can exist) when ``options`` is None."""
+    model = instance.model_of(rig)
+    out, t = {}, 0.0
+    for k, h in enumerate(seq):
+        t += options[k].transition.duration_s if options is not None else 0.0
+        t += model.level_s + instance.drill_time(h, model)
+        out[h] = t
+        t += model.delevel_s
+    return out
 
 
 def _sense_of(rows: list[list[str]], seq: list[str]) -> list[int]:
@@ -276,9 +310,15 @@ def _candidates(instance: Instance, rows: list[list[str]]):
     from ..topology import instance_rows as _rows, open_holes
 
     rigs = [r.id for r in instance.rigs]
+    late = None
     if len(rows) >= len(rigs):
         blocks = _assign(instance, _split_rows(instance, rows, len(rigs)))
-        yield {r: _block_sequence(b)[0] if b else [] for r, b in blocks.items()}
+        by_rows = {r: _block_sequence(b)[0] if b else [] for r, b in blocks.items()}
+        sizes = [len(v) for v in by_rows.values()]
+        if (max(sizes) - min(sizes)) / (sum(sizes) / len(sizes)) <= BLOCK_IMBALANCE:
+            yield by_rows
+        else:
+            late = by_rows
     order = [h for j, row in enumerate(rows) for h in (row if j % 2 == 0 else row[::-1])]
     pos = {t.id: (t.x, t.y) for t in instance.targets}
     depth = {h: i / max(1, len(row) - 1) for row in rows for i, h in enumerate(row)}
@@ -292,8 +332,10 @@ def _candidates(instance: Instance, rows: list[list[str]]):
         return (math.hypot(pos[first][0] - rg.start.x, pos[first][1] - rg.start.y)
                 + math.hypot(pos[last][0] - rg.park.x, pos[last][1] - rg.park.y))
 
-    for alloc in allocations(order, rigs, weights=weights, open_set=open_set, distance=distance,
-                             may_drill=instance.may_drill):
+    for k, alloc in enumerate(allocations(order, rigs, weights=weights, open_set=open_set, distance=distance,
+                                          may_drill=instance.may_drill)):
+        if k == LATE_BLOCKS and late is not None:
+            yield late
         out = {}
         for r, run in alloc.runs.items():
             run = list(run)
@@ -314,34 +356,45 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
     rows, direction = got
     steps = _Steps(arcs, oracle)
     everything = {t.id for t in instance.targets}
-    seen = []
     from .model import _same_pose
 
     def idle_ok(r: str) -> bool:
         rg = instance.rig(r)
         return arcs.direct[r] is not None or _same_pose(rg.start, rg.park)
 
+    def work(cand: dict[str, list[str]]) -> float:  # the largest nominal dwell of one rig (s)
+        return max(sum(instance.drill_time(h, instance.model_of(r)) for h in seq) for r, seq in cand.items())
+
+    pool = []
     for cand in itertools.islice(_candidates(instance, rows), 20 * limit):
-        if cand in seen or any(not seq and not idle_ok(r) for r, seq in cand.items()):
+        if cand in pool or any(not seq and not idle_ok(r) for r, seq in cand.items()):
             continue
-        seen.append(cand)
-        if len(seen) > limit:
-            return
         if set().union(*cand.values()) != everything or any(
                 not instance.may_drill(r, h) for r, seq in cand.items() for h in seq):
             continue
+        pool.append(cand)
+    lo = min((work(c) for c in pool), default=0.0)
+    pool.sort(key=lambda c: round((work(c) - lo) / max(1.0, 0.05 * lo)))  # balanced first, stable
+    for cand in pool[:limit]:
         opts, parks, ok = {}, {}, True
-        for rig in instance.rigs:
-            r = rig.id
-            seq = cand[r]
-            sense = _sense_of(rows, seq)
-            others = frozenset(h for q, hs in cand.items() if q != r for h in hs)
-            found = _route(instance, steps, r, seq, sense, direction, others)
-            if found is None:  # the other rigs' piles may not all exist yet: its own piles only
-                found = _route(instance, steps, r, seq, sense, direction)
-            if found is None:
-                ok = False
+        ends = {r: _drill_ends(instance, r, seq, None) for r, seq in cand.items()}
+        for _ in range(2):  # the second pass sees the other rigs' routed times
+            for rig in instance.rigs:
+                r = rig.id
+                seq = cand[r]
+                sense = _sense_of(rows, seq)
+                found = None
+                for pile_time in ({h: 0.0 for q, e in ends.items() if q != r for h in e},
+                                  {h: t for q, e in ends.items() if q != r for h, t in e.items()}):
+                    found = _route(instance, steps, r, seq, sense, direction, pile_time)
+                    if found is not None:
+                        break
+                if found is None:
+                    ok = False
+                    break
+                opts[r], parks[r] = found
+                ends[r] = _drill_ends(instance, r, seq, found[0])
+            if not ok:
                 break
-            opts[r], parks[r] = found
         if ok:
             yield Serpentine({r: list(cand[r]) for r in cand}, opts, parks, True)

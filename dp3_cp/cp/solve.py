@@ -101,7 +101,7 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     hint, initial = None, None
     t_snake = time.monotonic() + SERPENTINE_SHARE * (time_limit - (time.monotonic() - t0))
     for snake in serpentines(instance, oracle, arcs):
-        rz = realise(instance, oracle, snake.schedules(),
+        rz = realise(instance, oracle, snake.schedules(instance),
                      solver={"name": SOLVER_NAME, "status": FEASIBLE, "lower_bound_s": bound.ttc_s})
         problems = rz.failures or verify(instance, rz.plan)
         if hint is None or not problems:

@@ -1,0 +1,63 @@
+"""The serpentine constructive solution of the CP planner: row blocks, directions, and a verified
+plan on a generated two-rig bench (every plan through the verifier)."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from dp3_cp.cp.arcs import build_arcs
+from dp3_cp.cp.serpentine import _block_sequence, _oriented_rows, _split_rows, serpentines
+from dp3_cp.cp.solve import solve_cp
+from dp3_cp.generate import GeneratorParams, generate
+from dp3_cp.realise import realise
+from dp3_cp.verify import verify
+
+
+@pytest.fixture(scope="module")
+def two_rows():
+    """2 rows x 6 holes, 2 rigs starting and parking beyond the row ends."""
+    return generate(GeneratorParams(name="cp-serpentine-2x6", holes_per_row=(6, 6), rigs=2))
+
+
+def test_block_sequence_ends_every_block_back_at_the_open_end():
+    rows = [["a0", "a1", "a2"], ["b0", "b1", "b2"], ["c0", "c1", "c2"]]  # each from open to tight end
+    seq, sense = _block_sequence(rows[:2])
+    assert seq == ["a0", "a1", "a2", "b2", "b1", "b0"]
+    assert sense == [1, 1, 1, -1, -1, -1]
+    seq, sense = _block_sequence(rows)  # odd: drive out along the first row, drill it coming back
+    assert seq == ["a2", "a1", "a0", "b0", "b1", "b2", "c2", "c1", "c0"]
+    assert seq[-1] == "c0" and sense[-1] == -1
+
+
+def test_rows_split_into_balanced_even_blocks(bench):
+    inst = bench("bench76")  # rows of 14, 13, 13, 13, 12, 11 holes, 3 rigs
+    rows, _ = _oriented_rows(inst)
+    blocks = _split_rows(inst, rows, 3)
+    assert [len(b) for b in blocks] == [2, 2, 2]
+    assert [h for b in blocks for r in b for h in r] == [h for r in rows for h in r]
+    park_x = sum(r.park.x for r in inst.rigs) / len(inst.rigs)
+    xs = {t.id: t.x for t in inst.targets}
+    assert all(abs(xs[r[0]] - park_x) < abs(xs[r[-1]] - park_x) for r in rows)  # open end first
+
+
+def test_serpentine_on_two_rigs_gives_a_verified_plan(two_rows, oracle):
+    inst = two_rows
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    snake = next(serpentines(inst, orc, arcs))
+    assert sorted(h for seq in snake.sequences.values() for h in seq) == sorted(t.id for t in inst.targets)
+    pos = {t.id: (t.x, t.y) for t in inst.targets}
+    for rig in inst.rigs:
+        seq = snake.sequences[rig.id]
+        assert seq, "both rigs drill"
+        assert len(snake.options[rig.id]) == len(seq) and snake.park[rig.id] is not None
+        d = [math.hypot(pos[h][0] - rig.park.x, pos[h][1] - rig.park.y) for h in (seq[0], seq[-1])]
+        assert d[1] < d[0], "the rig ends its block at the open end, next to its park pose"
+    rz = realise(inst, orc, snake.schedules(inst))
+    assert rz.ok
+    assert all(v.rule == "rig-overlap" for v in verify(inst, rz.plan))  # only coordination is left
+    res = solve_cp(inst, time_limit=20.0, workers=2, seed=0, oracle=orc)
+    assert res.plan is not None and res.time_to_first_s is not None
+    assert verify(inst, res.plan) == []
+    assert res.lower_bound_s <= res.ttc_s
