@@ -403,7 +403,7 @@ class STN:
         cycle passes through the origin: it shows as the origin's earliest time
         having to move, in one pass from all raised lower bounds together.
         """
-        est, lst, pred, succ = self._est, self._lst, self._pred, self._succ
+        est, lst = self._est, self._lst
         raised: list[tuple[int, float]] = []  # (point, new lb)
         lowered: list[tuple[int, float]] = []  # (point, new ub)
         old_edges: list[int] = []
@@ -433,28 +433,16 @@ class STN:
                 log.edges.append(("link", rec[6]))
                 raised.append((p, lb))
             rec[2], rec[3] = lb, ub
-        tol, origin = TOL, ORIGIN
+        tol = TOL
         queue: deque[int] = deque()
-        pop, push = queue.popleft, queue.append
         log_e = log.est.append
         for p, lb in raised:
             if lb > est[p] + tol:
                 log_e(p)
                 log_e(est[p])
                 est[p] = lb
-                push(p)
-        while queue:
-            y = pop()
-            ey = est[y]
-            for x, w2 in pred[y].values():
-                cand = ey - w2
-                if cand > est[x] + tol:
-                    if x == origin:
-                        raise _NeedTrace
-                    log_e(x)
-                    log_e(est[x])
-                    est[x] = cand
-                    push(x)
+                queue.append(p)
+        self._drain_earliest(queue, ORIGIN, log.est)
         log_l = log.lst.append
         for p, ub in lowered:
             if est[p] > ub + tol:
@@ -463,17 +451,8 @@ class STN:
                 log_l(p)
                 log_l(lst[p])
                 lst[p] = ub
-                push(p)
-        while queue:
-            x = pop()
-            lx = lst[x]
-            for y, w2 in succ[x].values():
-                cand = lx + w2
-                if cand < lst[y] - tol:
-                    log_l(y)
-                    log_l(lst[y])
-                    lst[y] = cand
-                    push(y)
+                queue.append(p)
+        self._drain_latest(queue, log.lst)
         for eid in old_edges:
             self._delete(eid, log)
 
@@ -537,8 +516,13 @@ class STN:
         log.append(u)
         log.append(est[u])
         est[u] = new
-        pred = self._pred
-        queue = deque([u])
+        self._drain_earliest(deque([u]), v, log)
+
+    def _drain_earliest(self, queue: deque, stop: int, log: list) -> None:
+        """Worklist Bellman-Ford backwards from the raised points in ``queue``: est[x] >= est[y] - w
+        for every edge x -> y; logs (point, old value) pairs flat in ``log``; raises _NeedTrace when
+        ``stop`` would have to move (a negative cycle)."""
+        est, pred = self._est, self._pred
         pop, push, push_log, tol = queue.popleft, queue.append, log.append, TOL
         while queue:
             y = pop()
@@ -546,12 +530,29 @@ class STN:
             for x, w2 in pred[y].values():
                 cand = ey - w2
                 if cand > est[x] + tol:
-                    if x == v:
+                    if x == stop:
                         raise _NeedTrace
                     push_log(x)
                     push_log(est[x])
                     est[x] = cand
                     push(x)
+
+    def _drain_latest(self, queue: deque, log: list) -> None:
+        """Worklist Bellman-Ford forwards from the lowered points in ``queue``: lst[y] <= lst[x] + w
+        for every edge x -> y; logs (point, old value) pairs flat in ``log``. Terminates because the
+        earliest-time pass has already refused any negative cycle."""
+        lst, succ = self._lst, self._succ
+        pop, push, push_log, tol = queue.popleft, queue.append, log.append, TOL
+        while queue:
+            x = pop()
+            lx = lst[x]
+            for y, w2 in succ[x].values():
+                cand = lx + w2
+                if cand < lst[y] - tol:
+                    push_log(y)
+                    push_log(lst[y])
+                    lst[y] = cand
+                    push(y)
 
     def _trace_cycle(self, u: int, v: int, w: float, eid: int, log: list) -> None:
         """The propagation of :meth:`_raise_earliest` with parent pointers; raises the _Cycle found."""
@@ -588,19 +589,7 @@ class STN:
         log.append(v)
         log.append(lst[v])
         lst[v] = new
-        succ = self._succ
-        queue = deque([v])
-        pop, push, push_log, tol = queue.popleft, queue.append, log.append, TOL
-        while queue:
-            x = pop()
-            lx = lst[x]
-            for y, w2 in succ[x].values():
-                cand = lx + w2
-                if cand < lst[y] - tol:
-                    push_log(y)
-                    push_log(lst[y])
-                    lst[y] = cand
-                    push(y)
+        self._drain_latest(deque([v]), log)
 
     def _reset_earliest(self, u: int, v: int, w: float, log: list) -> None:
         """Earliest times after removing u -> v (see the module docstring)."""
