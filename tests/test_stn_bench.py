@@ -90,8 +90,8 @@ def test_cli_bad_input(capsys, tmp_path):
 def _row_plan():
     """Two rigs, each backing along its own row of holes, then to park (a hand-built plan)."""
     from dp3_cp.instance import Instance, Pose, Rig, Target
-    from dp3_cp.plan import PARK, START, Activity, Move, Plan, RigPlan
-    from dp3_cp.verify.sampling import continue_from, hold, straight_path
+    from dp3_cp.plan import PARK, START, Move, Plan, RigPlan
+    from dp3_cp.verify.sampling import continue_from, hold, nominal_dwell, straight_path
 
     rows = {"R1": [("T1", 32.0), ("T2", 16.0), ("T3", 0.0)], "R2": [("T4", 32.0), ("T5", 16.0)]}
     targets, rigs = [], []
@@ -108,10 +108,7 @@ def _row_plan():
             path = straight_path(x, rig.start.y, 0.0, hx - x, t, MODEL)
             legs.append(Move(here, tid, path))
             t = path[-1, 0]
-            d = inst.drill_time(tid, MODEL)
-            legs += [Activity("level", tid, t, t + MODEL.level_s),
-                     Activity("drill", tid, t + MODEL.level_s, t + MODEL.level_s + d),
-                     Activity("delevel", tid, t + MODEL.level_s + d, t + MODEL.level_s + d + MODEL.delevel_s)]
+            legs += nominal_dwell(tid, t, MODEL, inst.drill_time(tid, MODEL))
             t, x, here = legs[-1].t_end, hx, tid
         back = straight_path(x, rig.start.y, 0.0, rig.park.x - 4.0 - x, t, MODEL)
         legs.append(Move(here, PARK, continue_from(hold(back, MODEL.gear_change_s), 4.0, MODEL)))

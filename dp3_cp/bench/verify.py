@@ -13,9 +13,9 @@ import math
 import time
 
 from ..instance import Instance, Pose, Rig, Target, load_rig_model, models_search_path
-from ..plan import PARK, START, Activity, Move, Plan, RigPlan
+from ..plan import PARK, START, Move, Plan, RigPlan
 from ..verify import verify
-from ..verify.sampling import continue_from, hold, straight_path
+from ..verify.sampling import continue_from, hold, nominal_dwell, straight_path
 
 
 def synthetic(holes: int, rigs: int, spacing: float, model_name: str, detour: float, row_gap: float = 10.0,
@@ -48,9 +48,7 @@ def synthetic(holes: int, rigs: int, spacing: float, model_name: str, detour: fl
                 p = continue_from(hold(p, m.gear_change_s), detour, m)
             legs.append(Move(here, tid, p))
             t = p[-1, 0]
-            d = m.drill_time(15.0)
-            legs += [Activity("level", tid, t, t + m.level_s), Activity("drill", tid, t + m.level_s, t + m.level_s + d),
-                     Activity("delevel", tid, t + m.level_s + d, t + m.level_s + d + m.delevel_s)]
+            legs += nominal_dwell(tid, t, m, m.drill_time(15.0))
             t, x, here = legs[-1].t_end, tx, tid
         p = continue_from(hold(straight_path(x, y, 0.0, park.x - 4.0 - x, t, m), m.gear_change_s), 4.0, m)
         legs.append(Move(here, PARK, p))

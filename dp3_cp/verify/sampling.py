@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..instance import RigModel
+from ..plan import Activity
 
 
 def straight_path(x: float, y: float, heading: float, distance: float, t0: float, model: RigModel, *,
@@ -69,3 +70,11 @@ def continue_from(path: np.ndarray, distance: float, model: RigModel, **kw) -> n
     """A straight drive of ``distance`` m (sign = gear) from the last sample of ``path``, joined to it."""
     x, y, h, t = path[-1, 1], path[-1, 2], path[-1, 3], path[-1, 0]
     return join(path, straight_path(x, y, h, distance, t, model, **kw))
+
+
+def nominal_dwell(target_id: str, t: float, model: RigModel, drill_s: float) -> list[Activity]:
+    """Level, drill (``drill_s`` s) and de-level on a hole from ``t`` (s), back to back at the
+    model's nominal times."""
+    lv, dr = t + model.level_s, t + model.level_s + drill_s
+    return [Activity("level", target_id, t, lv), Activity("drill", target_id, lv, dr),
+            Activity("delevel", target_id, dr, dr + model.delevel_s)]

@@ -23,17 +23,14 @@ import pytest
 
 from dp3_cp.instance import Instance, Pose, Rig, Target, load_rig_model
 from dp3_cp.plan import PARK, START, Activity, Move, Plan, RigPlan
-from dp3_cp.verify.sampling import continue_from, hold, straight_path
+from dp3_cp.verify.sampling import continue_from, hold, nominal_dwell, straight_path
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = load_rig_model(ROOT / "models" / "pitviper-311.json")
 
 
 def _activities(instance: Instance, tid: str, t: float) -> list[Activity]:
-    m = MODEL
-    d = instance.drill_time(tid, m)
-    return [Activity("level", tid, t, t + m.level_s), Activity("drill", tid, t + m.level_s, t + m.level_s + d),
-            Activity("delevel", tid, t + m.level_s + d, t + m.level_s + d + m.delevel_s)]
+    return nominal_dwell(tid, t, MODEL, instance.drill_time(tid, MODEL))
 
 
 def _row_legs(instance: Instance, rid: str, holes: list[str], t0: float = 0.0) -> list:

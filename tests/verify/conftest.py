@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from dp3_cp.instance import Instance, Pose, Rig, Rules, Target, load_rig_model
-from dp3_cp.plan import PARK, START, Activity, Move, Plan, RigPlan
-from dp3_cp.verify.sampling import continue_from, hold, straight_path
+from dp3_cp.plan import PARK, START, Move, Plan, RigPlan
+from dp3_cp.verify.sampling import continue_from, hold, nominal_dwell, straight_path
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = load_rig_model(ROOT / "models" / "pitviper-311.json")
@@ -48,10 +48,7 @@ def rig_legs(instance: Instance, rid: str, holes: list[str], t0: float = 0.0) ->
         path = straight_path(x, y, 0.0, tg.x - x, t, m)
         legs.append(Move(here, tid, path))
         t = path[-1, 0]
-        dur = instance.drill_time(tid, m)
-        legs += [Activity("level", tid, t, t + m.level_s),
-                 Activity("drill", tid, t + m.level_s, t + m.level_s + dur),
-                 Activity("delevel", tid, t + m.level_s + dur, t + m.level_s + dur + m.delevel_s)]
+        legs += nominal_dwell(tid, t, m, instance.drill_time(tid, m))
         t = legs[-1].t_end
         x, here = tg.x, tid
     back = straight_path(x, y, 0.0, rig.park.x - 4.0 - x, t, m)

@@ -17,7 +17,7 @@ from dp3_cp.geometry import footprint_polygons
 from dp3_cp.instance import Rules, Settings
 from dp3_cp.plan import PARK, START, Activity, Move, Plan, RigPlan
 from dp3_cp.verify import verify
-from dp3_cp.verify.sampling import arc_path, continue_from, hold, join, straight_path
+from dp3_cp.verify.sampling import arc_path, continue_from, hold, join, nominal_dwell, straight_path
 
 
 def rules_of(instance, plan) -> set[str]:
@@ -211,9 +211,7 @@ def m_drive_over_pile(b, p, bld):
     legs, t = [], 0.0
 
     def dwell(tid, t):
-        d = b.drill_time(tid, m)
-        return [Activity("level", tid, t, t + m.level_s), Activity("drill", tid, t + m.level_s, t + m.level_s + d),
-                Activity("delevel", tid, t + m.level_s + d, t + m.level_s + d + m.delevel_s)]
+        return nominal_dwell(tid, t, m, b.drill_time(tid, m))
     q = straight_path(52.0, 0.0, 0.0, -36.0, t, m)
     legs += [Move(START, "T2", q)] + dwell("T2", q[-1, 0])
     q = continue_from(hold(straight_path(16.0, 0.0, 0.0, -3.0, legs[-1].t_end, m), m.gear_change_s), 19.0, m)

@@ -12,17 +12,14 @@ from dp3_cp.geometry import footprint_polygons
 from dp3_cp.instance import Instance, Pose, Rig, Target
 from dp3_cp.plan import PARK, START, Activity, Move, Plan, RigPlan
 from dp3_cp.verify import Violation, verify
-from dp3_cp.verify.sampling import straight_path
+from dp3_cp.verify.sampling import nominal_dwell, straight_path
 from dp3_cp.verify.violation import Collector
 
 BOX = ((-60.0, -40.0), (60.0, -40.0), (60.0, 50.0), (-60.0, 50.0))
 
 
 def _dwell(inst: Instance, tid: str, t: float, model) -> list[Activity]:
-    d = inst.drill_time(tid, model)
-    lv = t + model.level_s
-    return [Activity("level", tid, t, lv), Activity("drill", tid, lv, lv + d),
-            Activity("delevel", tid, lv + d, lv + d + model.delevel_s)]
+    return nominal_dwell(tid, t, model, inst.drill_time(tid, model))
 
 
 def crossing(model, delay: float = 0.0) -> tuple[Instance, Plan]:
