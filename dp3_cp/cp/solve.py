@@ -21,7 +21,7 @@ from .bounds import lower_bound
 from .construct import add_block_legs, assign_blocks, row_sweep_hint, sweep_order, zones
 from .lazy import run_lazy
 from .serpentine import serpentines
-from ..realise import realise
+from ..realise import Realised, realise
 from .space import Space, build_space
 
 SOLVER_NAME = "cp-sat"
@@ -63,13 +63,15 @@ def diagnose(instance: Instance, arcs: Arcs, space: Space) -> list[str]:
 
 def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, seed: int = 0,
              log: Callable[[str], None] | None = None, oracle: MotionOracle | None = None,
-             verify: Callable | None = None) -> Result:
+             verify: Callable | None = None, initial: Realised | None = None) -> Result:
     """Plan ``instance`` with CP-SAT and the lazy motion loop within ``time_limit`` seconds.
 
     Returns a :class:`Result`: status OPTIMAL (the verified plan meets the lower bound, or is
     optimal for the model and its bound closes), FEASIBLE (a verified plan), INFEASIBLE (with the
     reasons in ``diagnosis``) or NO_PLAN. The plan, when there is one, passed ``verify``;
     ``lower_bound_s`` is the assignment-relaxation bound of :mod:`.bounds`, a bound on every plan.
+    ``initial``: a verified plan to start from (e.g. the re-planned work of a run under execution,
+    :func:`dp3_cp.execute.replan.warm_start`), kept as the best plan until the loop beats it.
     """
     t0 = time.monotonic()
     verify = verify or verify_plan
@@ -98,7 +100,7 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     if log and (pruned or zone_map):
         log(f"model size: {'kept the ' + str(pruned) + ' fastest options per arc and heading; ' if pruned else ''}"
             f"{'rig zones from the row sweep' if zone_map else ''}")
-    hint, initial = None, None
+    hint, warm, initial = None, initial, None
     t_snake = time.monotonic() + SERPENTINE_SHARE * (time_limit - (time.monotonic() - t0))
     for snake in serpentines(instance, oracle, arcs):
         rz = realise(instance, oracle, snake.schedules(instance),
@@ -117,6 +119,8 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
             break  # coordination only: the lazy loop's first stage adds the waits
         if time.monotonic() > t_snake:
             break
+    if warm is not None and (initial is None or warm.plan.ttc_s < initial.plan.ttc_s):
+        initial = warm
     if hint is None and log:
         log("serpentine: no complete construction; row sweep hint")
     if hint is None:
