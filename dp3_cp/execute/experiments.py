@@ -2,36 +2,51 @@
 
 One drilling delay of ``delay_s`` per run, each against the undelayed run:
 
-1. rig 1, a hole of the first row it drills;
+1. rig 1, a hole of the first row it drills, chosen where the delay reaches
+   the other rigs: among rig 1's first-row holes, the one whose delay the
+   plan's STN propagates furthest into the other rigs' park arrivals (through
+   the coordination precedences, e.g. rig 1's row change before another
+   rig's use of the same area); the middle one when none reaches them;
 2. rig 1, the first hole it drills in another row (its second row);
 3. the first hole of each other rig (rigs 2 and 3 in the paper), one run each.
 
 Rows come from :func:`dp3_cp.topology.instance_rows` (K-means over the
-directions of the neighbour graph's edges). The paper reports: run 1 raises the
-TTC by more than the delay (the other rigs wait for rig 1's row change), run 2
-by about the delay, run 3 not at all; what a given plan does depends on how its
-rigs share space, which the returned numbers show.
+directions of the neighbour graph's edges). Each run records the TTC increase
+and each rig's park arrival increase (s), measured in the simulator, beside
+what the STN predicts before running (:func:`stn_increase`).
+
+The paper reports: run 1 raises the TTC "drastically" (the other rigs wait
+for rig 1's row change), run 2 by about the delay, run 3 not at all. With the
+plan's orders kept and minimum durations, a delay of ``d`` raises every
+earliest time by at most ``d`` (earliest times are longest paths from the
+origin, and one edge grew by ``d``), so the TTC cannot grow by more than the
+delay plus the 1 Hz rounding of the waits; what run 1 shows beyond run 2 is
+*who* is delayed: the other rigs' park arrivals move too.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..instance import Instance
 from ..plan import Plan
 from ..topology import instance_rows
 from .contingency import Delay
+from .plan_stn import PlanSTN, build_plan_stn
 from .run import RunResult, RunSettings, simulate
 
 
 @dataclass
 class DelayRun:
-    """One run: what was delayed, the final TTC (s), its increase over the undelayed run (s)."""
+    """One run: what was delayed, the final TTC (s) and its increase over the undelayed run (s),
+    each rig's park arrival increase (s, measured), and the STN's prediction (rig -> s, "ttc" -> s)."""
 
     label: str
     delay: Delay | None
     result: RunResult
     ttc_s: float
     increase_s: float
+    rig_increase_s: dict[str, float] = field(default_factory=dict)
+    predicted_s: dict[str, float] = field(default_factory=dict)
 
 
 def _row_of(instance: Instance) -> dict[str, int]:
@@ -43,16 +58,46 @@ def _row_of(instance: Instance) -> dict[str, int]:
     return out
 
 
-def pick_holes(instance: Instance, plan: Plan) -> list[tuple[str, str, str]]:
-    """(label, rig, hole) of the delayed holes of the three experiments."""
+def stn_increase(pstn: PlanSTN, delay: Delay) -> dict[str, float]:
+    """What the plan's STN predicts for ``delay``: each rig's park arrival and the TTC (key ``"ttc"``)
+    increase (s) when the delayed activity's minimum duration grows by ``delay.seconds``."""
+    tl = pstn.rigs[delay.rig]
+    k = next(iv.index for iv in tl.intervals if iv.kind == delay.kind and iv.target == delay.hole)
+    stn = pstn.stn.copy()
+    before = {r: stn.earliest(t.final_point) for r, t in pstn.rigs.items()}
+    ttc0 = stn.earliest(pstn.ttc_point)
+    stn.tighten(tl.chain[k], lb=stn.constraint(tl.chain[k]).lb + delay.seconds)
+    out = {r: stn.earliest(t.final_point) - before[r] for r, t in pstn.rigs.items()}
+    out["ttc"] = stn.earliest(pstn.ttc_point) - ttc0
+    return out
+
+
+def pick_holes(instance: Instance, plan: Plan, delay_s: float = 600.0,
+               pstn: PlanSTN | None = None) -> list[tuple[str, str, str]]:
+    """(label, rig, hole) of the delayed holes of the three experiments (see the module docstring)."""
     row = _row_of(instance)
+    pstn = pstn or build_plan_stn(instance, plan)
     rig1 = plan.rigs[0]
     holes1 = rig1.drilled()
     first_row = row.get(holes1[0])
-    # a hole in the middle of rig 1's first row (not its last: the row change comes after it)
-    in_first = [h for h in holes1 if row.get(h) == first_row]
-    second = next((h for h in holes1 if row.get(h) != first_row), None)
-    picks = [("rig 1, first row", rig1.id, in_first[len(in_first) // 2])]
+    in_first = []
+    for h in holes1:  # the holes drilled before rig 1 first leaves its first row
+        if row.get(h) != first_row:
+            break
+        in_first.append(h)
+    others = [rp.id for rp in plan.rigs[1:]]
+
+    def reach(h: str) -> float:
+        inc = stn_increase(pstn, Delay(rig1.id, h, "drill", delay_s))
+        return sum(inc[r] for r in others)
+
+    scores = [reach(h) for h in in_first]
+    best = max(range(len(in_first)), key=lambda i: (scores[i], -i)) if in_first else None
+    if best is not None and scores[best] > 1e-6:
+        picks = [("rig 1, first row", rig1.id, in_first[best])]
+    else:
+        picks = [("rig 1, first row (reaches no other rig)", rig1.id, in_first[len(in_first) // 2])]
+    second = next((h for h in holes1[len(in_first):] if row.get(h) != first_row), None)
     if second is not None:
         picks.append(("rig 1, second row", rig1.id, second))
     for rp in plan.rigs[1:]:
@@ -61,13 +106,21 @@ def pick_holes(instance: Instance, plan: Plan) -> list[tuple[str, str, str]]:
     return picks
 
 
+def _arrivals(plan: Plan) -> dict[str, float]:
+    return {rp.id: rp.t_end for rp in plan.rigs}
+
+
 def delay_experiments(instance: Instance, plan: Plan, delay_s: float = 600.0, *, seed: int = 0,
                       noise: float = 0.0) -> list[DelayRun]:
     """The undelayed run, then one run per picked hole with its drilling delayed by ``delay_s`` s."""
+    pstn = build_plan_stn(instance, plan)
     base = simulate(instance, plan, RunSettings(seed=seed, noise=noise, replan=False))
-    runs = [DelayRun("no delay", None, base, base.final_ttc, 0.0)]
-    for label, rig, hole in pick_holes(instance, plan):
+    arr0 = _arrivals(base.executed)
+    runs = [DelayRun("no delay", None, base, base.final_ttc, 0.0, {r: 0.0 for r in arr0}, {})]
+    for label, rig, hole in pick_holes(instance, plan, delay_s, pstn):
         d = Delay(rig, hole, "drill", delay_s)
         res = simulate(instance, plan, RunSettings(seed=seed, noise=noise, contingencies=(d,), replan=False))
-        runs.append(DelayRun(f"{label} ({hole})", d, res, res.final_ttc, res.final_ttc - base.final_ttc))
+        arr = _arrivals(res.executed)
+        runs.append(DelayRun(f"{label} ({hole})", d, res, res.final_ttc, res.final_ttc - base.final_ttc,
+                             {r: arr[r] - arr0[r] for r in arr0}, stn_increase(pstn, d)))
     return runs

@@ -26,21 +26,53 @@ after the last planned leg of the current plan, so that in the spliced plan's
 order every new interval comes after every old one. The executive then runs
 the new intervals as soon as their STN predecessors allow, not at those
 shifted times.
+
+Planning the sub-instance (:func:`cp_planner`, :func:`search_planner`): the
+motion tables of the sub-instance are built first (they do not count against
+the re-planning time limit: on bench76 they take longer than the search for a
+few holes); then the current plan is the warm start (:func:`warm_start`): its
+order of the orphaned holes and its headings on them, driven by one rig still
+on the bench (or split in two between two rigs), realised with the oracle
+around the piles that exist and verified; the best such plan goes to CP-SAT
+as its initial incumbent (``solve_cp(..., initial=...)``), which returns a plan at
+least as short. A planner that runs out of time without a plan is asked once
+more with twice the time (the tables are kept).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
 
 from ..geometry import circles
 from ..instance import Instance, Rig, Rules
-from ..plan import G, PARK, START, T, Activity, Move, Plan, RigPlan
+from ..plan import G, H, PARK, START, T, Activity, Move, Plan, RigPlan
 
-#: a function planning a sub-instance: instance -> plan (or None when it finds none)
-Planner = Callable[[Instance], "Plan | None"]
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """What the current plan says of the orphaned holes: the order it drills them in and the heading
+    (rad) it drills each at."""
+
+    holes: tuple[str, ...]
+    headings: dict[str, float]
+
+    @classmethod
+    def from_plan(cls, plan: Plan, holes: list[str]) -> "WarmStart":
+        """The arrival heading of each of ``holes`` in ``plan`` (holes the plan does not drill get none)."""
+        heads = {}
+        for rp in plan.rigs:
+            for leg in rp.legs:
+                if isinstance(leg, Move) and leg.dest in holes:
+                    heads[leg.dest] = float(leg.path[-1, H])
+        return cls(tuple(holes), heads)
+
+
+#: a function planning a sub-instance: (instance, warm start or None) -> plan (or None when it finds none)
+Planner = Callable[[Instance, "WarmStart | None"], "Plan | None"]
 #: a motion from a hole to a rig's park pose: (rig id, hole id, heading on the hole (rad), piles to avoid)
 #: -> path (N, 5) with times from 0 s, or None
 ParkPath = Callable[[str, str, float, frozenset], "np.ndarray | None"]
@@ -142,18 +174,115 @@ def oracle_park_path(instance: Instance) -> ParkPath:
     return park_path
 
 
-def search_planner(time_limit: float = 20.0, seed: int = 0) -> Planner:
-    """A :data:`Planner` running the paper's heuristic search, :func:`dp3_cp.search.solve.solve_search`."""
-    def plan_it(inst: Instance) -> Plan | None:
+def _headings_near(oracle, instance: Instance, hole: str, heading: float | None) -> list[int]:
+    """Grid headings of ``hole``, the one nearest ``heading`` (rad) first."""
+    eps = oracle.hole_endpoints(hole)
+    if heading is None:
+        return [e.heading for e in eps]
+    return [e.heading for e in sorted(eps, key=lambda e: abs(math.remainder(oracle.pose(e).heading - heading,
+                                                                            2 * math.pi)))]
+
+
+def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: WarmStart, t0: float = 0.0):
+    """``rig`` drills ``holes`` in order from its start, back to back from ``t0`` (s), each at the warm
+    start's heading when a motion reaches it (else the nearest heading that works); None when some
+    hole cannot be reached."""
+    from ..motion.api import Endpoint
+    from ..realise import RigSchedule, Visit
+    model = instance.model_of(rig)
+    here, t, done, visits = Endpoint.start(rig), t0, [], []
+    for h in holes:
+        if not instance.may_drill(rig, h):
+            return None
+        for k in _headings_near(oracle, instance, h, warm.headings.get(h)):
+            tr = oracle.transition(rig, here, Endpoint.hole(h, k), frozenset(done))
+            if tr is not None:
+                break
+        else:
+            return None
+        level = t + tr.duration_s
+        visits.append(Visit(h, k, t, level, transition=tr))
+        t = level + model.level_s + instance.drill_time(h, model) + model.delevel_s
+        here = Endpoint.hole(h, k)
+        done.append(h)
+    tr = oracle.transition(rig, here, Endpoint.park(rig), frozenset(done))
+    if tr is None:
+        return None
+    return RigSchedule(rig, tuple(visits), t, park_transition=tr)
+
+
+def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callable | None = None):
+    """The shortest verified realisation (:class:`dp3_cp.realise.Realised`) of the current plan's order
+    and headings on ``instance`` (a :func:`sub_instance`): every rig alone, forwards and backwards, and
+    for two or more rigs the order cut in two between each pair; None when none verifies."""
+    from ..realise import realise
+    from ..verify import verify as verify_default
+    check = verify_plan or verify_default
+    holes = [h for h in warm.holes if any(t.id == h for t in instance.targets)]
+    rigs = [r.id for r in instance.rigs]
+    splits: list[list[tuple[str, list[str]]]] = []
+    for order in (holes, holes[::-1]):
+        splits += [[(r, order)] for r in rigs]
+    if len(holes) >= 2:
+        cut = len(holes) // 2
+        for a in rigs:
+            for b in rigs:
+                if a != b:
+                    splits.append([(a, holes[:cut]), (b, holes[cut:][::-1])])
+    best = None
+    for split in splits:
+        scheds = [_rig_schedule(instance, oracle, r, hs, warm) for r, hs in split]
+        if any(s is None for s in scheds):
+            continue
+        rz = realise(instance, oracle, scheds, solver={"name": "warm start", "status": "FEASIBLE"})
+        if not rz.ok or (best is not None and rz.plan.ttc_s >= best.plan.ttc_s):
+            continue
+        if not check(instance, rz.plan):
+            best = rz
+    return best
+
+
+def _oracle_for(inst: Instance, cache_dir):
+    from ..motion.oracle import Oracle
+    oracle = Oracle(inst, cache_dir=cache_dir)
+    for r in inst.rigs:  # the motion tables first: not counted against the planning time
+        oracle.table(r.id)
+    return oracle
+
+
+def search_planner(time_limit: float = 20.0, seed: int = 0, cache_dir=None) -> Planner:
+    """A :data:`Planner` running the paper's heuristic search, :func:`dp3_cp.search.solve.solve_search`;
+    the warm start's plan when the search finds none (or a longer one)."""
+    def plan_it(inst: Instance, warm: WarmStart | None = None) -> Plan | None:
         from ..search.solve import solve_search
-        return solve_search(inst, time_limit=time_limit, seed=seed).plan
+        oracle = _oracle_for(inst, cache_dir)
+        rz = warm_start(inst, oracle, warm) if warm is not None else None
+        plan = solve_search(inst, time_limit=time_limit, seed=seed, oracle=oracle).plan
+        if plan is None or (rz is not None and rz.plan.ttc_s < plan.ttc_s):
+            return rz.plan if rz is not None else None
+        return plan
     return plan_it
 
 
-def cp_planner(time_limit: float = 20.0, seed: int = 0) -> Planner:
-    """A :data:`Planner` running :func:`dp3_cp.cp.solve_cp` (imported on first use)."""
-    def plan_it(inst: Instance) -> Plan | None:
+def cp_planner(time_limit: float = 20.0, seed: int = 0, cache_dir=None, log: Callable[[str], None] | None = None
+               ) -> Planner:
+    """A :data:`Planner` running :func:`dp3_cp.cp.solve_cp` (imported on first use) for ``time_limit`` s
+    after the motion tables, from the warm start's plan; once more with twice the time when it ends
+    without a plan."""
+    def plan_it(inst: Instance, warm: WarmStart | None = None) -> Plan | None:
         from ..cp.solve import solve_cp
-        res = solve_cp(inst, time_limit=time_limit, workers=1, seed=seed)
+        from ..result import NO_PLAN
+        oracle = _oracle_for(inst, cache_dir)
+        rz = warm_start(inst, oracle, warm) if warm is not None else None
+        if log:
+            log(f"warm start: {'TTC %.1f s' % rz.plan.ttc_s if rz is not None else 'no verified plan'}")
+        limit = time_limit
+        for _ in range(2):
+            res = solve_cp(inst, time_limit=limit, workers=1, seed=seed, oracle=oracle, initial=rz, log=log)
+            if res.plan is not None or res.status != NO_PLAN:
+                break
+            limit *= 2
+        if res.plan is None and rz is not None:  # e.g. INFEASIBLE read off the pruned tables
+            return rz.plan
         return res.plan
     return plan_it

@@ -36,7 +36,7 @@ class RunSettings:
     noise: float = 0.0
     contingencies: tuple[Contingency, ...] = ()
     replan: bool = True
-    replan_time_limit: float = 20.0
+    replan_time_limit: float = 20.0  #: s of planning after the sub-instance's motion tables are built
     replan_threshold: float | None = None  #: re-balance when the TTC estimate exceeds the reference by this
     replan_solver: str = "cp"  #: "cp" (CP-SAT) or "search" (the paper's heuristic search)
 

@@ -38,7 +38,7 @@ from .contingency import Breakdown, Contingency, Delay, Stop
 from .durations import DurationModel
 from .executive import Executive
 from .plan_stn import PlanSTN, build_plan_stn
-from .replan import ParkPath, Planner, splice, sub_instance, truncate
+from .replan import ParkPath, Planner, WarmStart, splice, sub_instance, truncate
 
 HOLD, RUN, PARKED, REMOVED = "hold", "run", "parked", "removed"
 
@@ -448,7 +448,7 @@ class Simulator:
         if not rigs:
             return [{"e": "note", "text": f"t={self.t:.0f} s: no rig can take the holes "
                                           f"{', '.join(orphans)} (all are parking)"}]
-        sub = self.planner(sub_instance(self.instance, orphans, rigs))
+        sub = self.planner(sub_instance(self.instance, orphans, rigs), WarmStart.from_plan(self.plan, orphans))
         if sub is None:
             return [{"e": "note", "text": f"t={self.t:.0f} s: the planner found no plan for "
                                           f"{', '.join(orphans)} with {', '.join(rigs)}"}]
@@ -502,7 +502,7 @@ class Simulator:
         cut = truncate(self.instance, on_bench, rig, last, path)
         takers = [r.id for r in cut.rigs if self.state[r.id].mode in (RUN, HOLD)
                   and (r.id == rig or not self._move_started(r.id, len(r.legs) - 1))]
-        sub = self.planner(sub_instance(self.instance, rest, takers))
+        sub = self.planner(sub_instance(self.instance, rest, takers), WarmStart.from_plan(self.plan, rest))
         if sub is None:
             return [{"e": "note", "text": f"t={self.t:.0f} s: the planner found no plan for {', '.join(rest)}"}]
         after = max(max(leg.t_end for r in cut.rigs for leg in r.legs), self.t + 1.0)

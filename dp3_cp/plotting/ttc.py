@@ -35,3 +35,37 @@ def plot_ttc(history: Sequence[tuple[float, float]], ax: Axes | None = None, *,
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     return ax
+
+
+def plot_delay_experiments(runs: Sequence, axes: Sequence[Axes] | None = None, *, delay_s: float | None = None,
+                           title: str | None = None) -> Sequence[Axes]:
+    """The delay experiments (:func:`dp3_cp.execute.experiments.delay_experiments`): left, the TTC
+    estimate of every run over time; right, per run the increase (s) of each rig's park arrival and of
+    the TTC, with the delay dashed. ``runs``: objects with ``label``, ``result.history``,
+    ``rig_increase_s`` (rig -> s) and ``increase_s`` (s)."""
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(13, 4.5), gridspec_kw={"width_ratios": [3, 2]})
+    ax_t, ax_b = axes
+    for r in runs:
+        plot_ttc(r.result.history, ax_t, label=f"{r.label}: {r.increase_s:+.0f} s")
+    ax_t.set_title("TTC estimate per run")
+    delayed = [r for r in runs if getattr(r, "delay", None) is not None]
+    rigs = sorted({k for r in delayed for k in r.rig_increase_s})
+    names = rigs + ["TTC"]
+    width = 0.8 / max(1, len(names))
+    x = np.arange(len(delayed))
+    for k, name in enumerate(names):
+        vals = [r.increase_s if name == "TTC" else r.rig_increase_s.get(name, 0.0) for r in delayed]
+        ax_b.bar(x + (k - (len(names) - 1) / 2) * width, vals, width, label=name, gid=f"bar:{name}",
+                 color="black" if name == "TTC" else None)
+    if delay_s is not None:
+        ax_b.axhline(delay_s, ls="--", color="tab:red", lw=1, label=f"delay {delay_s:g} s", gid="delay")
+    ax_b.set_xticks(x)
+    ax_b.set_xticklabels([r.label.replace(" (", "\n(") for r in delayed], fontsize=7)
+    ax_b.set_ylabel("increase (s)")
+    ax_b.set_title("park arrival and TTC increase")
+    ax_b.grid(alpha=0.3, axis="y")
+    ax_b.legend(fontsize=7)
+    if title:
+        ax_t.figure.suptitle(title)
+    return axes

@@ -128,7 +128,7 @@ def lanes_plan(instance: Instance) -> Plan:
                                 "B": _row_legs(instance, "B", ["B1", "B2"])})
 
 
-def lanes_planner(sub: Instance) -> Plan | None:
+def lanes_planner(sub: Instance, warm=None) -> Plan | None:
     """A planner for the lanes bench only: B drives from its park down onto row y = 0 and drills the
     given holes of that row from east to west, then backs up the S-curve to park."""
     from dp3_cp.verify.sampling import arc_path, join
