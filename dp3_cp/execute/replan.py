@@ -183,32 +183,46 @@ def _headings_near(oracle, instance: Instance, hole: str, heading: float | None)
                                                                             2 * math.pi)))]
 
 
-def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: WarmStart, t0: float = 0.0):
-    """``rig`` drills ``holes`` in order from its start, back to back from ``t0`` (s), each at the warm
-    start's heading when a motion reaches it (else the nearest heading that works); None when some
-    hole cannot be reached."""
+def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: WarmStart, budget: int = 400):
+    """``rig`` drills ``holes`` in order from its start, back to back from 0 s, each at the warm start's
+    heading when the motions in and on allow it (else the nearest heading that does: a depth-first
+    search over the headings, at most ``budget`` motion queries); None when no headings work."""
     from ..motion.api import Endpoint
     from ..realise import RigSchedule, Visit
-    model = instance.model_of(rig)
-    here, t, done, visits = Endpoint.start(rig), t0, [], []
-    for h in holes:
-        if not instance.may_drill(rig, h):
-            return None
-        for k in _headings_near(oracle, instance, h, warm.headings.get(h)):
-            tr = oracle.transition(rig, here, Endpoint.hole(h, k), frozenset(done))
-            if tr is not None:
-                break
-        else:
-            return None
-        level = t + tr.duration_s
-        visits.append(Visit(h, k, t, level, transition=tr))
-        t = level + model.level_s + instance.drill_time(h, model) + model.delevel_s
-        here = Endpoint.hole(h, k)
-        done.append(h)
-    tr = oracle.transition(rig, here, Endpoint.park(rig), frozenset(done))
-    if tr is None:
+    if not all(instance.may_drill(rig, h) for h in holes):
         return None
-    return RigSchedule(rig, tuple(visits), t, park_transition=tr)
+    model = instance.model_of(rig)
+    dwell = {h: model.level_s + instance.drill_time(h, model) + model.delevel_s for h in holes}
+    order = {h: _headings_near(oracle, instance, h, warm.headings.get(h)) for h in holes}
+    left = [budget]
+
+    def ask(a, b, piles):
+        left[0] -= 1
+        return oracle.transition(rig, a, b, piles)
+
+    def dfs(i: int, here, t: float) -> list | None:
+        piles = frozenset(holes[:i])
+        if i == len(holes):
+            tr = ask(here, Endpoint.park(rig), piles)
+            return None if tr is None else [(None, t, tr)]
+        for k in order[holes[i]]:
+            if left[0] <= 0:
+                return None
+            dest = Endpoint.hole(holes[i], k)
+            tr = ask(here, dest, piles)
+            if tr is None:
+                continue
+            rest = dfs(i + 1, dest, t + tr.duration_s + dwell[holes[i]])
+            if rest is not None:
+                return [(k, t, tr)] + rest
+        return None
+
+    steps = dfs(0, Endpoint.start(rig), 0.0)
+    if steps is None:
+        return None
+    visits = tuple(Visit(h, k, t, t + tr.duration_s, transition=tr) for h, (k, t, tr) in zip(holes, steps))
+    _, t_park, tr_park = steps[-1]
+    return RigSchedule(rig, visits, t_park, park_transition=tr_park)
 
 
 def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callable | None = None):

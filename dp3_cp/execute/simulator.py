@@ -460,7 +460,8 @@ class Simulator:
         removed = tuple(RigPlan(rp.id, (), self.state[rp.id].removed_at) for rp in self.plan.rigs
                         if self.state[rp.id].mode == REMOVED)
         new = Plan(new.instance, new.ttc_s, new.rigs + removed, new.solver, False)
-        return [{"e": "note", "text": f"t={self.t:.0f} s: re-planned {', '.join(orphans)} for {', '.join(rigs)}"},
+        return [{"e": "note", "text": f"t={self.t:.0f} s: re-planned {', '.join(orphans)} for {', '.join(rigs)} "
+                                      f"({sub.solver.get('name', 'planner')} plan, TTC {sub.ttc_s:.0f} s of its own)"},
                 {"e": "replan", "t": self.t, "plan": new.to_json()}]
 
     def _critical(self) -> str | None:
