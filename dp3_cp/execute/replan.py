@@ -51,7 +51,6 @@ from ..instance import Instance, Rig, Rules
 from ..plan import G, H, PARK, START, T, Activity, Move, Plan, RigPlan
 
 
-
 @dataclass(frozen=True)
 class WarmStart:
     """What the current plan says of the orphaned holes: the order it drills them in and the heading
@@ -186,7 +185,8 @@ def _headings_near(oracle, instance: Instance, hole: str, heading: float | None)
 def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: WarmStart, budget: int = 400):
     """``rig`` drills ``holes`` in order from its start, back to back from 0 s, each at the warm start's
     heading when the motions in and on allow it (else the nearest heading that does: a depth-first
-    search over the headings, at most ``budget`` motion queries); None when no headings work."""
+    search over the headings, at most ``budget`` motion queries, remembering the endpoints from which
+    the rest failed); None when no headings work."""
     from ..motion.api import Endpoint
     from ..realise import RigSchedule, Visit
     if not all(instance.may_drill(rig, h) for h in holes):
@@ -200,21 +200,27 @@ def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: 
         left[0] -= 1
         return oracle.transition(rig, a, b, piles)
 
+    dead: set[tuple[int, object]] = set()  # (i, endpoint) from which the rest cannot be done
+
     def dfs(i: int, here, t: float) -> list | None:
         piles = frozenset(holes[:i])
         if i == len(holes):
             tr = ask(here, Endpoint.park(rig), piles)
             return None if tr is None else [(None, t, tr)]
         for k in order[holes[i]]:
+            dest = Endpoint.hole(holes[i], k)
+            if (i + 1, dest) in dead:
+                continue
             if left[0] <= 0:
                 return None
-            dest = Endpoint.hole(holes[i], k)
             tr = ask(here, dest, piles)
             if tr is None:
                 continue
             rest = dfs(i + 1, dest, t + tr.duration_s + dwell[holes[i]])
             if rest is not None:
                 return [(k, t, tr)] + rest
+            if left[0] > 0:
+                dead.add((i + 1, dest))
         return None
 
     steps = dfs(0, Endpoint.start(rig), 0.0)
