@@ -75,92 +75,144 @@ class OracleParams:
     table_exact_fallback: bool = False
 
 
+class Word:
+    """A candidate word of one rig model placed nowhere yet: its segments, and (computed when first
+    needed, then kept) its sampling every ``step`` m in the origin's frame, its sweep pieces, their time
+    windows and their convex hulls in that frame. Every transition made of the word shares it."""
+
+    __slots__ = ("model", "step", "segments", "path", "bounds", "times", "hull_nverts", "hull_coords")
+
+    def __init__(self, model: RigModel, step: float, segments, path: np.ndarray | None = None):
+        self.model, self.step, self.path = model, step, path
+        #: a tuple of :class:`~.path.Segment`, or (M, 3) rows gear, alpha (rad), length (m)
+        self.segments = segments if isinstance(segments, np.ndarray) else tuple(segments)
+        self.bounds = self.times = self.hull_nverts = self.hull_coords = None
+
+    def local_path(self) -> np.ndarray:
+        """(N, 5) samples in the origin's frame (bit at (0, 0), heading 0; last sample the word's end)."""
+        if self.path is None:
+            segs = self.segments
+            if isinstance(segs, np.ndarray):  # rows (gear, alpha, length) read from a table file
+                segs = tuple(pth.Segment(int(g), float(a), float(ln)) for g, a, ln in segs)
+            self.path = pth.sample(segs, self.model, self.step)[0]
+        return self.path
+
+    def pieces(self) -> tuple[list[tuple[int, int]], np.ndarray]:
+        """Sweep pieces (sample index ranges) and their time windows (K, 2) in s."""
+        if self.times is None:
+            p = self.local_path()
+            self.bounds = piece_bounds(p)
+            self.times = piece_times(p, self.bounds)
+        return self.bounds, self.times
+
+    def local_hulls(self) -> tuple[np.ndarray, np.ndarray]:
+        """Vertex counts (K,) and vertices (sum, 2) of the sweep hulls in the origin's frame."""
+        if self.hull_coords is None:
+            bounds, _ = self.pieces()
+            hulls = sweep_hulls(self.local_path(), bounds, self.model)
+            self.hull_nverts = shapely.get_num_coordinates(hulls)
+            self.hull_coords = shapely.get_coordinates(hulls)
+        return self.hull_nverts, self.hull_coords
+
+
 @dataclass
 class LocalPath:
-    """A sampled candidate in the origin's frame, with its sweep pieces and what it reaches."""
+    """A sampled candidate in the origin's frame, with what it reaches (used while planning)."""
 
     path: np.ndarray
-    bounds: list[tuple[int, int]] | None  #: sweep pieces, computed when the path is first used
-    hulls: np.ndarray | None
-    times: np.ndarray | None
     reach: float  #: m: every footprint lies within this distance of the origin
     origin_clear: bool  #: after the back-out the footprints keep off the origin pile
-    hull_nverts: np.ndarray | None = None  #: vertex count of each sweep hull (closing vertex included)
-    hull_coords: np.ndarray | None = None  #: their vertices, concatenated (local frame)
+    word: Word  #: the candidate's word, sharing this sampling
     used: bool = False  #: some transition was made of it
 
 
-class _LazySweeps:
-    """Data descriptor for ``Transition.sweeps``: a callable given at construction builds the polygons
-    on first access (most transitions of a table are never looked at that closely)."""
+class Placed:
+    """A word placed at an origin pose and ending exactly on the destination pose: derives a transition's
+    ``path``, ``sweeps`` and ``sweep_times`` when they are first read (a table keeps only the words)."""
+
+    __slots__ = ("word", "o", "g")
+
+    def __init__(self, word: Word, o: Pose, g: Pose):
+        self.word, self.o, self.g = word, o, g
+
+    def derive(self, name: str):
+        if name == "path":
+            return Oracle._to_world(self.word.local_path(), self.o, self.g)
+        if name == "sweep_times":
+            return self.word.pieces()[1]
+        if name == "sweeps":
+            nv, coords = self.ragged()
+            ring = np.concatenate([[0], np.cumsum(nv)])
+            return tuple(shapely.from_ragged_array(shapely.GeometryType.POLYGON, coords,
+                                                   (ring, np.arange(len(nv) + 1))))
+        raise AttributeError(name)
+
+    def ragged(self) -> tuple[np.ndarray, np.ndarray]:
+        """Vertex counts and world vertices of the sweep hulls (the local hulls rotated and moved)."""
+        nv, local = self.word.local_hulls()
+        c, s = math.cos(self.o.heading), math.sin(self.o.heading)
+        return nv, local @ np.array([[c, s], [-s, c]]) + np.array([self.o.x, self.o.y])
+
+
+class _Derived:
+    """Data descriptor for a field of :class:`LazyTransition`: given a :class:`Placed` at construction,
+    the value is derived from it on first read and then kept."""
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
 
     def __get__(self, obj, objtype=None):
         if obj is None:
             return self
         d = obj.__dict__
-        if "_sweeps" not in d:
-            d["_sweeps"] = tuple(d.pop("_sweeps_factory")())
-        return d["_sweeps"]
+        if self.name not in d:
+            d[self.name] = d["_src"].derive(self.name)
+        return d[self.name]
 
     def __set__(self, obj, value) -> None:
-        if callable(value):
-            obj.__dict__["_sweeps_factory"] = value
-            obj.__dict__.pop("_sweeps", None)
+        if isinstance(value, Placed):
+            obj.__dict__["_src"] = value
+            obj.__dict__.pop(self.name, None)
         else:
-            obj.__dict__["_sweeps"] = tuple(value)
+            obj.__dict__[self.name] = tuple(value) if self.name == "sweeps" else value
 
 
 class LazyTransition(Transition):
-    """A :class:`Transition` whose ``sweeps`` may be given as a callable building them when first read."""
+    """A :class:`Transition` whose ``path``, ``sweeps`` and ``sweep_times`` may be given as a
+    :class:`Placed` word, derived from it when first read."""
 
-    sweeps = _LazySweeps()
+    path = _Derived()
+    sweeps = _Derived()
+    sweep_times = _Derived()
+
+    @classmethod
+    def placed(cls, origin: Endpoint, dest: Endpoint, duration_s: float, length_m: float, cusps: int,
+               src: Placed, touches: frozenset[str], avoided: frozenset[str], family: str) -> "LazyTransition":
+        """A transition whose path, sweeps and sweep times derive from ``src`` (the fields set directly:
+        tables make tens of thousands of these)."""
+        tr = object.__new__(cls)
+        tr.__dict__.update(origin=origin, dest=dest, duration_s=duration_s, length_m=length_m, cusps=cusps,
+                           _src=src, touches=touches, avoided=avoided, family=family)
+        return tr
+
+
+def with_avoided(tr: Transition, avoided: frozenset[str]) -> Transition:
+    """The transition with another ``avoided`` set (a lazy one stays lazy)."""
+    src = tr.__dict__.get("_src")
+    if src is None:
+        return replace(tr, avoided=avoided)
+    return LazyTransition.placed(tr.origin, tr.dest, tr.duration_s, tr.length_m, tr.cusps, src, tr.touches,
+                                 avoided, tr.family)
 
 
 def sweep_arrays(tr: Transition) -> tuple[np.ndarray, np.ndarray]:
     """Vertex counts (K,) and vertices (sum, 2) of a transition's sweep polygons, without building them
     when they are still lazy."""
-    f = tr.__dict__.get("_sweeps_factory")
-    if f is not None and hasattr(f, "ragged"):
-        return f.ragged()
+    src = tr.__dict__.get("_src")
+    if src is not None and "sweeps" not in tr.__dict__:
+        return src.ragged()
     polys = np.array(tr.sweeps, dtype=object)
     return shapely.get_num_coordinates(polys), shapely.get_coordinates(polys)
-
-
-class _WorldHulls:
-    """Sweep polygons of a transition, computed when first needed.
-
-    With a shared local path (a relative pose met again and again on regular benches) the
-    hulls are computed once in the local frame and placed at the origin; otherwise from
-    the transition's own world path (so that no local copy of the path is kept alive).
-    """
-
-    __slots__ = ("local", "pose", "model", "path", "bounds", "_nv")
-
-    def __init__(self, local: "LocalPath | None", pose: Pose, model: RigModel, path: np.ndarray | None = None,
-                 bounds: list | None = None):
-        self.local, self.pose, self.model, self.path, self.bounds = local, pose, model, path, bounds
-        self._nv = None
-
-    def ragged(self) -> tuple[np.ndarray, np.ndarray]:
-        lp = self.local
-        if lp is None:
-            polys = sweep_hulls(self.path, self.bounds, self.model)
-            return shapely.get_num_coordinates(polys), shapely.get_coordinates(polys)
-        if lp.hull_coords is None:
-            lp.hulls = sweep_hulls(lp.path, lp.bounds, self.model)
-            lp.hull_nverts = shapely.get_num_coordinates(lp.hulls)
-            lp.hull_coords = shapely.get_coordinates(lp.hulls)
-        c, s = math.cos(self.pose.heading), math.sin(self.pose.heading)
-        coords = lp.hull_coords @ np.array([[c, s], [-s, c]]) + np.array([self.pose.x, self.pose.y])
-        return lp.hull_nverts, coords
-
-    def __call__(self) -> tuple:
-        if self.local is None:
-            return tuple(sweep_hulls(self.path, self.bounds, self.model))
-        nv, coords = self.ragged()
-        ring = np.concatenate([[0], np.cumsum(nv)])
-        return tuple(shapely.from_ragged_array(shapely.GeometryType.POLYGON, coords,
-                                               (ring, np.arange(len(nv) + 1))))
 
 
 def _wrap(a: float) -> float:
@@ -252,7 +304,7 @@ class Oracle:
         if not piles:
             return base
         if base is not None and not (base.touches & piles):
-            return replace(base, avoided=piles)
+            return with_avoided(base, piles)
         return self._plan(model, origin, dest, piles, self.params.max_tier)
 
     def _plan(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
@@ -333,6 +385,66 @@ class Oracle:
                     return tr
         return None
 
+    def _plan_group(self, model: RigModel, members: list[tuple[Endpoint, Endpoint, tuple]], max_tier: int,
+                    max_checks: int, exact_fallback: bool) -> None:
+        """Answer (into the memo) hole-to-hole queries ``(origin, dest, relative goal)`` that share one
+        repeated relative pose, with no piles to avoid: the same answers as :meth:`_plan` one by one
+        (candidates fastest first, tier by tier, the first clear one wins), but each candidate's
+        sampling is placed at all still unanswered origins and tested in the world at once."""
+        todo = [(a, b, goal) for a, b, goal in members
+                if not self._memo.get((model.name, a, b, frozenset())) and a != b
+                and self.endpoint_ok(a, model) and self.endpoint_ok(b, model)]
+        if not todo:
+            return
+        world, planner = self.world(model), self.planner(model)
+        goal0 = todo[0][2]
+        gkey = (model.name, round(goal0[0], 4), round(goal0[1], 4), round(goal0[2], 6), True)
+        poses = [(self.pose(a), self.pose(b)) for a, b, _ in todo]
+        ox = np.array([o.x for o, _ in poses])
+        oy = np.array([o.y for o, _ in poses])
+        oh = np.array([o.heading for o, _ in poses])
+        gx = np.array([g.x for _, g in poses])
+        gy = np.array([g.y for _, g in poses])
+        gh = np.array([g.heading for _, g in poses])
+        c, s = np.cos(oh)[:, None], np.sin(oh)[:, None]
+        rel = np.array([goal for _, _, goal in todo])  # each destination in its origin's frame
+        excl = np.array([(world.index.get(a.ref, -1), world.index.get(b.ref, -1)) for a, b, _ in todo])
+        left = np.arange(len(todo))
+        self.counters["queries"] += len(todo)
+        for tier in range(1, max_tier + 1):
+            for idx, cand in enumerate(planner.candidates(goal0, True, tier)[:max_checks]):
+                if not len(left):
+                    break
+                lp = self._cached_local(model, gkey, goal0, True, tier, idx, cand)
+                if not lp.origin_clear:
+                    continue
+                lx, ly, lh = lp.path[:, 1], lp.path[:, 2], lp.path[:, 3]
+                cl, sl = c[left], s[left]
+                x = ox[left, None] + cl * lx - sl * ly  # the placements of _to_world, all at once
+                y = oy[left, None] + sl * lx + cl * ly
+                h = oh[left, None] + lh
+                x[:, -1], y[:, -1] = gx[left], gy[left]
+                h[:, -1] += (gh[left] - h[:, -1] + math.pi) % TWO_PI - math.pi
+                self.counters["checks"] += len(left)
+                ok = world.paths_ok_many(x, y, h, self.params.coarse_every)
+                if not ok.any():
+                    continue
+                hit = np.flatnonzero(ok)
+                rows = left[hit]
+                touches = world.touched_many(lp.path, ox[rows], oy[rows], oh[rows], rel[rows], lp.reach,
+                                             excl[rows])
+                lp.used = True
+                for k, tch in zip(left[hit].tolist(), touches):
+                    a, b, _ = todo[k]
+                    src = Placed(lp.word, *poses[k])
+                    tr = LazyTransition.placed(a, b, cand.duration_s, cand.length_m, cand.cusps, src, tch,
+                                               frozenset(), cand.family)
+                    self._memo[(model.name, a, b, frozenset())] = (tr, max_tier, max_checks, exact_fallback)
+                left = left[~ok]
+        for k in left.tolist():
+            a, b, _ = todo[k]
+            self._memo[(model.name, a, b, frozenset())] = (None, max_tier, max_checks, exact_fallback)
+
     def _lru_get(self, cache: collections.OrderedDict, key):
         hit = cache.get(key)
         if hit is not None:
@@ -384,19 +496,19 @@ class Oracle:
             return None
         touches = world.touched(wpath, lp.reach, exclude)
         lp.used = True
-        if lp.times is None:
-            lp.bounds = piece_bounds(lp.path)
-            lp.times = piece_times(lp.path, lp.bounds)
-        return LazyTransition(origin=origin, dest=dest, duration_s=cand.duration_s, length_m=cand.length_m,
-                              cusps=cand.cusps, path=wpath,
-                              sweeps=_WorldHulls(lp, o, model) if shared else
-                              _WorldHulls(None, o, model, wpath, lp.bounds),
-                              sweep_times=lp.times, touches=touches, avoided=avoid, family=cand.family)
+        # a shared sampling (a relative pose met again and again) serves every transition made of it;
+        # a re-solved one is not kept: its path is sampled again if some caller reads it
+        word = lp.word if shared else Word(model, self.params.step, cand.segments)
+        src = Placed(word, o, g)
+        return LazyTransition.placed(origin, dest, cand.duration_s, cand.length_m, cand.cusps, src, touches,
+                                     avoid, cand.family)
 
     def _sample_local(self, model: RigModel, goal, leave: bool, cand: Candidate, step: float) -> LocalPath:
         """A candidate sampled every ``step`` m in the origin's frame, with its reach and origin-pile test."""
         self.counters["local_paths"] += 1
-        path, seg_of = pth.sample(cand.segments, model, step, goal=goal)
+        # sampled without snapping the end to the goal: the world placement snaps it (see _to_world),
+        # and a word read back from a table file is sampled the same way
+        path, seg_of = pth.sample(cand.segments, model, step)
         r_fp = math.hypot(max(model.bit_to_front, model.bit_to_rear) + self.params.margin,
                           model.width / 2 + self.params.margin)
         reach = float(np.hypot(path[:, 1], path[:, 2]).max() + r_fp)
@@ -413,7 +525,7 @@ class Oracle:
                 du = np.maximum(np.maximum(-m.bit_to_rear - u, u - m.bit_to_front), 0.0)
                 dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
                 origin_clear = bool(np.hypot(du, dv).min() >= m.pile_radius + self.params.margin - 1e-9)
-        return LocalPath(path, None, None, None, reach, origin_clear)
+        return LocalPath(path, reach, origin_clear, Word(model, step, cand.segments, path))
 
     @staticmethod
     def _to_world(local: np.ndarray, o: Pose, g: Pose) -> np.ndarray:
@@ -425,13 +537,6 @@ class Oracle:
         out[-1, 1], out[-1, 2] = g.x, g.y
         out[-1, 3] = out[-1, 3] + _wrap(g.heading - out[-1, 3])
         return out
-
-    @staticmethod
-    def _hulls_to_world(hulls: np.ndarray, o: Pose) -> np.ndarray:
-        c, s = math.cos(o.heading), math.sin(o.heading)
-        rot = np.array([[c, s], [-s, c]])
-        off = np.array([o.x, o.y])
-        return shapely.transform(hulls, lambda pts: pts @ rot + off)
 
     # -- tables ----------------------------------------------------------------------------
     def neighbour_radius(self) -> float:
@@ -534,6 +639,18 @@ class Oracle:
         self._repeated |= {k for k, n in counts.items() if n >= 4}
         transitions: dict = {}
         tried = pruned = 0
+        # queries of one repeated relative pose are answered together (one world test of each candidate
+        # for all their origins at once); the others one by one
+        groups: dict[tuple, list] = collections.defaultdict(list)
+        for i, j in arcs:
+            for a in eps[i]:
+                for b in eps[j]:
+                    goal = self._relative(a, b)
+                    if self._relkey(goal, True) in self._repeated:
+                        groups[self._relkey(goal, True)].append((a, b, goal))
+        for members in groups.values():
+            self._plan_group(model, members, self.params.table_max_tier, self.params.table_max_checks,
+                             self.params.table_exact_fallback)
         for i, j in arcs:
             found = []
             for a in eps[i]:

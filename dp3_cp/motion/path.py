@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -78,6 +79,17 @@ def duration(segments, model: RigModel) -> float:
     return float(t + cusps(segments) * model.gear_change_s)
 
 
+@lru_cache(maxsize=4096)
+def _spiral_points(alpha: float, length: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points of a spiral at ``n`` equal steps, from the origin at heading 0 (read-only arrays, cached:
+    the turns of the planner's manoeuvre prefixes recur in thousands of candidates)."""
+    s = length * np.arange(1, n + 1) / n
+    out = spiral.sample(alpha, length, s)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 def sample(segments, model: RigModel, step: float = 0.25, start: tuple[float, float, float] = (0.0, 0.0, 0.0),
            goal: tuple[float, float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The time-stamped path (N, 5) of a word from ``start``, and the index of the segment of each sample.
@@ -104,7 +116,7 @@ def sample(segments, model: RigModel, step: float = 0.25, start: tuple[float, fl
         if seg.alpha == 0.0:
             ox, oy, dh = s, np.zeros_like(s), np.zeros_like(s)
         else:
-            ox, oy, dh = spiral.sample(seg.alpha, seg.length, s)
+            ox, oy, dh = _spiral_points(seg.alpha, seg.length, n)
         c, sn = math.cos(h0), math.sin(h0)
         px = x0 + seg.gear * (c * ox - sn * oy)
         py = y0 + seg.gear * (sn * ox + c * oy)

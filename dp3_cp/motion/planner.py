@@ -117,14 +117,15 @@ def _cs_table(alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return c[i] + w * (c[i + 1] - c[i]), s[i] + w * (s[i + 1] - s[i])
 
 
-def _residual(alpha1, delta, rx, ry, k1, k2, cs):
-    """Cross product of the line direction with the residual vector; also the line length."""
-    c1, s1 = cs(alpha1)
+def _residual(alpha1, delta, rx, ry, k1, k2, cs, first=None):
+    """Cross product of the line direction with the residual vector; also the line length.
+
+    ``first``: ``(C, S, cos, sin)`` of ``alpha1`` when already known (grid points)."""
+    c1, s1, ca, sa = first if first is not None else (*cs(alpha1), np.cos(alpha1), np.sin(alpha1))
     a2 = delta - alpha1
     c2, s2 = cs(a2)
     l1, l2 = k1 * np.abs(alpha1), k2 * np.abs(a2)
     e1x, e1y = l1 * c1, l1 * s1
-    ca, sa = np.cos(alpha1), np.sin(alpha1)
     e2x, e2y = l2 * c2, l2 * s2
     qx = rx - e1x - (ca * e2x - sa * e2y)
     qy = ry - e1y - (sa * e2x + ca * e2y)
@@ -189,32 +190,50 @@ def solve_sls(starts: np.ndarray, goal: tuple[float, float, float], gears: np.nd
     D = rth[K] + TWO_PI * M
     k1, k2 = kk * sc[Q, 0], kk * sc[Q, 1]
     RX, RY = rx[K], ry[K]
-    f, _ = _residual(grid[None, :], D[:, None], RX[:, None], RY[:, None], k1[:, None], k2[:, None], _cs_table)
-    f = np.where(np.abs(D[:, None] - grid[None, :]) <= mt, f, np.nan)
+    # the grid points of each row where both turns stay within max_turn: one contiguous run per row,
+    # evaluated as one flat array (rows of the +-1 windings have short runs or none)
+    g0 = np.ceil((np.maximum(-mt, D - mt) + mt) / params.grid_step - 1e-9).astype(np.int64)
+    g1 = np.minimum(np.floor((np.minimum(mt, D + mt) + mt) / params.grid_step + 1e-9).astype(np.int64),
+                    len(grid) - 1)
+    g0 = np.maximum(g0, 0)
+    cnt = np.maximum(g1 - g0 + 1, 0)
+    row = np.repeat(np.arange(len(D)), cnt)
+    gi = g0[row] + np.arange(len(row)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    valid = np.abs(D[row] - grid[gi]) <= mt
+    row, gi = row[valid], gi[valid]
+    cg, sg = _cs_table(grid)
+    first = (cg[gi], sg[gi], np.cos(grid)[gi], np.sin(grid)[gi])
+    f, _ = _residual(grid[gi], D[row], RX[row], RY[row], k1[row], k2[row], _cs_table, first)
     sign = np.sign(f)
-    ir, ia = np.nonzero((sign[:, :-1] * sign[:, 1:] < 0) | (f[:, :-1] == 0.0))
-    if len(ir):
+    same = (row[1:] == row[:-1]) & (gi[1:] == gi[:-1] + 1)
+    e = np.flatnonzero(same & ((sign[:-1] * sign[1:] < 0) | (f[:-1] == 0.0)))
+    if len(e):
+        ir, ia = row[e], gi[e]
         lo, hi = grid[ia], grid[ia + 1]
-        flo, fhi = f[ir, ia], f[ir, ia + 1]
+        flo, fhi = f[e], f[e + 1]
         dl, rxx, ryy, q1, q2 = D[ir], RX[ir], RY[ir], k1[ir], k2[ir]
         # linear interpolation of the tabulated residual, then secant steps on the exact one
+        # (each root iterated until it has converged)
         x0 = np.where(fhi != flo, lo - flo * (hi - lo) / np.where(fhi != flo, fhi - flo, 1.0), 0.5 * (lo + hi))
-        f0, _ = _residual(x0, dl, rxx, ryy, q1, q2, _exact_cs)
+        f0, d0 = _residual(x0, dl, rxx, ryy, q1, q2, _exact_cs)
         x1 = np.clip(x0 + 1e-4, lo, hi)
         x1 = np.where(x1 == x0, x0 - 1e-4, x1)
-        f1, _ = _residual(x1, dl, rxx, ryy, q1, q2, _exact_cs)
+        f1, d1 = _residual(x1, dl, rxx, ryy, q1, q2, _exact_cs)
+        act = np.flatnonzero(~(np.abs(f1) < 1e-10))
         for _ in range(8):
-            den = f1 - f0
-            x2 = np.where(den != 0, x1 - f1 * (x1 - x0) / np.where(den != 0, den, 1.0), x1)
-            x2 = np.clip(x2, lo, hi)
-            x0, f0 = x1, f1
-            x1 = x2
-            f1, _ = _residual(x1, dl, rxx, ryy, q1, q2, _exact_cs)
-            if np.all(np.abs(f1) < 1e-10):
+            if not len(act):
                 break
-        lo, hi, flo, fhi = x0, x1, f0, f1
-        a1 = np.where(np.abs(flo) < np.abs(fhi), lo, hi)
-        fres, d = _residual(a1, dl, rxx, ryy, q1, q2, _exact_cs)
+            den = f1[act] - f0[act]
+            x2 = np.where(den != 0, x1[act] - f1[act] * (x1[act] - x0[act]) / np.where(den != 0, den, 1.0),
+                          x1[act])
+            x2 = np.clip(x2, lo[act], hi[act])
+            x0[act], f0[act], d0[act] = x1[act], f1[act], d1[act]
+            x1[act] = x2
+            f1[act], d1[act] = _residual(x2, dl[act], rxx[act], ryy[act], q1[act], q2[act], _exact_cs)
+            act = act[~(np.abs(f1[act]) < 1e-10)]
+        pick = np.abs(f0) < np.abs(f1)
+        a1 = np.where(pick, x0, x1)
+        fres, d = np.where(pick, f0, f1), np.where(pick, d0, d1)
         ok = (np.abs(fres) < 1e-7) & (d > -1e-7)
         a1, a2 = a1[ok], dl[ok] - a1[ok]
         parts.append((K[ir][ok], a1, q1[ok] * np.abs(a1), np.maximum(d[ok], 0.0), a2, q2[ok] * np.abs(a2),

@@ -4,15 +4,19 @@ A part is keyed by a SHA-256 hash of everything its answers depend on: the
 geofence, obstacles, targets, heading grid and heading rules of the instance,
 the rig model, the oracle's and planner's parameters and a format version (and,
 for a rig's start/park part, its poses). A changed bench or model gives another
-key, so a stale file is never read. Files hold flat arrays (paths concatenated,
-sweep polygons as shapely ragged arrays) so that a table of tens of thousands of
-transitions loads in well under a second; unreadable files are ignored and
-rebuilt. Cache files are the oracle's own, so they are written atomically
+key, so a stale file is never read. Files hold flat arrays, no pickled objects:
+per transition its duration, length, cusps, touched piles and its *word* (the
+segments ``gear, alpha, length`` it is made of, concatenated); paths and sweep
+polygons are derived from the word when a caller first reads them (the same
+sampling the oracle checked), and transitions with equal words share one
+derivation. A table of tens of thousands of transitions is a few MiB and loads
+in a fraction of a second; unreadable files are ignored and rebuilt. Cache files are the oracle's own, so they are written atomically
 rather than through ``validate.write_json``.
 """
 from __future__ import annotations
 
 import dataclasses
+import gc
 import hashlib
 import json
 import os
@@ -21,14 +25,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-import shapely
-from shapely import GeometryType
-
 from ..instance import RigModel
 from .api import Endpoint
-from .oracle import LazyTransition
+from .oracle import LazyTransition, Placed, Word
 
-VERSION = 3  #: bump when planner output or the file layout changes
+VERSION = 4  #: bump when planner output or the file layout changes
 
 
 def _instance_doc(oracle) -> dict:
@@ -62,28 +63,37 @@ def _ep(e: Endpoint) -> list:
     return [e.kind, e.ref, e.heading]
 
 
+def _word_rows(word: Word) -> np.ndarray:
+    segs = word.segments
+    if isinstance(segs, np.ndarray):
+        return segs
+    return np.array([(sg.gear, sg.alpha, sg.length) for sg in segs], dtype=float).reshape(-1, 3)
+
+
 def _save(path: Path, transitions: dict, dwell: dict | None, stats: dict, target_ids: list[str]) -> None:
     index = {t: k for k, t in enumerate(target_ids)}
     trs = list(transitions.values())
-    meta = {"endpoints": [[_ep(t.origin), _ep(t.dest)] for t in trs], "families": [t.family for t in trs],
+    eps: dict[Endpoint, int] = {}
+    fams: dict[str, int] = {}
+    for t in trs:
+        eps.setdefault(t.origin, len(eps))
+        eps.setdefault(t.dest, len(eps))
+        fams.setdefault(t.family, len(fams))
+    meta = {"endpoints": [_ep(e) for e in eps], "families": list(fams),
             "stats": stats, "dwell": [_ep(e) for e in (dwell or {})]}
-    from .oracle import sweep_arrays
-    n_path = np.array([len(t.path) for t in trs], dtype=np.int64)
-    ragged = [sweep_arrays(t) for t in trs]
-    n_sweep = np.array([len(r[0]) for r in ragged], dtype=np.int64)
+    rows = [_word_rows(t.__dict__["_src"].word) for t in trs]
     arrays = {
+        "origin": np.array([eps[t.origin] for t in trs], dtype=np.int64),
+        "dest": np.array([eps[t.dest] for t in trs], dtype=np.int64),
+        "family": np.array([fams[t.family] for t in trs], dtype=np.int64),
         "duration": np.array([t.duration_s for t in trs]),
         "length": np.array([t.length_m for t in trs]),
         "cusps": np.array([t.cusps for t in trs], dtype=np.int64),
-        "n_path": n_path,
-        "paths": np.concatenate([t.path for t in trs]) if trs else np.zeros((0, 5)),
-        "n_sweep": n_sweep,
-        "sweep_times": np.concatenate([t.sweep_times for t in trs]) if trs else np.zeros((0, 2)),
+        "n_seg": np.array([len(r) for r in rows], dtype=np.int64),
+        "segments": np.concatenate(rows) if trs else np.zeros((0, 3)),
         "n_touch": np.array([len(t.touches) for t in trs], dtype=np.int64),
         "touches": np.array([index[h] for t in trs for h in sorted(t.touches)], dtype=np.int64),
     }
-    arrays["poly_nverts"] = np.concatenate([r[0] for r in ragged]).astype(np.int64) if trs else np.zeros(0, int)
-    arrays["poly_coords"] = np.concatenate([r[1] for r in ragged]) if trs else np.zeros((0, 2))
     if dwell is not None:
         arrays["n_dwell"] = np.array([len(v) for v in dwell.values()], dtype=np.int64)
         arrays["dwell"] = np.array([index[h] for v in dwell.values() for h in sorted(v)], dtype=np.int64)
@@ -92,14 +102,14 @@ def _save(path: Path, transitions: dict, dwell: dict | None, stats: dict, target
     os.close(fd)
     try:
         with open(tmp, "wb") as fh:
-            np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+            np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
 
 
-def _load(path: Path, target_ids: list[str]) -> tuple[dict, dict | None, dict] | None:
+def _load(oracle, model: RigModel, path: Path) -> tuple[dict, dict | None, dict] | None:
     if not path.is_file():
         return None
     try:
@@ -108,59 +118,46 @@ def _load(path: Path, target_ids: list[str]) -> tuple[dict, dict | None, dict] |
             arr = {k: z[k] for k in z.files if k != "meta"}
     except (OSError, ValueError, KeyError):
         return None
-    n = len(meta["endpoints"])
-    po = np.concatenate([[0], np.cumsum(arr["n_path"])])
-    so = np.concatenate([[0], np.cumsum(arr["n_sweep"])])
-    to = np.concatenate([[0], np.cumsum(arr["n_touch"])])
-    polys = _Polygons(arr["poly_nverts"], arr["poly_coords"])
-    paths, stimes, touches = arr["paths"], arr["sweep_times"], arr["touches"]
+    target_ids = _ids(oracle)
+    endpoints = [Endpoint(*e) for e in meta["endpoints"]]
+    poses = [oracle.pose(e) for e in endpoints]
+    families = meta["families"]
+    so = np.concatenate([[0], np.cumsum(arr["n_seg"])]).tolist()
+    to = np.concatenate([[0], np.cumsum(arr["n_touch"])]).tolist()
+    segs, touches = arr["segments"], arr["touches"].tolist()
     dur, length, cusps = arr["duration"].tolist(), arr["length"].tolist(), arr["cusps"].tolist()
+    oi, di, fi = arr["origin"].tolist(), arr["dest"].tolist(), arr["family"].tolist()
+    step = oracle.params.step
+    words: dict[bytes, Word] = {}  # equal words share one sampling and one set of local hulls
+    pieces: dict[tuple, frozenset] = {}
     transitions = {}
-    for k in range(n):
-        (o, d) = meta["endpoints"][k]
-        origin, dest = Endpoint(*o), Endpoint(*d)
-        transitions[(origin, dest)] = LazyTransition(
-            origin=origin, dest=dest, duration_s=dur[k], length_m=length[k], cusps=int(cusps[k]),
-            path=paths[po[k]:po[k + 1]], sweeps=_Slice(polys, int(so[k]), int(so[k + 1])),
-            sweep_times=stimes[so[k]:so[k + 1]],
-            touches=frozenset(target_ids[i] for i in touches[to[k]:to[k + 1]]), family=meta["families"][k])
+    empty = frozenset()
+    gc_was = gc.isenabled()
+    gc.disable()  # tens of thousands of small objects, none of them garbage
+    try:
+        for k in range(len(dur)):
+            rows = segs[so[k]:so[k + 1]]
+            key = rows.tobytes()
+            word = words.get(key)
+            if word is None:
+                word = words[key] = Word(model, step, rows)
+            tk = tuple(touches[to[k]:to[k + 1]])
+            hit = pieces.get(tk)
+            if hit is None:
+                hit = pieces[tk] = frozenset(target_ids[i] for i in tk)
+            a, b = oi[k], di[k]
+            transitions[(endpoints[a], endpoints[b])] = LazyTransition.placed(
+                endpoints[a], endpoints[b], dur[k], length[k], cusps[k], Placed(word, poses[a], poses[b]), hit,
+                empty, families[fi[k]])
+    finally:
+        if gc_was:
+            gc.enable()
     dwell = None
     if "n_dwell" in arr:
         do = np.concatenate([[0], np.cumsum(arr["n_dwell"])])
         dwell = {Endpoint(*e): frozenset(target_ids[i] for i in arr["dwell"][do[k]:do[k + 1]])
                  for k, e in enumerate(meta["dwell"])}
     return transitions, dwell, meta["stats"]
-
-
-class _Polygons:
-    """All sweep polygons of a file, built at once on first use."""
-
-    def __init__(self, nverts: np.ndarray, coords: np.ndarray):
-        self.nverts, self.coords = nverts, coords
-        self.start = np.concatenate([[0], np.cumsum(nverts)])
-        self._polys = None
-
-    def polys(self) -> np.ndarray:
-        if self._polys is None:
-            self._polys = shapely.from_ragged_array(GeometryType.POLYGON, self.coords,
-                                                    (self.start, np.arange(len(self.nverts) + 1)))
-        return self._polys
-
-
-class _Slice:
-    """The sweeps of one transition: polygons ``a:b`` of a :class:`_Polygons`."""
-
-    __slots__ = ("src", "a", "b")
-
-    def __init__(self, src: _Polygons, a: int, b: int):
-        self.src, self.a, self.b = src, a, b
-
-    def __call__(self) -> tuple:
-        return tuple(self.src.polys()[self.a:self.b])
-
-    def ragged(self) -> tuple[np.ndarray, np.ndarray]:
-        s = self.src
-        return s.nverts[self.a:self.b], s.coords[s.start[self.a]:s.start[self.b]]
 
 
 def _ids(oracle) -> list[str]:
@@ -172,7 +169,7 @@ def save_hole_part(oracle, model: RigModel, part: dict) -> None:
 
 
 def load_hole_part(oracle, model: RigModel) -> dict | None:
-    got = _load(part_file(oracle, model), _ids(oracle))
+    got = _load(oracle, model, part_file(oracle, model))
     if got is None or got[1] is None:
         return None
     return {"transitions": got[0], "dwell": got[1], "stats": got[2]}
@@ -184,7 +181,8 @@ def save_rig_part(oracle, rig_id: str, part: dict) -> None:
 
 
 def load_rig_part(oracle, rig_id: str) -> dict | None:
-    got = _load(part_file(oracle, oracle.model_of(rig_id), rig_id), _ids(oracle))
+    model = oracle.model_of(rig_id)
+    got = _load(oracle, model, part_file(oracle, model, rig_id))
     if got is None:
         return None
     return {"transitions": got[0], "stats": got[2]}

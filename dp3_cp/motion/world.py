@@ -140,6 +140,78 @@ class CollisionWorld:
         idx = np.flatnonzero(~far)
         return bool(np.all(self.footprints_ok(path[idx, 1], path[idx, 2], path[idx, 3])))
 
+    def paths_ok_many(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, coarse_every: int = 8) -> np.ndarray:
+        """Per row of (R, N) sample arrays (R placements of one path): :meth:`path_ok` of the row.
+
+        One raster look-up for all R x N bits; the samples not certainly clear are then tested
+        exactly with shapely, first every ``coarse_every``-th column (a quick rejection of rows),
+        then the rest of the surviving rows, each in one vectorised call.
+        """
+        unclear = ~self.bits_clear(x.ravel(), y.ravel()).reshape(x.shape)
+        ok = np.ones(len(x), bool)
+        for cols in (slice(None, None, coarse_every), slice(None)):
+            sub = unclear[:, cols] & ok[:, None]
+            r, c = np.nonzero(sub)
+            if len(r) == 0:
+                continue
+            cidx = np.arange(x.shape[1])[cols][c]
+            good = self.footprints_ok(x[r, cidx], y[r, cidx], h[r, cidx])
+            ok[r[~good]] = False
+            if cols == slice(None):
+                break
+            unclear[r[good], cidx[good]] = False  # checked already
+        return ok
+
+    def touched_many(self, local: np.ndarray, ox: np.ndarray, oy: np.ndarray, oh: np.ndarray,
+                     last: np.ndarray, reach: float, excludes: np.ndarray) -> list[frozenset[str]]:
+        """:meth:`touched` for one path placed at R origins at once.
+
+        ``local``: the (N, 5) path in the origin's frame; ``ox, oy, oh`` (R,): the origin poses;
+        ``last`` (R, 3): the exact last pose of each placement in its origin's frame (the placed
+        path ends exactly on its destination); ``excludes`` (R, 2): hole indices left out per row
+        (-1: none). The holes near each origin come from one bulk STRtree query; their distances
+        to the footprints are computed in the origin's frame, where every row shares the path's
+        headings.
+        """
+        out = [frozenset()] * len(ox)
+        radius = math.ceil(reach + self.touch_dist)
+        rr, hh = self.tree.query(shapely.points(ox, oy), predicate="dwithin", distance=radius)
+        keep = (hh != excludes[rr, 0]) & (hh != excludes[rr, 1])
+        rr, hh = rr[keep], hh[keep]
+        if len(rr) == 0:
+            return out
+        c, s = np.cos(oh[rr]), np.sin(oh[rr])
+        dx, dy = self.tx[hh] - ox[rr], self.ty[hh] - oy[rr]
+        qx, qy = c * dx + s * dy, -s * dx + c * dy  # the holes in their origin's frame
+        body = local[:-1]
+        # the same sound pre-filter as touched(): bits on every 4th sample farther than this cannot touch
+        sub = body[::4]
+        bit = np.hypot(qx[:, None] - sub[None, :, 1], qy[:, None] - sub[None, :, 2]).min(axis=1)
+        bit = np.minimum(bit, np.hypot(qx - last[rr, 0], qy - last[rr, 1]))
+        keep = bit < self.circumradius + self.touch_dist + 1.0
+        rr, hh, qx, qy = rr[keep], hh[keep], qx[keep], qy[keep]
+        if len(rr) == 0:
+            return out
+        m = self.model
+
+        def dist(px, py, ch, sh):
+            u = ch * px + sh * py
+            v = -sh * px + ch * py
+            du = np.maximum(np.maximum(-m.bit_to_rear - u, u - m.bit_to_front), 0.0)
+            dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
+            return np.hypot(du, dv)
+
+        d = dist(qx[:, None] - body[None, :, 1], qy[:, None] - body[None, :, 2],
+                 np.cos(body[:, 3])[None, :], np.sin(body[:, 3])[None, :]).min(axis=1)
+        d = np.minimum(d, dist(qx - last[rr, 0], qy - last[rr, 1], np.cos(last[rr, 2]), np.sin(last[rr, 2])))
+        hit = d < self.touch_dist
+        found: dict[int, list[str]] = {}
+        for r, k in zip(rr[hit].tolist(), hh[hit].tolist()):
+            found.setdefault(r, []).append(self.ids[k])
+        for r, ids in found.items():
+            out[r] = frozenset(ids)
+        return out
+
     # -- piles ---------------------------------------------------------------------------
     def near_holes(self, x: float, y: float, radius: float) -> np.ndarray:
         """Indices of the holes within ``radius`` m of a point (STRtree; cached by point and radius)."""

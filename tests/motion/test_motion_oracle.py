@@ -183,6 +183,30 @@ def test_table_of_a_tiny_bench_and_its_disk_cache(pv311, mh, tmp_path):
     assert tab2.dwell_touches == tab.dwell_touches
 
 
+def test_table_answers_repeated_poses_together_as_single_queries_would(pv311, mh):
+    """The table answers the queries of a repeated relative pose in one batch; each answer is the
+    one a query on its own (same limits) gives, and keeps every rule."""
+    from dataclasses import replace
+    from dp3_cp.instance import Settings
+    bench = replace(mh.make_bench(pv311, rows=2, per_row=3), settings=Settings(headings=4))
+    o = Oracle(bench, params=OracleParams(start_holes=1, park_holes=1))
+    tab = o.table("R1")
+    assert o._repeated and o.counters["checks"] > 0
+    single = Oracle(bench, params=OracleParams(start_holes=1, park_holes=1))
+    single._repeated = set(o._repeated)  # planned exactly, as the table plans them
+    p, model = single.params, single.model_of("R1")
+    holes = [k for k in tab.transitions if k[0].is_hole and k[1].is_hole]
+    assert len(holes) > 100
+    for k in holes[::6]:
+        t = tab.transitions[k]
+        u = single._plan(model, k[0], k[1], frozenset(), p.table_max_tier, p.table_max_checks,
+                         p.table_exact_fallback)
+        assert u is not None and u.family == t.family and u.touches == t.touches
+        assert abs(u.duration_s - t.duration_s) < 1e-6 and np.allclose(u.path, t.path, atol=1e-6)
+    for k in holes[::25]:
+        _check(tab.transitions[k], o, mh, pv311)
+
+
 def test_jittered_bench_answers_from_rounded_relative_poses(pv311, mh):
     """Holes off the regular grid: candidates of the rounded relative pose, re-solved exactly."""
     from dataclasses import replace
