@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from hypothesis import given, settings, strategies as st
 
-from dp3_cp.search.allocation import allocations, contiguous_splits
+from dp3_cp.search.allocation import MAX_IMBALANCE, allocations, contiguous_splits
 
 
 def is_contiguous_partition(order, runs):
@@ -61,9 +61,16 @@ def test_allocations_assign_runs_to_nearest_rigs_and_respect_forbid():
     # R2 may not drill H1: no allocation gives it H1
     allocs = list(allocations(order, ["R1", "R2", "R3"], distance=dist, may_drill=lambda r, h: (r, h) != ("R2", "H1")))
     assert allocs and all(a.rig_of()["H1"] != "R2" for a in allocs)
-    # a single open-ended run beats three badly placed ones: a rig drills it all, the others idle
-    open_all = list(allocations(order, ["R1", "R2", "R3"], distance=dist, open_set={"H0", "H8"}))[0]
-    assert sorted(len(r) for r in open_all.runs.values()) == [0, 0, 9]
+    # every rig works first, even when a single open-ended run (one rig, the others idle) has
+    # better placed ends; among splits of every rig, open ends win within the imbalance limit,
+    # and the single run still comes, after them
+    vals = list(allocations(order, ["R1", "R2", "R3"], distance=dist, open_set={"H0", "H8"}))
+    sizes = [sorted(len(r) for r in a.runs.values()) for a in vals]
+    assert sizes[0] == [3, 3, 3] and vals[0].imbalance <= MAX_IMBALANCE
+    first_idle = next(i for i, sz in enumerate(sizes) if 0 in sz)
+    assert all(0 not in sz for sz in sizes[:first_idle]) and [0, 0, 9] in sizes[first_idle:]
+    late = [a.imbalance > MAX_IMBALANCE for a in vals[:first_idle]]  # e.g. the open-ended 1 / 7 / 1
+    assert late == sorted(late) and any(late)
     # fewer holes than rigs: the rig left over gets an empty run
     few = list(allocations(["H0", "H1"], ["R1", "R2", "R3"], distance=dist))[0]
     assert sorted(len(r) for r in few.runs.values()) == [0, 1, 1]

@@ -4,8 +4,11 @@ A value of the allocation variable is a complete assignment of rigs to the
 totally ordered holes. The heuristic proposes, best first, assignments where
 (1) each rig drills one contiguous run of the order, (2) the runs start and
 end on holes next to an open area, and (3) the work is evenly shared, in this
-order of priority (closed run ends counted per run); splits that leave rigs
-idle come after those that use every rig with runs as well placed. Runs go
+order of priority (closed run ends counted per run), except that splits using
+every rig come first (an idle rig still drives from its start to its park pose,
+across the ways in and out of the others: on the bundled benches its start
+footprint then blocks a working rig and coordination finds no order), and
+splits more unbalanced than :data:`MAX_IMBALANCE` come after the others. Runs go
 to rigs by the permutation with the shortest straight-line distance from each
 rig's start pose to its first hole and from its last hole to its park pose;
 permutations that give a rig a hole it must not drill are skipped.
@@ -19,6 +22,9 @@ import itertools
 import math
 from dataclasses import dataclass
 from typing import Callable, Iterator, Mapping, Sequence
+
+
+MAX_IMBALANCE = 0.5  #: splits whose (largest - smallest) / mean run work exceeds this are tried late
 
 
 @dataclass(frozen=True)
@@ -93,8 +99,11 @@ def allocations(order: Sequence[str], rigs: Sequence[str], *,
     for k in range(k_max, 0, -1):  # every rig first; fewer rigs when that gives open run ends
         splits += [(closed, k_max - k, imbalance, runs)
                    for runs, imbalance, closed in contiguous_splits(order, k, weights, open_set, window)]
-    # closed ends per run first (a split into fewer runs wins only when its runs are better placed)
-    splits.sort(key=lambda s: (round(s[0] / max(1, len(s[3])), 6), s[1], round(s[2] / 0.05), s[2]))
+    # every rig first (rigs left idle must still drive from their start to their park pose, across
+    # the others' ways in and out), then splits within MAX_IMBALANCE, then closed ends per run,
+    # then balance
+    splits.sort(key=lambda s: (s[1], s[2] > MAX_IMBALANCE, round(s[0] / max(1, len(s[3])), 6),
+                               round(s[2] / 0.05), s[2]))
     for closed, _, imbalance, runs in splits:
         options = []
         for perm in itertools.permutations(rigs, len(runs)):

@@ -306,9 +306,16 @@ class AllocationProblem:
 
     name = "allocation"
 
-    def __init__(self, max_values: int = 60, per_split: int = 6):
+    def __init__(self, max_values: int = 60, per_split: int = 6, tail_depth: int = 1, max_checks: int = 2000,
+                 reverse_runs: bool = True, reverse_checks_per_hole: int = 12):
         self.max_values = max_values
         self.per_split = per_split
+        self.end_changes = 0  #: run-end headings re-chosen by accepted allocations (statistics)
+        self.tail_depth = tail_depth
+        self.max_checks = max_checks
+        self.reverse_runs = reverse_runs
+        self.reverse_checks_per_hole = reverse_checks_per_hole
+        self.reversed = 0  #: runs accepted in reverse (statistics)
 
     def variables(self, st: Representation) -> list:
         n = len(st.instance.targets)
@@ -339,14 +346,13 @@ class AllocationProblem:
 
     def apply(self, st: Representation, var: Any, value: Allocation) -> Any | None:
         inst = st.instance
-        ref_model = inst.rig(st.reference_rig).model
-        index = {h: i for i, h in enumerate(st.order)}
         start_tr: dict[str, Transition | None] = {}
         park_tr: dict[str, Transition | None] = {}
         run_tr: dict[str, list[Transition]] = {}
+        ends: dict[str, int] = {}  # holes whose approach heading this allocation re-chose
+        reversed_runs: dict[str, tuple[str, ...]] = {}
         for rig in inst.rigs:
             run = value.runs[rig.id]
-            trs: list[Transition] = []
             if not run:
                 if _same_pose(rig.start, rig.park):
                     start_tr[rig.id] = park_tr[rig.id] = None
@@ -358,37 +364,112 @@ class AllocationProblem:
                     return None
                 start_tr[rig.id], park_tr[rig.id], run_tr[rig.id] = None, tr, []
                 continue
-            # the other rigs' piles may exist at any time: motions keep clear of them where the
-            # oracle finds a way (else the piles they touch are left to coordination)
-            others = frozenset(st.order) - frozenset(run)
-            first = Endpoint.hole(run[0], st.heading[run[0]])
-            tr0 = _first_found(st.oracle, rig.id, Endpoint.start(rig.id), first, [others, frozenset()])
-            if tr0 is None:
+            legs = self._run_legs(st, rig, run)
+            if legs is None and self.reverse_runs and len(run) > 1:
+                legs = self._run_legs(st, rig, run[::-1], reverse=True)
+                if legs is not None:
+                    reversed_runs[rig.id] = tuple(run[::-1])
+            if legs is None:
                 return None
-            trs.append(tr0)
-            for j, (a, b) in enumerate(zip(run, run[1:])):
-                ea, eb = Endpoint.hole(a, st.heading[a]), Endpoint.hole(b, st.heading[b])
-                own = frozenset(run[:j + 1])
-                chain = frozenset(st.order[:index[b]])
-                tr = st.link[b] if rig.model == ref_model and not (st.link[b].touches & others) else None
-                if tr is None:
-                    tr = _first_found(st.oracle, rig.id, ea, eb, [own | others, own | (chain & others)])
-                if tr is None:
-                    return None
-                trs.append(tr)
-            last = Endpoint.hole(run[-1], st.heading[run[-1]])
-            trp = _first_found(st.oracle, rig.id, last, Endpoint.park(rig.id),
-                               [frozenset(st.order), frozenset(run)])
-            if trp is None or trp.touches & others:
-                # a rig that can only park across another rig's holes would have to park before
-                # that rig drills them: refuse the allocation here rather than in coordination
-                return None
-            start_tr[rig.id], park_tr[rig.id], run_tr[rig.id] = tr0, trp, trs
+            start_tr[rig.id], run_tr[rig.id], park_tr[rig.id], heads = legs
+            ends.update({h: k for h, k in heads.items() if k != st.heading[h]})
+        saved = {h: st.heading[h] for h in ends}
+        st.heading.update(ends)
+        if reversed_runs:
+            value = Allocation({r: reversed_runs.get(r, run) for r, run in value.runs.items()},
+                               value.imbalance, value.closed_ends, value.distance_m)
+            self.reversed += len(reversed_runs)
         st.allocation, st.start_tr, st.park_tr, st.run_tr = value, start_tr, park_tr, run_tr
         st.coord_failures = {}
-        return value
+        self.end_changes += len(ends)
+        return saved
+
+    def _run_legs(self, st: Representation, rig, run: Sequence[str], reverse: bool = False
+                  ) -> tuple[Transition, list[Transition], Transition, dict[str, int]] | None:
+        """Start leg, motions into the run's holes, park leg and the headings of the run's two ends.
+
+        The motions into a run's first hole and out of its last one were validated from and to
+        holes of the total order that another rig drills (the allocation cuts the order there),
+        so the headings of these two holes are re-decided here: the sequence's heading first,
+        then the others of the grid by angular distance from it. Other rigs' piles may exist at
+        any time: every motion keeps clear of them where the oracle finds a way (the start leg
+        may touch them, coordination orders it before those piles); the park leg must keep clear
+        of every pile (a rig that can only park across another rig's holes would have to park
+        before that rig drills them)."""
+        inst = st.instance
+        ref_model = inst.rig(st.reference_rig).model
+        index = {h: i for i, h in enumerate(st.order)}
+        others = frozenset(st.order) - frozenset(run)
+        everything = frozenset(st.order)
+        first, last = run[0], run[-1]
+
+        def move(a: str, ha: int, b: str, hb: int, j: int) -> Transition | None:
+            """The motion from run[j] = a to b (run[j + 1]) with these headings."""
+            own = frozenset(run[:j + 1])
+            if rig.model == ref_model and index[b] == index[a] + 1 and ha == st.heading[a] \
+                    and hb == st.heading[b] and not (st.link[b].touches & others):
+                return st.link[b]
+            chain = frozenset(st.order[:index[b]]) if not reverse else frozenset()
+            return _first_found(st.oracle, rig.id, Endpoint.hole(a, ha), Endpoint.hole(b, hb),
+                                [own | others, own | (chain & others)])
+
+        n = len(run)
+        free = {0} | set(range(max(1, n - self.tail_depth), n))  # run positions whose heading may change
+        if reverse:
+            free = set(range(n))
+        budget = [self.max_checks if not reverse else self.reverse_checks_per_hole * n]
+        dead: set[tuple[int, int | None]] = set()  # (position, heading before it) that lead nowhere
+
+        def dfs(i: int, prev: int | None) -> tuple[list[Transition], Transition, dict[str, int]] | None:
+            if (i, prev) in dead:
+                return None
+            hole = run[i]
+            for h in (self._heading_options(st, hole, reverse) if i in free else [st.heading[hole]]):
+                if budget[0] <= 0:
+                    return None
+                budget[0] -= 1
+                if i == 0:
+                    tr = _first_found(st.oracle, rig.id, Endpoint.start(rig.id), Endpoint.hole(hole, h),
+                                      [others, frozenset()])
+                else:
+                    assert prev is not None
+                    tr = move(run[i - 1], prev, hole, h, i - 1)
+                if tr is None:
+                    continue
+                if i == n - 1:
+                    park_sets = [everything, frozenset(run)] if h == st.heading[hole] else [everything]
+                    trp = _first_found(st.oracle, rig.id, Endpoint.hole(hole, h), Endpoint.park(rig.id), park_sets)
+                    if trp is None or trp.touches & others:
+                        continue
+                    return [tr], trp, {hole: h}
+                rest = dfs(i + 1, h)
+                if rest is not None:
+                    trs, trp, heads = rest
+                    return [tr] + trs, trp, ({hole: h} | heads if i in free else heads)
+            if budget[0] > 0:
+                dead.add((i, prev))
+            return None
+
+        found = dfs(0, None)
+        if found is None:
+            return None
+        trs, trp, heads = found
+        return trs[0], trs, trp, heads
+
+    @staticmethod
+    def _heading_options(st: Representation, hole: str, reverse: bool = False) -> list[int]:
+        """The allowed grid headings of ``hole``: the sequence's first (its opposite for a run
+        driven in reverse, so the rig still faces the holes it has drilled), then by angular
+        distance from it."""
+        inst = st.instance
+        grid = inst.settings.heading_grid_deg()
+        n = len(grid)
+        allowed = [k for k, h in enumerate(grid) if h in inst.allowed_headings_deg(hole)]
+        cur = (st.heading[hole] + (n // 2 if reverse else 0)) % n
+        return sorted(allowed, key=lambda k: (k != cur, min((k - cur) % n, (cur - k) % n), k))
 
     def undo(self, st: Representation, token: Any) -> None:
+        st.heading.update(token)
         st.allocation = None
         st.coord_failures = {}
         st.start_tr, st.park_tr, st.run_tr = {}, {}, {}

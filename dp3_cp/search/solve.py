@@ -65,7 +65,8 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
                              f"got {dict(row_plan)}" + (f" (unknown rigs {unknown})" if unknown else ""))
         st.row_plan = {r: [k - 1 for k in ks] for r, ks in row_plan.items()}
     stats = SearchStats()
-    problems = [Motion(), Sequencing(), AllocationProblem(), Temporal(), Coordination()]
+    alloc = AllocationProblem()
+    problems = [Motion(), Sequencing(), alloc, Temporal(), Coordination()]
     deadline = t_start + time_limit
     diagnosis: list[str] = []
     plan: Plan | None = None
@@ -97,7 +98,9 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     out_stats = stats.as_dict()
     out_stats.update({"oracle_calls": counting.calls, "oracle_failures": counting.failures,
                       "oracle_s": round(counting.time_s, 3), "oracle_failure_s": round(counting.failure_time_s, 3),
-                      "coordinations": st.coordinations, "replanned_in_realisation": st.replanned, "patterns": [p.name for p in pats],
+                      "coordinations": st.coordinations, "run_end_headings": alloc.end_changes,
+                      "reversed_runs": alloc.reversed,
+                      "replanned_in_realisation": st.replanned, "patterns": [p.name for p in pats],
                       "order": list(st.order)})
     if st.allocation is not None:
         out_stats["runs"] = {r: list(run) for r, run in st.allocation.runs.items()}

@@ -1,0 +1,74 @@
+"""Allocation validation re-decides the headings at a run's ends, and drives a run in reverse when
+only that lets its rig reach its park pose (a scripted motion oracle: which legs exist is set by
+the test, so the outcome is known)."""
+from __future__ import annotations
+
+import numpy as np
+
+from dp3_cp.generate import GeneratorParams, Margins, generate
+from dp3_cp.motion.api import Endpoint, Transition
+from dp3_cp.search.allocation import Allocation
+from dp3_cp.search.problems import AllocationProblem, CountingOracle
+from dp3_cp.search.solve import build_representation
+
+
+class ScriptedOracle:
+    """Every start leg and hole-to-hole motion exists; a park leg only from the given (hole, heading)."""
+
+    def __init__(self, park_from: set[tuple[str, int]]):
+        self.park_from = park_from
+        self.asked: list[tuple[Endpoint, Endpoint]] = []
+
+    def transition(self, rig_id, origin, dest, piles=frozenset()):
+        self.asked.append((origin, dest))
+        if dest.kind == "park" and (origin.ref, origin.heading) not in self.park_from:
+            return None
+        return Transition(origin, dest, 10.0, 5.0, 0, np.zeros((2, 5)), (), np.zeros((0, 2)))
+
+
+def _state(park_from):
+    inst = generate(GeneratorParams(name="line4", holes_per_row=(4,), rigs=1, margins=Margins(30, 40, 30, 30)))
+    st = build_representation(inst, CountingOracle(ScriptedOracle(park_from)), [])
+    st.order = [t.id for t in inst.targets]
+    st.heading = {h: 0 for h in st.order}
+    st.link = {b: st.oracle.transition("R1", Endpoint.hole(a, 0), Endpoint.hole(b, 0))
+               for a, b in zip(st.order, st.order[1:])}
+    return st
+
+
+def test_last_hole_heading_rechosen_for_the_park_leg_and_restored_on_undo():
+    st = _state({("T004", 1)})
+    prob = AllocationProblem()
+    value = Allocation({"R1": tuple(st.order)}, 0.0, 0, 0.0)
+    token = prob.apply(st, "order", value)
+    assert token is not None
+    assert st.heading == {"T001": 0, "T002": 0, "T003": 0, "T004": 1}
+    assert st.allocation.runs["R1"] == ("T001", "T002", "T003", "T004")
+    assert st.park_tr["R1"].origin == Endpoint.hole("T004", 1)
+    assert [tr.dest for tr in st.run_tr["R1"]][-1] == Endpoint.hole("T004", 1)
+    prob.undo(st, token)
+    assert st.heading["T004"] == 0 and st.allocation is None
+
+
+def test_run_driven_in_reverse_when_only_its_first_hole_reaches_the_park():
+    st = _state({("T001", 4)})  # 4: the opposite of the sequence's heading 0
+    prob = AllocationProblem()
+    token = prob.apply(st, "order", Allocation({"R1": tuple(st.order)}, 0.0, 0, 0.0))
+    assert token is not None and prob.reversed == 1
+    assert st.allocation.runs["R1"] == ("T004", "T003", "T002", "T001")
+    assert [tr.dest.ref for tr in st.run_tr["R1"]] == ["T004", "T003", "T002", "T001"]
+    assert st.park_tr["R1"].origin == Endpoint.hole("T001", 4)
+    assert all(st.heading[h] == 4 for h in st.order)  # facing the holes drilled before, as forward
+    prob.undo(st, token)
+    assert all(st.heading[h] == 0 for h in st.order)
+
+
+def test_no_park_leg_at_all_rejects_the_allocation_and_leaves_the_state():
+    st = _state(set())
+    prob = AllocationProblem()
+    before = dict(st.heading)
+    assert prob.apply(st, "order", Allocation({"R1": tuple(st.order)}, 0.0, 0, 0.0)) is None
+    assert st.heading == before and st.allocation is None
+    prob_fwd = AllocationProblem(reverse_runs=False)
+    assert prob_fwd.apply(_state({("T001", 4)}), "order", Allocation({"R1": ("T001", "T002", "T003", "T004")},
+                                                                     0.0, 0, 0.0)) is None
