@@ -10,6 +10,16 @@ the bench for the rig's model (shared by the rigs of that model) plus the
 rig's start and park arcs, and persists it to ``cache_dir`` keyed by a hash of
 the instance, the rig model and the oracle's parameters (see ``store.py``).
 
+While building a table, the queries that share a relative pose met four times
+or more (regular benches) are answered together: each candidate's sampling is
+placed at all their still unanswered origins at once and tested in one
+vectorised world check (same answers as one query at a time, tested). A
+transition keeps only its :class:`Word` (the segments it is made of) and its
+two poses; its ``path``, ``sweeps`` and ``sweep_times`` are derived from the
+word when first read (:class:`LazyTransition`), and transitions of equal words
+share one sampling and one set of local hulls, so a table of tens of thousands
+of transitions holds a few thousand sampled paths at most.
+
 Durations in seconds, lengths in metres, headings in radians.
 """
 from __future__ import annotations
@@ -328,7 +338,7 @@ class Oracle:
                 max_tier: int, max_checks: int, exact_fallback: bool = True) -> Transition | None:
         """Fastest clear candidate, tier by tier.
 
-        When the relative pose is not on the ``relpose_step`` grid (jittered benches), the
+        When a hole-to-hole relative pose is not on the ``relpose_step`` grid (jittered benches), the
         candidates of the rounded pose are tried first: each one whose sampling (placed at the
         origin) looks clear is re-solved exactly for the true pose (same prefix, gear, spiral
         scales and winding) and checked exactly. Only if none passes, and ``exact_fallback``,
@@ -345,8 +355,10 @@ class Oracle:
                                                            dtype=int), tuple(e.ref for e in (origin, dest) if e.is_hole))
         q = self.params.relpose_step
         qgoal = (round(goal[0] / q) * q, round(goal[1] / q) * q, goal[2]) if q else goal
+        # start and park poses are one of a kind: their motions are planned exactly (a rounded pose's
+        # candidates would be shared with nothing)
         on_grid = math.hypot(qgoal[0] - goal[0], qgoal[1] - goal[1]) < 1e-4 or \
-            self._relkey(goal, leave) in self._repeated
+            self._relkey(goal, leave) in self._repeated or not (origin.is_hole and dest.is_hole)
         if not on_grid:
             qkey = (model.name, round(qgoal[0], 4), round(qgoal[1], 4), round(qgoal[2], 6), leave)
             for tier in range(1, max_tier + 1):
@@ -692,6 +704,7 @@ class Oracle:
             tr = self._plan(model, a, b, frozenset(), self.params.max_tier)
             if tr is not None:
                 transitions[(a, b)] = tr
+        self._local = {k: lp for k, lp in self._local.items() if lp.used}
         return {"transitions": transitions,
                 "stats": {"rig_pairs_tried": float(len(pairs)), "rig_feasible": float(len(transitions)),
                           "rig_build_s": time.perf_counter() - t0}}

@@ -271,6 +271,7 @@ class LocalPlanner:
         self.params = params or PlannerParams()
         #: candidate lists by relative pose; bounded, least recently used dropped first
         self._cache: collections.OrderedDict[tuple, dict[int, list[Candidate]]] = collections.OrderedDict()
+        self._prefix_cache: dict[tuple, tuple] = {}
 
     @property
     def backout_min(self) -> float:
@@ -311,6 +312,18 @@ class LocalPlanner:
                     out.append(_Prefix(w, (b.family + "+" if b.family else "") + f"turn{depth}", b.exempt))
         return out
 
+    def _prefix_data(self, leave_hole: bool, tier: int) -> tuple[list[_Prefix], np.ndarray, np.ndarray, np.ndarray]:
+        """The prefixes of a tier with their end poses, durations (s) and last gears (the same for every goal)."""
+        key = (leave_hole, tier)
+        hit = self._prefix_cache.get(key)
+        if hit is None:
+            prefixes = self._prefixes(leave_hole, tier)
+            hit = self._prefix_cache[key] = (
+                prefixes, np.array([pth.end_pose(pf.segments) for pf in prefixes]),
+                np.array([pth.duration(pf.segments, self.model) for pf in prefixes]),
+                np.array([pf.segments[-1].gear if pf.segments else 0 for pf in prefixes]))
+        return hit
+
     def candidates(self, goal: tuple[float, float, float], leave_hole: bool, tier: int = 1) -> list[Candidate]:
         """Candidate words of one tier from the origin to ``goal`` (local frame), fastest first.
 
@@ -328,10 +341,7 @@ class LocalPlanner:
         if tier in tiers:
             return tiers[tier]
         m, p = self.model, self.params
-        prefixes = self._prefixes(leave_hole, tier)
-        ends = np.array([pth.end_pose(pf.segments) for pf in prefixes])
-        pre_dur = np.array([pth.duration(pf.segments, m) for pf in prefixes])
-        pre_gear = np.array([pf.segments[-1].gear if pf.segments else 0 for pf in prefixes])
+        prefixes, ends, pre_dur, pre_gear = self._prefix_data(leave_hole, tier)
         n = len(prefixes)
         row_pf = np.concatenate([np.arange(n), np.arange(n)])
         row_gear = np.concatenate([np.ones(n, int), -np.ones(n, int)])

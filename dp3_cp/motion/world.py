@@ -12,7 +12,10 @@ footprint's circumradius), and an STRtree over the hole points to
 find the piles near a path. The distance from a hole to a footprint is the
 point-to-rectangle distance in the footprint's own frame, computed by hand in
 numpy because it is needed for every (sample, hole) pair at once and is a few
-lines of arithmetic (shapely would build one polygon per pair).
+lines of arithmetic (shapely would build one polygon per pair). The ``_many``
+variants check one path placed at many origins in one call (a table's
+repeated relative poses): one raster look-up for all samples, one shapely call
+for the samples near a boundary, one bulk STRtree query for the piles.
 """
 from __future__ import annotations
 
@@ -173,7 +176,7 @@ class CollisionWorld:
         to the footprints are computed in the origin's frame, where every row shares the path's
         headings.
         """
-        out = [frozenset()] * len(ox)
+        out: list[frozenset[str]] = [frozenset()] * len(ox)
         radius = math.ceil(reach + self.touch_dist)
         rr, hh = self.tree.query(shapely.points(ox, oy), predicate="dwithin", distance=radius)
         keep = (hh != excludes[rr, 0]) & (hh != excludes[rr, 1])
@@ -184,12 +187,18 @@ class CollisionWorld:
         dx, dy = self.tx[hh] - ox[rr], self.ty[hh] - oy[rr]
         qx, qy = c * dx + s * dy, -s * dx + c * dy  # the holes in their origin's frame
         body = local[:-1]
+        # on a regular bench the same hole positions recur around many origins: holes within 1 um of
+        # each other in their origins' frames share one evaluation against the shared samples
+        _, first, inv = np.unique(np.round(np.column_stack([qx, qy]) * 1e6), axis=0, return_index=True,
+                                  return_inverse=True)
+        inv = inv.ravel()
+        ux, uy = qx[first], qy[first]
         # the same sound pre-filter as touched(): bits on every 4th sample farther than this cannot touch
         sub = body[::4]
-        bit = np.hypot(qx[:, None] - sub[None, :, 1], qy[:, None] - sub[None, :, 2]).min(axis=1)
+        bit = np.hypot(ux[:, None] - sub[None, :, 1], uy[:, None] - sub[None, :, 2]).min(axis=1)[inv]
         bit = np.minimum(bit, np.hypot(qx - last[rr, 0], qy - last[rr, 1]))
         keep = bit < self.circumradius + self.touch_dist + 1.0
-        rr, hh, qx, qy = rr[keep], hh[keep], qx[keep], qy[keep]
+        rr, hh, qx, qy, inv = rr[keep], hh[keep], qx[keep], qy[keep], inv[keep]
         if len(rr) == 0:
             return out
         m = self.model
@@ -201,8 +210,9 @@ class CollisionWorld:
             dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
             return np.hypot(du, dv)
 
-        d = dist(qx[:, None] - body[None, :, 1], qy[:, None] - body[None, :, 2],
-                 np.cos(body[:, 3])[None, :], np.sin(body[:, 3])[None, :]).min(axis=1)
+        used, back = np.unique(inv, return_inverse=True)
+        d = dist(ux[used][:, None] - body[None, :, 1], uy[used][:, None] - body[None, :, 2],
+                 np.cos(body[:, 3])[None, :], np.sin(body[:, 3])[None, :]).min(axis=1)[back.ravel()]
         d = np.minimum(d, dist(qx - last[rr, 0], qy - last[rr, 1], np.cos(last[rr, 2]), np.sin(last[rr, 2])))
         hit = d < self.touch_dist
         found: dict[int, list[str]] = {}
