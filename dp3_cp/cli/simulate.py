@@ -39,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the rig leaves the bench at time T; its holes are re-planned; repeatable")
     p.add_argument("--no-replan", action="store_true", help="do not re-plan the holes of a broken-down rig")
     p.add_argument("--replan-time-limit", type=float, default=20.0,
-                   help="time limit (s) of each re-planning (default 20)")
+                   help="time limit (s) of each re-planning, after the motion tables of the remaining work "
+                        "are built; the current plan's order and headings are the warm start (default 20)")
     p.add_argument("--replan-solver", choices=("cp", "search"), default="cp",
                    help="planner of the re-planned work: CP-SAT (default) or the paper's heuristic search")
     p.add_argument("--replan-threshold", type=float, default=None, metavar="F",
