@@ -29,7 +29,7 @@ from ..instance import RigModel
 from .api import Endpoint
 from .oracle import LazyTransition, Placed, Word
 
-VERSION = 4  #: bump when planner output or the file layout changes
+VERSION = 5  #: bump when planner output or the file layout changes
 
 
 def _instance_doc(oracle) -> dict:
@@ -116,8 +116,12 @@ def _load(oracle, model: RigModel, path: Path) -> tuple[dict, dict | None, dict]
         with np.load(path) as z:
             meta = json.loads(str(z["meta"]))
             arr = {k: z[k] for k in z.files if k != "meta"}
-    except (OSError, ValueError, KeyError):
+        return _parse(oracle, model, meta, arr)
+    except (OSError, ValueError, KeyError, TypeError, IndexError):  # unreadable: rebuilt by the caller
         return None
+
+
+def _parse(oracle, model: RigModel, meta: dict, arr: dict) -> tuple[dict, dict | None, dict]:
     target_ids = _ids(oracle)
     endpoints = [Endpoint(*e) for e in meta["endpoints"]]
     poses = [oracle.pose(e) for e in endpoints]

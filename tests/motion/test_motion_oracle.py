@@ -181,6 +181,12 @@ def test_table_of_a_tiny_bench_and_its_disk_cache(pv311, mh, tmp_path):
         assert np.array_equal(t.path, u.path) and t.touches == u.touches and t.duration_s == u.duration_s
         assert all(p.equals(q) for p, q in zip(t.sweeps, u.sweeps)) and np.array_equal(t.sweep_times, u.sweep_times)
     assert tab2.dwell_touches == tab.dwell_touches
+    # a file of another layout under the same name is ignored and rebuilt, never misread
+    from dp3_cp.motion import store
+    f = store.part_file(o, o.model_of("R1"))
+    np.savez(f, meta=np.array('{"endpoints": [[1, 2]], "families": [], "stats": {}, "dwell": []}'))
+    tab3 = Oracle(bench, cache_dir=tmp_path, params=OracleParams(start_holes=2, park_holes=2)).table("R1")
+    assert tab3.stats["hole_part_from_disk"] == 0.0 and tab3.transitions.keys() == tab.transitions.keys()
 
 
 def test_table_answers_repeated_poses_together_as_single_queries_would(pv311, mh):
