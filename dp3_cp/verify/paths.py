@@ -21,6 +21,7 @@ MAX_SPACING = 0.5 + 1e-6  #: rule 9 (m)
 CURV_FACTOR, CURV_ABS, STILL_TURN = 1.01, 1e-6, 1e-4  #: rule 11 (-, rad, rad)
 CHORD_MIN, CURV_CHORD_MIN, SIDEWAYS_DEG = 1e-3, 1e-6, 1.0  #: rules 11/12 (m, m, deg)
 SPEED_FACTOR, SPEED_ABS = 1 + 1e-3, 1e-6  #: rule 13 (-, m/s)
+ROUND_M = 3e-6  #: rule 13: chord slack (m) for the plan file's 6-decimal rounding of t, x and y
 STILL_M = 1e-6  #: m, a chord this short is standing still (rules 13-15)
 
 
@@ -121,7 +122,7 @@ def _check_move(instance: Instance, route: RigRoute, i: int, move: Move, on_hole
                      f"{'reverse' if gs[k] < 0 else 'forward'} heading (limit {SIDEWAYS_DEG} deg)")
     # rule 13
     vmax = np.where(gs < 0, model.reverse_speed, model.max_speed)
-    too_fast = ds > (vmax * SPEED_FACTOR + SPEED_ABS) * np.maximum(dt, 0.0) + 1e-9
+    too_fast = ds > (vmax * SPEED_FACTOR + SPEED_ABS) * np.maximum(dt, 0.0) + ROUND_M
     report("speed", too_fast & (ds > STILL_M),
            lambda k: (f"{ds[k] / dt[k]:.4f} m/s" if dt[k] > 0 else f"{ds[k]:.4f} m in no time")
            + f" in {'reverse' if gs[k] < 0 else 'forward'} (limit {vmax[k]:g} m/s)")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from dp3_cp.instance import Pose
@@ -70,3 +72,34 @@ def test_speed_scaling(bench1, plan1, leg, slow, fast):
         return replace(plan1, rigs=(RigPlan("R1", tuple(legs)),), ttc_s=legs[-1].t_end)
     assert verify(bench1, scaled(1.0 / slow)) == []
     assert "speed" in {v.rule for v in verify(bench1, scaled(fast))}
+
+
+def test_plan_file_rounding_keeps_dense_samples_valid(bench1, plan1, tmp_path):
+    """Samples 0.1 ms apart at full reverse speed survive the plan file's 6-decimal rounding
+    (rule 13 spares 3e-6 m of chord); the same move 1 % too fast is still caught after the round trip."""
+    from dp3_cp.plan import load_plan, save_plan
+    inst, plan = transform(bench1, plan1, 12345.6789012, -2345.6789012, 1)
+    r = plan.rig("R1")
+    k = next(i for i, leg in enumerate(r.legs) if isinstance(leg, Move) and leg.path[0, 4] < 0)
+    q = r.legs[k].path
+    v = np.hypot(*(q[1, 1:3] - q[0, 1:3])) / (q[1, 0] - q[0, 0])
+    assert v == pytest.approx(inst.model_of("R1").reverse_speed, rel=1e-9)  # full reverse speed
+    n = int(np.argmax(q[:, 4] > 0)) or len(q)  # the reverse stretch at the start
+    rows = []
+    for i in range(n - 1):  # after each of its samples, one more 0.1 ms later
+        rows += [q[i], q[i] + 0.1e-3 / (q[i + 1, 0] - q[i, 0]) * (q[i + 1] - q[i])]
+    dense = np.vstack(rows + [q[n - 1:]])
+
+    def with_path(p: np.ndarray) -> Plan:
+        legs = list(r.legs)
+        legs[k] = Move(r.legs[k].origin, r.legs[k].dest, p)
+        return replace(plan, rigs=(RigPlan("R1", tuple(legs)),))
+    fast = dense.copy()
+    fast[2:, 0] -= (fast[2, 0] - fast[1, 0]) * 0.01 / 1.01  # one 0.25 m stretch 1 % faster, later legs as before
+    for p, ok in ((dense, True), (fast, False)):
+        save_plan(with_path(p), tmp_path / f"p{ok}.json")
+        back = load_plan(tmp_path / f"p{ok}.json")
+        rules = {v.rule for v in verify(inst, back)}
+        assert ("speed" not in rules) if ok else ("speed" in rules), rules
+        if ok:
+            assert rules == set()
