@@ -100,6 +100,4 @@ def test_plan_file_rounding_keeps_dense_samples_valid(bench1, plan1, tmp_path):
         save_plan(with_path(p), tmp_path / f"p{ok}.json")
         back = load_plan(tmp_path / f"p{ok}.json")
         rules = {v.rule for v in verify(inst, back)}
-        assert ("speed" not in rules) if ok else ("speed" in rules), rules
-        if ok:
-            assert rules == set()
+        assert (rules == set()) if ok else ("speed" in rules), rules
