@@ -159,13 +159,20 @@ class Sequencing:
 
     Values are the unsequenced holes ranked by h_seq^val, restricted to those within ``max_hop``
     times the neighbour distance of the topology (a rig does not tram across the bench between two
-    holes of its sequence; pattern and row-switch suggestions are always kept).
+    holes of its sequence; pattern and row-switch suggestions are always kept). With
+    ``keep_connected``, a value that would split the unsequenced holes into more groups of the
+    neighbour graph than before is refused: it strands holes (typically the last ones of a row
+    at the fence, when a row switch jumps past them) that the order could only reach again by
+    tramming back across drilled ground, and chronological backtracking would only find that
+    out after trying every order of the holes sequenced since.
     """
 
     name = "sequencing"
 
-    def __init__(self, max_hop: float = 2.0):
+    def __init__(self, max_hop: float = 2.0, keep_connected: bool = True):
         self.max_hop = max_hop
+        self.keep_connected = keep_connected
+        self.stranding = 0  #: values refused because they would strand holes (statistics)
 
     def variables(self, st: Representation) -> list:
         n = len(st.instance.targets)
@@ -189,9 +196,13 @@ class Sequencing:
             return
         prev = st.order[-2] if len(st.order) > 1 else None
         reach = self.max_hop * float(st.graph.graph.get("threshold", 0.0) or 0.0)
+        parts = nx.number_connected_components(st.graph.subgraph(left)) if self.keep_connected else 0
         for h, why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, st.patterns, st.fence):
             if not why.startswith("pattern") and reach > 0 and math.dist(st.pos[h], st.pos[var]) > reach:
                 continue
+            if self.keep_connected and nx.number_connected_components(st.graph.subgraph(left - {h})) > parts:
+                self.stranding += 1
+                continue  # h would cut holes off from the rest: the order could only come back for them
             yield h
 
     @staticmethod
@@ -302,7 +313,17 @@ class AllocationProblem:
     """Decision variable: the totally ordered holes once every one has a heading and no rig;
     values: complete assignments (h_alloc^val, :mod:`.allocation`). Validation: every rig reaches
     its first hole from its start pose and its park pose from its last hole, and rigs of another
-    model than the reference re-validate their motions."""
+    model than the reference re-validate their motions.
+
+    Where the allocation cuts the order, the motion sub-problem validated the headings of a run's
+    first and last holes from and to holes another rig drills; so the validation re-decides them
+    (and those of the last ``tail_depth`` holes): the sequence's heading first, then the others.
+    When that finds no way to the park pose, the run is tried driven in reverse (the rig drives
+    out to the run's far end and drills back), every heading re-decided by a depth-first search
+    of at most ``reverse_checks_per_hole`` motions per hole: the run then ends where the
+    sequence began it, usually next to the open area the rigs start from (the constructive
+    serpentine of the CP planner drives its runs the same way). Both are counted in the
+    statistics (``run_end_headings``, ``reversed_runs``)."""
 
     name = "allocation"
 

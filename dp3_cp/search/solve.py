@@ -65,8 +65,8 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
                              f"got {dict(row_plan)}" + (f" (unknown rigs {unknown})" if unknown else ""))
         st.row_plan = {r: [k - 1 for k in ks] for r, ks in row_plan.items()}
     stats = SearchStats()
-    alloc = AllocationProblem()
-    problems = [Motion(), Sequencing(), alloc, Temporal(), Coordination()]
+    alloc, seq = AllocationProblem(), Sequencing()
+    problems = [Motion(), seq, alloc, Temporal(), Coordination()]
     deadline = t_start + time_limit
     diagnosis: list[str] = []
     plan: Plan | None = None
@@ -100,6 +100,7 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
                       "oracle_s": round(counting.time_s, 3), "oracle_failure_s": round(counting.failure_time_s, 3),
                       "coordinations": st.coordinations, "run_end_headings": alloc.end_changes,
                       "reversed_runs": alloc.reversed,
+                      "stranding_refused": seq.stranding,
                       "replanned_in_realisation": st.replanned, "patterns": [p.name for p in pats],
                       "order": list(st.order)})
     if st.allocation is not None:
