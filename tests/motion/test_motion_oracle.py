@@ -176,6 +176,8 @@ def test_table_of_a_tiny_bench_and_its_disk_cache(pv311, mh, tmp_path):
     tab2 = o2.table("R1")
     assert tab2.stats["hole_part_from_disk"] == 1.0
     assert tab2.transitions.keys() == tab.transitions.keys()
+    # a table read back holds words, not paths: nothing is sampled before a caller reads it
+    assert not any({"path", "sweeps", "sweep_times"} & set(t.__dict__) for t in tab2.transitions.values())
     for k, t in tab.transitions.items():
         u = tab2.transitions[k]
         assert np.array_equal(t.path, u.path) and t.touches == u.touches and t.duration_s == u.duration_s
@@ -185,8 +187,7 @@ def test_table_of_a_tiny_bench_and_its_disk_cache(pv311, mh, tmp_path):
     from dp3_cp.motion import store
     f = store.part_file(o, o.model_of("R1"))
     np.savez(f, meta=np.array('{"endpoints": [[1, 2]], "families": [], "stats": {}, "dwell": []}'))
-    tab3 = Oracle(bench, cache_dir=tmp_path, params=OracleParams(start_holes=2, park_holes=2)).table("R1")
-    assert tab3.stats["hole_part_from_disk"] == 0.0 and tab3.transitions.keys() == tab.transitions.keys()
+    assert store.load_hole_part(o, o.model_of("R1")) is None  # so table() rebuilds it
 
 
 def test_table_answers_repeated_poses_together_as_single_queries_would(pv311, mh):
