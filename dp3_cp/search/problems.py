@@ -161,17 +161,20 @@ class Sequencing:
     times the neighbour distance of the topology (a rig does not tram across the bench between two
     holes of its sequence; pattern and row-switch suggestions are always kept). With
     ``keep_connected``, a value that would split the unsequenced holes into more groups of the
-    neighbour graph than before is refused: it strands holes (typically the last ones of a row
-    at the fence, when a row switch jumps past them) that the order could only reach again by
-    tramming back across drilled ground, and chronological backtracking would only find that
-    out after trying every order of the holes sequenced since.
+    neighbour graph than before, cutting off holes within ``fence_zone`` m of the geofence along
+    their row, is refused: it strands them (typically the last holes of a row at the fence, when
+    a row switch jumps past them), where a rig has no room to come back for them across drilled
+    ground, and chronological backtracking would only find that out after trying every order of
+    the holes sequenced since. (Holes cut off by the open end stay allowed: rigs reach them
+    from outside the pattern.)
     """
 
     name = "sequencing"
 
-    def __init__(self, max_hop: float = 2.0, keep_connected: bool = True):
+    def __init__(self, max_hop: float = 2.0, keep_connected: bool = True, fence_zone: float = 30.0):
         self.max_hop = max_hop
         self.keep_connected = keep_connected
+        self.fence_zone = fence_zone  #: m along the row from the geofence (the bundled patterns' window)
         self.stranding = 0  #: values refused because they would strand holes (statistics)
 
     def variables(self, st: Representation) -> list:
@@ -200,10 +203,24 @@ class Sequencing:
         for h, why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, st.patterns, st.fence):
             if not why.startswith("pattern") and reach > 0 and math.dist(st.pos[h], st.pos[var]) > reach:
                 continue
-            if self.keep_connected and nx.number_connected_components(st.graph.subgraph(left - {h})) > parts:
+            if self.keep_connected and self._strands(st, left - {h}, parts):
                 self.stranding += 1
-                continue  # h would cut holes off from the rest: the order could only come back for them
+                continue  # h would cut holes by the fence off from the rest
             yield h
+
+    def _strands(self, st: Representation, rest: set[str], parts: int) -> bool:
+        """Whether ``rest`` (the unsequenced holes after a value) splits into more groups than
+        ``parts`` with a group cut off (not the largest) holding a hole within ``fence_zone`` m
+        of the geofence along its row."""
+        comps = list(nx.connected_components(st.graph.subgraph(rest)))
+        if len(comps) <= parts:
+            return False
+
+        def room(x: str) -> float:
+            return min(st.fence.to_start[x], st.fence.to_end[x])
+
+        comps.sort(key=lambda c: (len(c), max(room(x) for x in c)))  # the rest: largest, then roomiest
+        return any(room(x) <= self.fence_zone for comp in comps[:-1] for x in comp)
 
     @staticmethod
     def _planned(st: Representation, var: str | None, left: set[str]) -> Iterator[str]:
