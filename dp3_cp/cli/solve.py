@@ -1,11 +1,15 @@
-"""``dp3 solve INSTANCE [--solver cp] [--time-limit S] [--workers N] [--seed N] [-o PLAN.json]
-[--plot FILE.png] [--cache-dir DIR] [--force]``: plan a bench and write a plan that ``dp3 verify`` accepts.
+"""dp3 solve: plan a bench and write a plan that dp3 verify accepts.
 
-The time limit counts everything, the motion oracle's tables included (``--cache-dir`` keeps
-them between runs). Progress (incumbent, bound, gap, lazy iteration) goes to stderr while it runs;
-the summary to stdout. Exit 0 with a verified plan; 2 invalid input; 3 the
-bench is infeasible (the reasons are named); 4 no verified plan within the
-time limit; 5 an output file exists and ``--force`` was not given.
+Solvers: cp (CP-SAT with the lazy motion loop, the default) and search (the
+heuristic meta-CSP search of Mansouri et al. 2016).
+
+The time limit counts everything, the motion oracle's tables included
+(--cache-dir keeps them between runs). Progress (incumbent, bound, gap, lazy
+iteration) goes to stderr while it runs, the summary to stdout.
+
+Exit codes: 0 a verified plan; 2 invalid input; 3 the bench is infeasible (the
+reasons are named); 4 no verified plan within the time limit; 5 an output file
+exists and --force was not given.
 """
 from __future__ import annotations
 

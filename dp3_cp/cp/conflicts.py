@@ -9,6 +9,12 @@ one vectorised STRtree query finds all such pairs. The check is conservative
 (sweeps are convex covers), and each conflict becomes a :class:`~.model.Cut`
 that the next lazy iteration posts.
 
+With the routes pinned (the first stages of the lazy loop) the items each rig
+may use are known before solving: :func:`route_cuts` pairs every item of one
+rig with every item of another whose geometry meets, whatever the times (one
+bulk STRtree query), so that CP-SAT's re-timing cannot create a conflict the
+cuts do not already exclude and the stage's first solution verifies.
+
 Violations the verifier reports that this check did not see are turned into
 cuts too (:func:`cuts_from_violations`): a rig overlap at time t yields cuts
 between the items of both rigs active at t, a pile hit a cut keeping that item
@@ -23,6 +29,7 @@ import shapely
 from shapely.strtree import STRtree
 
 from ..motion.api import Endpoint, MotionOracle
+from . import scaling
 from .model import Ban, Cut, Item, PileCut, PlanModel
 from .solution import Solution, items_of
 
@@ -80,6 +87,101 @@ def find_conflicts(pm: PlanModel, oracle: MotionOracle, sol: Solution) -> list[C
                 seen.add(key)
                 cuts.append(Cut(*key))
     return cuts
+
+
+def _route_items(pm: PlanModel, fixed: dict[str, int]) -> dict[str, list[Item]]:
+    """Per rig, every occupancy item it may use on its pinned route (``fixed``: model variable name
+    -> value, the arcs of the route at 1): start and park stands, every dwell heading of its holes,
+    every option of its arcs; with headings and options fixed too (any ``o_`` name in ``fixed``),
+    only the ones at 1."""
+    exact = any(k.startswith("o_") for k in fixed)
+
+    def on(name: str) -> bool:
+        return fixed.get(name) == 1 if exact else fixed.get(name, 1) == 1
+
+    by_arc: dict[tuple[str, str, str], list[str]] = {}
+    for (scope, name), opt in pm.option.items():
+        o = opt.origin.ref if opt.origin.is_hole else "start"
+        d = opt.dest.ref if opt.dest.is_hole else "park"
+        by_arc.setdefault((scope, o, d), []).append(name)
+    out: dict[str, list[Item]] = {}
+    for rig in pm.instance.rigs:
+        r = rig.id
+        items = [Item("start", r), Item("park", r)]
+        for (rr, a, b), v in pm.x.items():
+            if rr != r or fixed.get(v.name) != 1:
+                continue
+            if a == "start" and b == "park":
+                if not pm.stays[r]:
+                    items.append(Item("direct", r))
+                continue
+            scope = pm.arcs.group_of[r] if a != "start" and b != "park" else r
+            for name in by_arc.get((scope, a, b), ()):
+                if on(pm.o[(scope, name)].name):
+                    items.append(Item("move", scope, name))
+            if b != "park":
+                items += [Item("dwell", b, hb) for (j, hb), hv in pm.h.items()
+                          if j == b and on(hv.name)]
+        out[r] = items
+    return out
+
+
+def route_cuts(pm: PlanModel, oracle: MotionOracle, fixed: dict[str, int]) -> list[Cut]:
+    """Cuts for every pair of items of different rigs on their pinned routes whose polygons meet
+    (see module docstring); dwell against dwell is left to the model's eager coordination.
+
+    Against a stand (start, park, dwell) a motion is kept apart over the stretch of its sweep
+    pieces that meet the stand (from the first such piece's start to the last one's end, rounded
+    outwards to model units); two motions piece by piece (each pair of pieces that meet), so that
+    two rigs may drive one behind the other along the same lane."""
+    geoms, owner, item_of, win = [], [], [], []
+    for ri, (r, items) in enumerate(_route_items(pm, fixed).items()):
+        for item in items:
+            if item.kind in ("move", "direct"):
+                opt = pm.option[(item.a, str(item.b))] if item.kind == "move" else pm.arcs.direct[r]
+                tr = opt.transition
+                times = np.asarray(tr.sweep_times, dtype=float).reshape(-1, 2)
+                polys = list(tr.sweeps)
+                wins = [(scaling.down(a), scaling.up(b)) for a, b in times]
+            elif item.kind == "dwell":
+                polys, wins = [oracle.footprint(Endpoint.hole(item.a, int(item.b)), r)], [None]
+            else:
+                ep = Endpoint.start(r) if item.kind == "start" else Endpoint.park(r)
+                polys, wins = [oracle.footprint(ep, r)], [None]
+            geoms += polys
+            win += wins
+            owner += [ri] * len(polys)
+            item_of += [item] * len(polys)
+    if not geoms:
+        return []
+    g = np.array(geoms, dtype=object)
+    left, right = STRtree(g).query(g, predicate="intersects")
+    own = np.array(owner)
+    keep = (left < right) & (own[left] != own[right])
+    spans: dict[tuple, list] = {}
+    for p, q in zip(left[keep].tolist(), right[keep].tolist()):
+        a, b = item_of[p], item_of[q]
+        if a.kind == "dwell" and b.kind == "dwell":
+            continue
+        if (a.kind, a.a, str(a.b)) > (b.kind, b.a, str(b.b)):
+            p, q, a, b = q, p, b, a
+        if win[p] is not None and win[q] is not None:  # motion against motion: this pair of pieces
+            spans[(a, b, win[p], win[q])] = [win[p], win[q]]
+            continue
+        sp = spans.setdefault((a, b), [None, None])
+        sp[0] = _widen(sp[0], win[p])
+        sp[1] = _widen(sp[1], win[q])
+    return [Cut(k[0], k[1], wa, wb) for k, (wa, wb) in spans.items()]
+
+
+def _widen(span: tuple[int, int] | None, w: tuple[int, int] | None) -> tuple[int, int] | None:
+    """The hull of two windows; an item's windows are all None (a stand: the whole item) or all
+    set (a motion), so a None ``span`` (nothing yet) simply takes ``w``."""
+    if w is None:
+        return None
+    if span is None:
+        return w
+    return (min(span[0], w[0]), max(span[1], w[1]))
 
 
 def _siblings(pm: PlanModel, oracle: MotionOracle, item: Item, rig: str, others: list) -> list[Item]:

@@ -25,13 +25,14 @@ from ..motion.api import MotionOracle
 from ..realise import Realised, realise
 from . import scaling
 from .arcs import Arcs, make_option
-from .conflicts import cuts_from_violations, find_conflicts
-from .model import PlanModel, build_model
+from .conflicts import cuts_from_violations, find_conflicts, route_cuts
+from .model import PlanModel, add_cuts, build_model
 from .solution import Solution, add_hint, items_of, read_solution, schedules
 from .space import Space
 
 FIRST_BUDGET_S = 6.0  #: time budget of a CP-SAT call (s), doubled whenever a call ends on its limit
-STAGE_BUDGET_S = 8.0  #: time budget of a call with the constructive routes pinned (s)
+STAGE_BUDGET_S = 8.0  #: time budget of a call with the construction or its routes pinned (s)
+PINNED = ("construction", "routes pinned")  #: stages left as soon as their plan verifies
 DETOURS_PER_ITERATION = 60  #: at most this many detour re-plans asked of the oracle per iteration
 
 
@@ -54,11 +55,12 @@ class Iteration:
 
 @dataclass
 class LazyOutcome:
-    """What the loop found: best verified realisation, its TTC, the iterations, the history
+    """What the loop found: best verified realisation, its TTC and model values, the iterations, the history
     (wall s, ttc s, bound s), time to the first verified plan, and end state."""
 
     best: Realised | None = None
     best_ttc_s: float | None = None
+    best_values: dict[str, int] | None = None  #: model values (by variable name) of the best plan
     iterations: list[Iteration] = field(default_factory=list)
     history: list[tuple[float, float | None, float | None]] = field(default_factory=list)
     time_to_first_s: float | None = None
@@ -138,9 +140,13 @@ def _append_option(arcs: Arcs, scope: str, tr):
 
 
 def _stages(hint: dict[str, int] | None) -> list[tuple[str, dict[str, int] | None]]:
-    """The model stages of the loop: the constructive routes pinned (assignment and order), the
-    assignment pinned, then the full model."""
+    """The model stages of the loop: the construction pinned (routes, headings and options: only
+    the times are free), its routes pinned (assignment and order), the assignment pinned, then the
+    full model."""
     out: list[tuple[str, dict[str, int] | None]] = []
+    if hint and any(k.startswith("o_") for k in hint):
+        out.append(("construction", {k: v for k, v in hint.items() if k.startswith(("x_", "skip_"))
+                                     or (k.startswith(("h_", "o_")) and v == 1)}))
     if hint:
         out.append(("routes pinned", {k: v for k, v in hint.items() if k.startswith(("x_", "skip_"))}))
         out.append(("assignment pinned", {k: v for k, v in hint.items() if k.startswith("skip_")}))
@@ -153,7 +159,8 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
              verify: Callable, log: Callable[[str], None] | None = None,
              hint: dict[str, int] | None = None, t0: float | None = None,
              solver_name: str = "cp-sat", zones: dict[str, set[str]] | None = None,
-             initial: Realised | None = None) -> LazyOutcome:
+             initial: Realised | None = None, initial_s: float | None = None,
+             only: tuple[str, ...] | None = None, cuts: list | None = None) -> LazyOutcome:
     """Run the loop until a verified plan is optimal for the full model (or meets the lower bound)
     or ``time_limit`` (s) is spent.
 
@@ -162,35 +169,49 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
     a stage is left when it is solved to optimality with a verified plan, or when it has no
     solution (a pinned stage cut off by the lazy cuts). Budgets start at ``FIRST_BUDGET_S`` and
     double whenever a call ends on its time limit. ``initial``: a verified plan found before the
-    loop (the constructive solution), kept as the best plan until the loop beats it.
+    loop (the constructive solution), kept as the best plan until the loop beats it; ``initial_s``:
+    when it was found (s since ``t0``; default: now). ``only``: run just these stages (by label);
+    ``cuts``: cuts known from an earlier run (valid whatever the stage: they come from geometry).
+    ``lower_bound_s`` may be None (not known yet: the model then gets no bound).
     """
     t0 = time.monotonic() if t0 is None else t0
     deadline = time.monotonic() + time_limit
     out = LazyOutcome()
     if initial is not None:
         out.best, out.best_ttc_s = initial, initial.plan.ttc_s
-        out.time_to_first_s = time.monotonic() - t0
+        out.time_to_first_s = time.monotonic() - t0 if initial_s is None else initial_s
         out.history.append((out.time_to_first_s, out.best_ttc_s, lower_bound_s))
-    lb_u = scaling.down(lower_bound_s)
-    cuts: list = []
+    lb_u = scaling.down(lower_bound_s or 0.0)
+    cuts = list(cuts or [])
     values = dict(hint or {})
-    stages = _stages(hint)
+    stages = [st for st in _stages(hint) if only is None or st[0] in only]
     stage = 0
     budget = FIRST_BUDGET_S
     it = 0
     retried_infeasible = False
-    while time.monotonic() < deadline - 0.5:
+    eager_done = False
+    while time.monotonic() < deadline - 0.5 and stage < len(stages):
         it += 1
         label, fixed = stages[stage]
         full = fixed is None
         pm = build_model(instance, arcs, space, cuts=cuts, lower_bound_u=lb_u, zones=zones, fixed=fixed)
+        if label == "construction" and not eager_done:
+            eager_done = True
+            known = set(cuts)
+            eager = [c for c in route_cuts(pm, oracle, fixed) if c not in known]
+            add_cuts(pm, eager)
+            cuts += eager
         if values:
             add_hint(pm, values)
         solver = cp_model.CpSolver()
-        limit = min(STAGE_BUDGET_S if stage == 0 else budget, deadline - time.monotonic())
+        limit = min(STAGE_BUDGET_S if label in PINNED else budget, deadline - time.monotonic())
         solver.parameters.max_time_in_seconds = max(0.05, limit)
         solver.parameters.num_workers = max(1, workers)
         solver.parameters.random_seed = seed
+        # probing and symmetry detection cost the unpinned models most of a budget (bench76: 15 s of
+        # presolve on 2 loaded cores) for nothing the hint does not already give
+        solver.parameters.cp_model_probing_level = 0
+        solver.parameters.symmetry_level = 0
         status = solver.solve(pm.model, _Progress(pm, log, t0, it))
         name = solver.status_name(status)
         wall = time.monotonic() - t0
@@ -227,7 +248,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
         if verified:
             ttc = rz.plan.ttc_s
             if out.best_ttc_s is None or ttc < out.best_ttc_s - 1e-9:
-                out.best, out.best_ttc_s = rz, ttc
+                out.best, out.best_ttc_s, out.best_values = rz, ttc, dict(sol.values)
                 out.history.append((wall, ttc, lower_bound_s))
                 if out.time_to_first_s is None:
                     out.time_to_first_s = wall
@@ -242,13 +263,14 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
                                         len(new_cuts), len(cuts), options_added, verified, len(violations), wall))
         if log:
             best = "-" if out.best_ttc_s is None else f"{out.best_ttc_s:.1f} s"
-            gap = "-" if out.best_ttc_s is None else \
+            gap = "-" if out.best_ttc_s is None or lower_bound_s is None else \
                 f"{100 * max(0.0, out.best_ttc_s - lower_bound_s) / out.best_ttc_s:.2f} %"
+            bnd = "-" if lower_bound_s is None else f"{lower_bound_s:.1f} s"
             log(f"iter {it}: {name} ({label}) model TTC {scaling.seconds(sol.ttc_u):.1f} s, plan "
                 f"{'verified' if verified else f'{len(violations)} violations ({_rules(violations)})'}, +{len(new_cuts)} cuts "
-                f"({len(cuts)} total), +{options_added} options | best {best}, bound {lower_bound_s:.1f} s, "
+                f"({len(cuts)} total), +{options_added} options | best {best}, bound {bnd}, "
                 f"gap {gap}, {wall:.1f} s")
-        if out.best_ttc_s is not None and out.best_ttc_s <= lower_bound_s + 1e-6:
+        if out.best_ttc_s is not None and lower_bound_s is not None and out.best_ttc_s <= lower_bound_s + 1e-6:
             break
         if not verified and not new_cuts and not options_added:
             if not full:
@@ -257,7 +279,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
             if log:
                 log(f"iter {it}: plan rejected but no cut found; stopping")
             break
-        if verified and stage == 0:
+        if verified and label in PINNED:
             stage += 1
         elif verified and status == cp_model.OPTIMAL and not options_added:
             if full:

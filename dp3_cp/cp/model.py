@@ -51,10 +51,15 @@ class Item:
 
 @dataclass(frozen=True)
 class Cut:
-    """Items ``first`` and ``second`` (of different rigs) must not overlap in time (gap >= 1 unit)."""
+    """Items ``first`` and ``second`` (of different rigs) must not overlap in time (gap >= 1 unit).
+
+    ``first_window`` / ``second_window`` (units from the start of a motion item, None: the whole
+    item): only that stretch of the motion is kept apart (the sweep pieces that meet the other)."""
 
     first: Item
     second: Item
+    first_window: tuple[int, int] | None = None
+    second_window: tuple[int, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -388,6 +393,10 @@ def add_cuts(pm: PlanModel, cuts: Iterable[Cut | PileCut | Ban]) -> int:
             continue
         s1, e1, l1 = pm.item_interval(cut.first)
         s2, e2, l2 = pm.item_interval(cut.second)
+        if cut.first_window is not None:
+            s1, e1 = s1 + cut.first_window[0], s1 + cut.first_window[1]
+        if cut.second_window is not None:
+            s2, e2 = s2 + cut.second_window[0], s2 + cut.second_window[1]
         add_disjoint(pm, (s1, e1), (s2, e2), [*l1, *l2], f"cut{c}")
         n += 1
     return n
@@ -448,7 +457,7 @@ def build_model(instance: Instance, arcs: Arcs, space: Space, *, cuts: Iterable[
     """Build the whole model: every family, then the lazy cuts found so far, then the objective.
     ``zones`` (rig -> hole ids) restricts each rig's route to its zone (a decomposition of large
     benches; the model is then a restriction, its solutions still valid plans). ``fixed`` (variable
-    name -> value) pins route variables (arcs, skips): the constructive first stage."""
+    name -> value) pins route, heading and option variables: the constructive first stages."""
     pm = PlanModel(instance, arcs, space, horizon if horizon is not None else horizon_units(instance, arcs),
                    zones=zones)
     add_times(pm)
@@ -462,7 +471,7 @@ def build_model(instance: Instance, arcs: Arcs, space: Space, *, cuts: Iterable[
     pm.stats_cuts = add_cuts(pm, cuts)  # type: ignore[attr-defined]
     add_objective(pm, lower_bound_u)
     if fixed:
-        for group in (pm.x, pm.skip):
+        for group in (pm.x, pm.skip, pm.h, pm.o):
             for v in group.values():
                 if v.name in fixed:
                     pm.model.add(v == fixed[v.name])

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -44,6 +45,8 @@ MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in o
 PILE_MARGIN_S = 300.0  #: an other rig's pile counts from this long (s) before its earliest drill end
 BLOCK_IMBALANCE = 0.3  #: row blocks with a larger (max - min) / mean hole count are tried late
 LATE_BLOCKS = 2  #: ... after this many allocations of the serpentine order
+LARGE_HOLES = 150  #: benches with more holes get balanced serpentine runs instead of the search's allocations
+POOL_SHARE = 0.25  #: share of the time to the deadline that gathering candidates may take
 NODE_FACTOR = 30  #: the heading search per rig explores at most this many nodes per hole
 
 
@@ -92,7 +95,8 @@ class Serpentine:
 
 
 def _oriented_rows(instance: Instance) -> tuple[list[list[str]], float] | None:
-    """Rows across the bench, each from its open end to its tight end, and the row direction (rad)."""
+    """Rows across the bench, each from its open end to its tight end, and the direction (rad) from
+    the open to the tight end (along which :func:`_preferred` reads "pointing back")."""
     if len(instance.targets) < 2:
         return None
     _, rows = instance_rows(instance)
@@ -100,13 +104,18 @@ def _oriented_rows(instance: Instance) -> tuple[list[list[str]], float] | None:
     cx = sum(p.x for r in instance.rigs for p in (r.start, r.park)) / (2 * len(instance.rigs))
     cy = sum(p.y for r in instance.rigs for p in (r.start, r.park)) / (2 * len(instance.rigs))
     out = []
+    along = 0.0  # open -> tight displacement projected on the topology's row direction (m)
+    ux, uy = math.cos(rows.direction), math.sin(rows.direction)
     for row in rows.rows:
         row = list(row)
         a, b = pos[row[0]], pos[row[-1]]
         if math.hypot(b[0] - cx, b[1] - cy) < math.hypot(a[0] - cx, a[1] - cy):
             row.reverse()
+            a, b = b, a
+        along += (b[0] - a[0]) * ux + (b[1] - a[1]) * uy
         out.append(row)
-    return out, rows.direction
+    # the topology's direction points away from the fence; here it must point open -> tight end
+    return out, rows.direction if along >= 0.0 else rows.direction + math.pi
 
 
 def _split_rows(instance: Instance, rows: list[list[str]], m: int) -> list[list[list[str]]]:
@@ -219,21 +228,33 @@ def _preferred(instance: Instance, heads: tuple[int, ...], direction: float, sen
 
 
 def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: list[int],
-           direction: float, pile_time: Mapping[str, float] | None = None
+           direction: float, pile_time: Mapping[str, float] | None = None, deadline: float | None = None
            ) -> tuple[list[Option], Option | None] | None:
     """Options along ``seq`` (start leg first) and the park option, by depth-first search.
 
     ``pile_time``: the other rigs' holes and when (s) their piles may exist at the earliest; a
     motion leaving at time t avoids those with a time before t + ``PILE_MARGIN_S`` (and the rig's
-    own piles). The start leg, driven at 0 s, avoids nothing."""
+    own piles). The start leg, driven at 0 s, avoids nothing. Gives up (None) past ``deadline``
+    (``time.monotonic()``)."""
     heads = steps.arcs.headings
     model = instance.model_of(rig)
     budget = [NODE_FACTOR * (len(seq) + 1)]
+    dead: set[tuple[int, Endpoint]] = set()  # (position, endpoint) from which the rest failed once
     everything = frozenset(t.id for t in instance.targets)
     pile_time = pile_time or {}
 
-    def park_from(here: Endpoint) -> Option | None:
+    def park_from(here: Endpoint, t: float) -> Option | None:
+        # every pile, or failing that those that may exist by then (the model keeps the leg
+        # before the drill ends of the piles it touches)
         piles = everything - {here.ref}
+        opts = steps.options(rig, here, Endpoint.park(rig), piles)
+        if opts or not pile_time:
+            return min(opts, key=lambda o: o.duration_u) if opts else steps.ask(rig, here, Endpoint.park(rig), piles)
+        got = steps.ask(rig, here, Endpoint.park(rig), piles)
+        if got is not None:
+            return got
+        piles = frozenset(seq) | {k for k, tk in pile_time.items() if tk < t + PILE_MARGIN_S}
+        piles = frozenset(piles) - {here.ref}
         opts = steps.options(rig, here, Endpoint.park(rig), piles)
         if opts:
             return min(opts, key=lambda o: o.duration_u)
@@ -242,27 +263,39 @@ def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: l
     def dfs(i: int, here: Endpoint, own: frozenset[str], t: float
             ) -> tuple[list[Option], Option | None] | None:
         if i == len(seq):
-            p = park_from(here)
+            p = park_from(here, t)
             return ([], p) if p is not None else None
         budget[0] -= 1
+        if deadline is not None and time.monotonic() > deadline:
+            budget[0] = -1
         if budget[0] < 0:
             return None
         h = seq[i]
         piles = own | {k for k, tk in pile_time.items() if tk < t + PILE_MARGIN_S} if i else frozenset()
         piles = frozenset(piles) - {h}
+        if (i, here) in dead:
+            return None
         known = steps.options(rig, here, Endpoint.hole(h, 0), piles)
         dwell = model.level_s + instance.drill_time(h, model) + model.delevel_s
-        for b in _preferred(instance, heads[h], direction, sense[i]):
-            cands = sorted((o for o in known if o.dest.heading == b), key=lambda o: o.duration_u)
-            if not cands:
-                o = steps.ask(rig, here, Endpoint.hole(h, b), piles)
-                cands = [o] if o is not None else []
-            for o in cands[:1]:
-                rest = dfs(i + 1, o.dest, own | {h}, t + o.transition.duration_s + dwell)
-                if rest is not None:
-                    return [o, *rest[0]], rest[1]
+        order = _preferred(instance, heads[h], direction, sense[i])
+        # the tables' options for every heading first (free), then the oracle for the headings
+        # without one (each failing query costs a full search)
+        tries = [min(c, key=lambda o: o.duration_u) for b in order
+                 if (c := [o for o in known if o.dest.heading == b])]
+        asks = [b for b in order if not any(o.dest.heading == b for o in known)]
+        for k in range(len(tries) + len(asks)):
+            if k < len(tries):
+                o = tries[k]
+            else:
+                o = steps.ask(rig, here, Endpoint.hole(h, asks[k - len(tries)]), piles)
+                if o is None:
+                    continue
+            rest = dfs(i + 1, o.dest, own | {h}, t + o.transition.duration_s + dwell)
+            if rest is not None:
+                return [o, *rest[0]], rest[1]
             if budget[0] < 0:
                 return None
+        dead.add((i, here))
         return None
 
     if not seq:
@@ -304,7 +337,8 @@ def _sense_of(rows: list[list[str]], seq: list[str]) -> list[int]:
 def _candidates(instance: Instance, rows: list[list[str]]):
     """Rig id -> holes in drilling order, best first: the row blocks (when there are at least as
     many rows as rigs), then the allocations of :func:`dp3_cp.search.allocation.allocations` over
-    the serpentine of the rows (contiguous runs, open run ends first), each run driven in the
+    the serpentine of the rows (contiguous runs, open run ends first; on benches of more than
+    ``LARGE_HOLES`` holes one balanced split, :func:`_balanced_runs`), each run driven in the
     direction that ends it nearer the open end."""
     from ..search.allocation import allocations
     from ..topology import instance_rows as _rows, open_holes
@@ -332,21 +366,50 @@ def _candidates(instance: Instance, rows: list[list[str]]):
         return (math.hypot(pos[first][0] - rg.start.x, pos[first][1] - rg.start.y)
                 + math.hypot(pos[last][0] - rg.park.x, pos[last][1] - rg.park.y))
 
+    def driven(runs: dict[str, list[str]]) -> dict[str, list[str]]:
+        return {r: (run[::-1] if run and depth[run[0]] < depth[run[-1]] else list(run)) for r, run in runs.items()}
+
+    if len(order) > LARGE_HOLES:  # enumerating every split (the search's allocations) takes minutes
+        if late is not None:  # whole rows end at the open end, next to the park poses
+            yield late
+        yield driven(_balanced_runs(instance, order, rigs, weights, distance))
+        return
     for k, alloc in enumerate(allocations(order, rigs, weights=weights, open_set=open_set, distance=distance,
                                           may_drill=instance.may_drill)):
         if k == LATE_BLOCKS and late is not None:
             yield late
-        out = {}
-        for r, run in alloc.runs.items():
-            run = list(run)
-            if run and depth[run[0]] < depth[run[-1]]:
-                run.reverse()
-            out[r] = run
-        yield out
+        yield driven(alloc.runs)
 
 
-def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int = 6):
-    """Complete constructive solutions (see module docstring), best first, at most ``limit`` tried.
+def _balanced_runs(instance: Instance, order: list[str], rigs: list[str], weights: Mapping[str, float],
+                   distance) -> dict[str, list[str]]:
+    """``order`` cut into one contiguous run per rig of near-equal work (s), runs given to rigs by
+    the permutation with the shortest straight start and park legs (``distance(rig, first, last)``,
+    m; every permutation up to 6 rigs, else in order; the forbid rules kept when they can be)."""
+    total = sum(weights[h] for h in order)
+    runs, cur, acc = [], [], 0.0
+    for h in order:
+        cur.append(h)
+        acc += weights[h]
+        if acc >= total * (len(runs) + 1) / len(rigs) - 1e-9 and len(runs) < len(rigs) - 1:
+            runs.append(cur)
+            cur = []
+    runs.append(cur)
+    perms = itertools.permutations(rigs, len(runs)) if len(rigs) <= 6 else [tuple(rigs[:len(runs)])]
+    best = min(perms, key=lambda perm: (
+        sum(not instance.may_drill(r, h) for r, run in zip(perm, runs) for h in run),
+        sum(min(distance(r, run[0], run[-1]), distance(r, run[-1], run[0])) for r, run in zip(perm, runs) if run)))
+    out = {r: [] for r in rigs}
+    out.update({r: run for r, run in zip(best, runs)})
+    return out
+
+
+def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int = 6,
+                deadline: float | None = None):
+    """Complete constructive solutions (see module docstring), best first, at most ``limit``
+    candidates tried, each with the headings preferred facing back at the drilled holes, then facing
+    the undrilled ones (the rig then turns more, but its start legs differ); nothing more once
+    ``time.monotonic()`` passes ``deadline``.
 
     Each rig's holes come from :func:`_candidates`; a candidate is skipped when the heading search
     finds no motions for some rig (or leaves a hole to no rig)."""
@@ -366,7 +429,11 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
         return max(sum(instance.drill_time(h, instance.model_of(r)) for h in seq) for r, seq in cand.items())
 
     pool = []
+    now = time.monotonic()
+    gather_until = None if deadline is None else now + POOL_SHARE * max(0.0, deadline - now)
     for cand in itertools.islice(_candidates(instance, rows), 20 * limit):
+        if gather_until is not None and time.monotonic() > gather_until and pool:
+            break  # the search's allocations are slow to enumerate on large benches
         if cand in pool or any(not seq and not idle_ok(r) for r, seq in cand.items()):
             continue
         if set().union(*cand.values()) != everything or any(
@@ -375,7 +442,10 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
         pool.append(cand)
     lo = min((work(c) for c in pool), default=0.0)
     pool.sort(key=lambda c: round((work(c) - lo) / max(1.0, 0.05 * lo)))  # balanced first, stable
-    for cand in pool[:limit]:
+    seen: set = set()
+    for cand, facing in itertools.product(pool[:limit], (direction, direction + math.pi)):
+        if deadline is not None and time.monotonic() > deadline:
+            return
         opts, parks, ok = {}, {}, True
         ends = {r: _drill_ends(instance, r, seq, None) for r, seq in cand.items()}
         for _ in range(2):  # the second pass sees the other rigs' routed times
@@ -386,7 +456,7 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
                 found = None
                 for pile_time in ({h: 0.0 for q, e in ends.items() if q != r for h in e},
                                   {h: t for q, e in ends.items() if q != r for h, t in e.items()}):
-                    found = _route(instance, steps, r, seq, sense, direction, pile_time)
+                    found = _route(instance, steps, r, seq, sense, facing, pile_time, deadline)
                     if found is not None:
                         break
                 if found is None:
@@ -396,5 +466,7 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
                 ends[r] = _drill_ends(instance, r, seq, found[0])
             if not ok:
                 break
-        if ok:
+        sig = tuple((r, tuple(o.name for o in opts[r]), parks[r] and parks[r].name) for r in cand) if ok else None
+        if ok and sig not in seen:  # the facing variant often finds the very same motions
+            seen.add(sig)
             yield Serpentine({r: list(cand[r]) for r in cand}, opts, parks, True)

@@ -13,7 +13,7 @@ from typing import Callable
 
 from ..check import check_instance
 from ..instance import Instance
-from ..motion.api import MotionOracle
+from ..motion.api import Endpoint, MotionOracle
 from ..result import FEASIBLE, INFEASIBLE, NO_PLAN, OPTIMAL, Result
 from ..verify import verify as verify_plan
 from .arcs import Arcs, build_arcs, prune_options
@@ -27,6 +27,8 @@ from .space import Space, build_space
 SOLVER_NAME = "cp-sat"
 MAX_OPTIONS = 60_000  #: hole-to-hole options kept in the model (the fastest per arc and origin heading)
 SERPENTINE_SHARE = 0.4  #: share of the time left after the tables that the constructive candidates may take
+CONSTRUCTION_S = 8.0  #: at most this long (s) re-timing one construction with CP-SAT
+_LATER = ("routes pinned", "assignment pinned", "full")  #: the lazy stages after a re-timed construction
 ZONE_HOLES = 150  #: benches with more holes are decomposed into overlapping rig zones (row sweep)
 
 
@@ -34,8 +36,50 @@ def _first(problems) -> str:
     return str(problems[0])[:120]
 
 
-def diagnose(instance: Instance, arcs: Arcs, space: Space) -> list[str]:
-    """Reasons, read off the oracle's tables, why no plan can exist (empty when none is seen)."""
+CONFIRM_NEIGHBOURS = 3  #: nearest holes asked (every heading pair) before a hole is declared unreachable
+
+
+def _confirm(instance: Instance, oracle: MotionOracle, arcs: Arcs, tid: str, onto: bool) -> bool:
+    """Single oracle queries (never pruned, the planner's full tiers) for a motion onto (``onto``)
+    or away from hole ``tid``: from / to the start or park pose of every rig that may drill it and
+    the nearest holes, every heading; the first one found becomes an option and ends the search."""
+    from .lazy import _append_option
+
+    rigs = [r.id for r in instance.rigs if instance.may_drill(r.id, tid)]
+    me = instance.target(tid)
+    near = sorted((t for t in instance.targets if t.id != tid),
+                  key=lambda t: (t.x - me.x) ** 2 + (t.y - me.y) ** 2)[:CONFIRM_NEIGHBOURS]
+    for b in arcs.headings[tid]:
+        here = Endpoint.hole(tid, b)
+        for r in rigs:
+            pose = Endpoint.start(r) if onto else Endpoint.park(r)
+            tr = oracle.transition(r, pose, here) if onto else oracle.transition(r, here, pose)
+            if tr is not None:
+                _append_option(arcs, r, tr)
+                return True
+        for g, members in arcs.groups.items():
+            r = next((q for q in members if q in rigs), None)
+            if r is None:
+                continue
+            for other in near:
+                for a in arcs.headings[other.id]:
+                    there = Endpoint.hole(other.id, a)
+                    tr = oracle.transition(r, there, here) if onto else oracle.transition(r, here, there)
+                    if tr is not None:
+                        _append_option(arcs, g, tr)
+                        return True
+    return False
+
+
+def diagnose(instance: Instance, arcs: Arcs, space: Space, oracle: MotionOracle | None = None) -> list[str]:
+    """Reasons why no plan can exist (empty when none is seen).
+
+    Read off the oracle's tables, which are pruned (neighbour arcs only, table tiers, heading pairs
+    far slower than an arc's best dropped); with ``oracle``, every "no motion" reason is confirmed
+    by single queries first (:func:`_confirm`; what they find becomes options) and kept only when
+    they find nothing either."""
+    from .model import _same_pose
+
     reasons: list[str] = []
     for t in instance.targets:
         if not arcs.headings[t.id]:
@@ -46,19 +90,37 @@ def diagnose(instance: Instance, arcs: Arcs, space: Space) -> list[str]:
             j == t.id and opts for g in arcs.hole.values() for (i, j), opts in g.items())
         out = any(arcs.park[r].get(t.id) for r in rigs) or any(
             i == t.id and opts for g in arcs.hole.values() for (i, j), opts in g.items())
-        if not into:
+        if not into and (oracle is None or not _confirm(instance, oracle, arcs, t.id, onto=True)):
             reasons.append(f"{t.id}: the motion oracle found no motion onto the hole (any rig, any heading)")
-        if not out:
+        if not out and (oracle is None or not _confirm(instance, oracle, arcs, t.id, onto=False)):
             reasons.append(f"{t.id}: the motion oracle found no motion away from the hole (any rig, any heading)")
     for rig in instance.rigs:
-        if not any(arcs.park[rig.id].values()) and arcs.direct[rig.id] is None:
-            from .model import _same_pose
-            if not _same_pose(rig.start, rig.park):
-                reasons.append(f"rig {rig.id}: the motion oracle found no motion to its park pose")
+        if not any(arcs.park[rig.id].values()) and arcs.direct[rig.id] is None \
+                and not _same_pose(rig.start, rig.park) and not _park_confirmed(instance, oracle, arcs, rig.id):
+            reasons.append(f"rig {rig.id}: the motion oracle found no motion to its park pose")
         hit = space.pose_piles.get((rig.id, "park"), frozenset())
         if hit:
             reasons.append(f"rig {rig.id}: its park footprint touches the pile of {', '.join(sorted(hit))}")
     return reasons
+
+
+def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs, rig_id: str) -> bool:
+    """Whether single queries find a park leg of ``rig_id`` from one of the holes nearest its park
+    pose (every heading); the first one found becomes an option."""
+    if oracle is None:
+        return False
+    from .lazy import _append_option
+
+    park = instance.rig(rig_id).park
+    near = sorted((t for t in instance.targets if instance.may_drill(rig_id, t.id)),
+                  key=lambda t: (t.x - park.x) ** 2 + (t.y - park.y) ** 2)[:CONFIRM_NEIGHBOURS]
+    for t in near:
+        for a in arcs.headings[t.id]:
+            tr = oracle.transition(rig_id, Endpoint.hole(t.id, a), Endpoint.park(rig_id))
+            if tr is not None:
+                _append_option(arcs, rig_id, tr)
+                return True
+    return False
 
 
 def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, seed: int = 0,
@@ -87,24 +149,20 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     t_tables = time.monotonic() - t0
     if log:
         log(f"tables: {arcs.count()} options in {t_tables:.1f} s")
-    reasons = diagnose(instance, arcs, space)
-    bound = lower_bound(instance, time_limit=min(5.0, max(0.5, 0.05 * time_limit)), workers=1, seed=seed)
-    if bound.infeasible:
-        reasons.append("no assignment of holes to rigs respects the forbid rules")
+    reasons = diagnose(instance, arcs, space, oracle)
     if reasons:
         return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0, diagnosis=reasons)
-    if log:
-        log(f"lower bound {bound.ttc_s:.1f} s ({bound.relaxation})")
     pruned = prune_options(arcs, MAX_OPTIONS)
     zone_map = zones(instance) if len(instance.targets) > ZONE_HOLES else None
     if log and (pruned or zone_map):
         log(f"model size: {'kept the ' + str(pruned) + ' fastest options per arc and heading; ' if pruned else ''}"
             f"{'rig zones from the row sweep' if zone_map else ''}")
-    hint, warm, initial = None, initial, None
+    hint, warm, initial, first_s = None, initial, None, None
+    known_cuts: list = []  # cuts from the constructions' geometry, valid for every later model
+    timed_done = False
     t_snake = time.monotonic() + SERPENTINE_SHARE * (time_limit - (time.monotonic() - t0))
-    for snake in serpentines(instance, oracle, arcs):
-        rz = realise(instance, oracle, snake.schedules(instance),
-                     solver={"name": SOLVER_NAME, "status": FEASIBLE, "lower_bound_s": bound.ttc_s})
+    for snake in serpentines(instance, oracle, arcs, deadline=t_snake):
+        rz = realise(instance, oracle, snake.schedules(instance), solver={"name": SOLVER_NAME, "status": FEASIBLE})
         problems = rz.failures or verify(instance, rz.plan)
         if hint is None or not problems:
             hint = snake.hint(instance, arcs)
@@ -113,14 +171,24 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
                 + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
                 + f" ({time.monotonic() - t0:.1f} s)")
         if not problems:
-            initial = rz
+            initial, first_s = rz, time.monotonic() - t0
             break
         if rz.ok and all(getattr(v, "rule", "") == "rig-overlap" for v in problems):
-            break  # coordination only: the lazy loop's first stage adds the waits
+            # coordination only: CP-SAT re-times the construction with every pair of its items that
+            # meet in space kept apart in time (the lazy loop's "construction" stage alone)
+            timed = run_lazy(instance, oracle, arcs, space, lower_bound_s=None,
+                             time_limit=max(0.5, min(CONSTRUCTION_S, t_snake - time.monotonic())),
+                             workers=workers, seed=seed, verify=verify, log=log, hint=snake.hint(instance, arcs),
+                             t0=t0, solver_name=SOLVER_NAME, only=("construction",), cuts=known_cuts)
+            known_cuts = timed.cuts
+            if timed.best is not None:
+                initial, first_s, hint = timed.best, timed.time_to_first_s, timed.best_values
+                timed_done = True
+                break
         if time.monotonic() > t_snake:
             break
     if warm is not None and (initial is None or warm.plan.ttc_s < initial.plan.ttc_s):
-        initial = warm
+        initial, first_s = warm, 0.0
     if hint is None and log:
         log("serpentine: no complete construction; row sweep hint")
     if hint is None:
@@ -129,24 +197,37 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
         if log and legs:
             log(f"constructive sweep: {legs} start/park options added for the rigs' blocks")
         hint = row_sweep_hint(instance, arcs, blocks)
+    # no construction re-timed: the lazy stages start from the first one's routes, without the
+    # constructions' route cuts (conservative: whole stands, sweep hulls; they can exclude every
+    # schedule of these routes that the realised plans' own conflicts would allow)
+    # the bound after the construction: the first plan does not need it
+    bound = lower_bound(instance, time_limit=min(5.0, max(0.5, 0.08 * time_limit)), workers=max(1, workers), seed=seed)
+    if bound.infeasible:
+        return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0,
+                      diagnosis=["no assignment of holes to rigs respects the forbid rules"])
+    if log:
+        log(f"lower bound {bound.ttc_s:.1f} s ({bound.relaxation})")
     remaining = time_limit - (time.monotonic() - t0)
     out = run_lazy(instance, oracle, arcs, space, lower_bound_s=bound.ttc_s, time_limit=max(0.1, remaining),
                    workers=workers, seed=seed, verify=verify, log=log, hint=hint, t0=t0,
-                   solver_name=SOLVER_NAME, zones=zone_map, initial=initial)
+                   solver_name=SOLVER_NAME, zones=zone_map, initial=initial, initial_s=first_s,
+                   cuts=known_cuts if timed_done else None, only=_LATER)
     wall = time.monotonic() - t0
     stats = {"iterations": [vars(i) for i in out.iterations], "cuts": len(out.cuts),
              "pruned_to": pruned, "zones": zone_map is not None,
              "options": out.stats.get("options"), "tables_s": t_tables,
              "relaxation": bound.relaxation, "model_optimal": out.model_optimal}
     if out.best is None:
-        if out.infeasible:
-            reasons = diagnose(instance, arcs, space) or [
-                "the CP-SAT model is infeasible: no allocation, order and headings satisfy the "
-                "pile, coordination and rule constraints with the motions the oracle found"]
+        reasons = diagnose(instance, arcs, space, oracle) if out.infeasible else []
+        if reasons:
             return Result(SOLVER_NAME, INFEASIBLE, None, None, bound.ttc_s, wall,
                           iterations=len(out.iterations), diagnosis=reasons, stats=stats)
+        # an infeasible model is no proof: its motions come from pruned tables
+        note = ["the CP-SAT model is infeasible with the motions the oracle's tables hold (no allocation, "
+                "order and headings satisfy the pile, coordination and rule constraints); single queries "
+                "confirmed every hole and park pose reachable"] if out.infeasible else []
         return Result(SOLVER_NAME, NO_PLAN, None, None, bound.ttc_s, wall, iterations=len(out.iterations),
-                      stats=stats)
+                      diagnosis=note, stats=stats)
     ttc = out.best_ttc_s
     status = OPTIMAL if ttc <= bound.ttc_s + 1e-6 else FEASIBLE
     plan = out.best.plan

@@ -105,3 +105,93 @@ def test_cli_writes_a_plan_that_verifies_and_refuses_to_overwrite(tmp_path, root
     assert verify(load_instance(inst_path), load_plan(out)) == []
     assert dp3_main(["solve", inst_path, "--time-limit", "5", "-o", str(out), "-q"]) == 5
     assert dp3_main(["solve", inst_path, "--time-limit", "0", "-q"]) == 2
+
+
+def _crossing() -> Instance:
+    fence = ((-50.0, -50.0), (50.0, -50.0), (50.0, 50.0), (-50.0, 50.0))
+    targets = [Target("T1", -18.0, 0.0, 15.0), Target("T2", 0.0, 18.0, 15.0)]
+    rigs = [Rig("R1", "pitviper-311", Pose.from_deg(-35.0, 0.0, 0.0), Pose.from_deg(44.0, 0.0, 0.0)),
+            Rig("R2", "pitviper-311", Pose.from_deg(0.0, 35.0, 270.0), Pose.from_deg(0.0, -44.0, 270.0))]
+    return _custom("cross", targets, rigs, fence, Rules(forbid={"R1": frozenset({"T2"}), "R2": frozenset({"T1"})}))
+
+
+def _construction_hint(inst: Instance, arcs) -> dict[str, int]:
+    """Each rig: its one hole by the fastest start option, then the fastest park option from there."""
+    hint: dict[str, int] = {}
+    for rig, hole in (("R1", "T1"), ("R2", "T2")):
+        into = min(arcs.start[rig][hole], key=lambda o: o.duration_u)
+        out = min((o for o in arcs.park[rig][hole] if o.origin.heading == into.dest.heading),
+                  key=lambda o: o.duration_u)
+        hint.update({f"x_{rig}_start_{hole}": 1, f"x_{rig}_{hole}_park": 1, f"skip_{rig}_{hole}": 0,
+                     f"o_{rig}_{into.name}": 1, f"o_{rig}_{out.name}": 1, f"h_{hole}_{into.dest.heading}": 1})
+    return hint
+
+
+def test_route_cuts_keep_every_meeting_pair_apart_and_the_construction_verifies_at_once(oracle):
+    """With the construction pinned, route_cuts pairs every item of one rig with every item of the
+    other whose geometry meets (checked by brute force), and the re-timed construction verifies on
+    the first CP-SAT solve."""
+    import shapely
+
+    from dp3_cp.cp.arcs import build_arcs
+    from dp3_cp.cp.conflicts import _route_items, route_cuts
+    from dp3_cp.cp.lazy import run_lazy
+    from dp3_cp.cp.model import build_model
+    from dp3_cp.cp.space import build_space
+    from dp3_cp.motion.api import Endpoint
+
+    inst = _crossing()
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    space = build_space(inst, orc, arcs)
+    hint = _construction_hint(inst, arcs)
+    pm = build_model(inst, arcs, space, fixed=hint)
+    cuts = route_cuts(pm, orc, hint)
+
+    def geom(rig, item):
+        if item.kind == "move":
+            return shapely.union_all(list(pm.option[(item.a, str(item.b))].transition.sweeps))
+        if item.kind == "dwell":
+            return orc.footprint(Endpoint.hole(item.a, int(item.b)), rig)
+        return orc.footprint(Endpoint.start(rig) if item.kind == "start" else Endpoint.park(rig), rig)
+
+    items = _route_items(pm, hint)
+    assert sum(i.kind == "move" for i in items["R1"]) == 2  # exactly the pinned options
+    cut_pairs = {frozenset((c.first, c.second)) for c in cuts}
+    meeting = {frozenset((a, b)) for a in items["R1"] for b in items["R2"]
+               if geom("R1", a).intersects(geom("R2", b)) and not (a.kind == b.kind == "dwell")}
+    assert meeting, "the rigs' motions cross"
+    assert cut_pairs == meeting
+    for c in cuts:  # a piece window lies within its motion
+        for item, w in ((c.first, c.first_window), (c.second, c.second_window)):
+            if w is not None:
+                assert 0 <= w[0] < w[1] <= pm.option[(item.a, str(item.b))].duration_u
+    out = run_lazy(inst, orc, arcs, space, lower_bound_s=None, time_limit=20.0, workers=2, seed=0,
+                   verify=verify, hint=hint, only=("construction",))
+    assert out.best is not None and verify(inst, out.best.plan) == []
+    assert out.iterations[0].verified and len(out.iterations) == 1
+    assert len(out.cuts) == len(cuts)
+
+
+def test_diagnose_confirms_a_pruned_reason_with_single_queries(bench, oracle):
+    """A reason read off the tables (no motion away from the hole: here the park options removed,
+    as pruning may) is dropped when a single oracle query finds a motion, which becomes an option."""
+    from dp3_cp.cp.arcs import build_arcs
+    from dp3_cp.cp.solve import diagnose
+    from dp3_cp.cp.space import build_space
+
+    inst = bench("tiny1")
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    space = build_space(inst, orc, arcs)
+    (tid,) = [t.id for t in inst.targets]
+    rig = inst.rigs[0].id
+    assert diagnose(inst, arcs, space, orc) == []
+    arcs.park[rig].clear()
+    for table in arcs.hole.values():
+        for (i, j) in [k for k in table if k[0] == tid]:
+            del table[(i, j)]
+    reasons = diagnose(inst, arcs, space)
+    assert any(tid in r and "away from the hole" in r for r in reasons)
+    assert diagnose(inst, arcs, space, orc) == []
+    assert arcs.park[rig].get(tid), "the confirmed motion became an option"
