@@ -38,6 +38,7 @@ from ..geometry import footprint, footprint_corners
 from ..instance import Instance, Pose, RigModel
 from .api import HOLE, PARK, START, Endpoint, Transition, TransitionTable
 from . import path as pth
+from . import spiral
 from .planner import Candidate, LocalPlanner, PlannerParams
 from .sweep import hulls as sweep_hulls, piece_bounds, piece_times
 from .world import CollisionWorld
@@ -132,7 +133,7 @@ class LocalPath:
     path: np.ndarray
     reach: float  #: m: every footprint lies within this distance of the origin
     origin_clear: bool  #: after the back-out the footprints keep off the origin pile
-    word: Word  #: the candidate's word, sharing this sampling
+    word: Word | None  #: the candidate's word, sharing this sampling (None: rejected before sampling)
     used: bool = False  #: some transition was made of it
 
 
@@ -223,6 +224,19 @@ def sweep_arrays(tr: Transition) -> tuple[np.ndarray, np.ndarray]:
         return src.ragged()
     polys = np.array(tr.sweeps, dtype=object)
     return shapely.get_num_coordinates(polys), shapely.get_coordinates(polys)
+
+
+_NO_PATH = np.zeros((0, 5))  #: the path of a candidate rejected before sampling (origin pile, see _origin_blocked)
+
+
+def _origin_pile_distance(x: np.ndarray, y: np.ndarray, h: np.ndarray, model: RigModel) -> np.ndarray:
+    """Distances (m) from the origin hole (0, 0) to the footprints at poses ``(x, y, h)`` of the origin's frame."""
+    ch, sh = np.cos(h), np.sin(h)
+    u = -x * ch - y * sh
+    v = x * sh - y * ch
+    du = np.maximum(np.maximum(-model.bit_to_rear - u, u - model.bit_to_front), 0.0)
+    dv = np.maximum(np.abs(v) - model.width / 2.0, 0.0)
+    return np.hypot(du, dv)
 
 
 def _wrap(a: float) -> float:
@@ -517,6 +531,8 @@ class Oracle:
 
     def _sample_local(self, model: RigModel, goal, leave: bool, cand: Candidate, step: float) -> LocalPath:
         """A candidate sampled every ``step`` m in the origin's frame, with its reach and origin-pile test."""
+        if leave and self._origin_blocked(model, cand, step):
+            return LocalPath(_NO_PATH, 0.0, False, None)
         self.counters["local_paths"] += 1
         # sampled without snapping the end to the goal: the world placement snaps it (see _to_world),
         # and a word read back from a table file is sampled the same way
@@ -530,14 +546,45 @@ class Oracle:
             first = int(np.argmax(after)) if after.any() else len(path)
             rest = path[first:]
             if len(rest):
-                m = model
-                ch, sh = np.cos(rest[:, 3]), np.sin(rest[:, 3])
-                u = -rest[:, 1] * ch - rest[:, 2] * sh
-                v = rest[:, 1] * sh - rest[:, 2] * ch
-                du = np.maximum(np.maximum(-m.bit_to_rear - u, u - m.bit_to_front), 0.0)
-                dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
-                origin_clear = bool(np.hypot(du, dv).min() >= m.pile_radius + self.params.margin - 1e-9)
+                d = _origin_pile_distance(rest[:, 1], rest[:, 2], rest[:, 3], model)
+                origin_clear = bool(d.min() >= model.pile_radius + self.params.margin - 1e-9)
         return LocalPath(path, reach, origin_clear, Word(model, step, cand.segments, path))
+
+    def _origin_blocked(self, model: RigModel, cand: Candidate, step: float) -> bool:
+        """Quick exact rejection before sampling: True when the middle or the last sample (at ``step`` m)
+        of some segment after the back-out puts the footprint on the origin pile.
+
+        Those samples are among the ones :meth:`_sample_local` tests, computed here directly (segment
+        end poses and :func:`~.spiral.points_at`, no sampling), so a word rejected here is one the
+        sampled test rejects too (1e-6 m of slack against the ~1e-11 m the two computations differ);
+        on bench76 this spares about 8 000 of 17 000 samplings."""
+        segs = pth.clean(cand.segments)
+        k0 = cand.exempt_segments
+        if k0 >= len(segs):
+            return False
+        al = np.array([sg.alpha for sg in segs])
+        ln = np.array([sg.length for sg in segs])
+        gear = np.array([sg.gear for sg in segs], float)
+        ex, ey = spiral.points_at(al, ln, ln)  # each segment's end in its own start frame
+        starts = np.empty((len(segs), 3))
+        x = y = h = 0.0
+        for k, (ox, oy) in enumerate(zip(ex.tolist(), ey.tolist())):
+            starts[k] = x, y, h
+            c, s = math.cos(h), math.sin(h)
+            x, y, h = x + gear[k] * (c * ox - s * oy), y + gear[k] * (s * ox + c * oy), h + al[k]
+        ks, ss = [], []
+        for k in range(k0, len(segs)):  # the sample indices of path.sample: s_j = L j / n, j = 1..n
+            n = max(1, math.ceil(segs[k].length / step - 1e-9))
+            for j in sorted({(n + 1) // 2, n}):
+                ks.append(k)
+                ss.append(segs[k].length * j / n)
+        kk, sj = np.array(ks), np.array(ss)
+        px, py = spiral.points_at(al[kk], ln[kk], sj)
+        st = starts[kk]
+        c, s = np.cos(st[:, 2]), np.sin(st[:, 2])
+        d = _origin_pile_distance(st[:, 0] + gear[kk] * (c * px - s * py), st[:, 1] + gear[kk] * (s * px + c * py),
+                                  st[:, 2] + spiral.heading(al[kk], ln[kk], sj), model)
+        return bool(d.min() < model.pile_radius + self.params.margin - 1e-6)
 
     @staticmethod
     def _to_world(local: np.ndarray, o: Pose, g: Pose) -> np.ndarray:

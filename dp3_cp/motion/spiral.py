@@ -62,6 +62,16 @@ def end_offset(alpha, length) -> tuple[np.ndarray, np.ndarray]:
     return length * c, length * s
 
 
+def points_at(alpha, length, s) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (m) at arc lengths ``s`` along spirals (``alpha`` rad, ``length`` m) from the origin at
+    heading 0, arrays of one shape (``alpha = 0``: a straight line). 32-node quadrature over ``[0, s]``,
+    accurate to ~1e-12 m for ``|alpha| <= 2 pi``: a few points of many spirals at once without sampling them."""
+    a, ln, s = (np.asarray(v, float)[..., None] for v in (alpha, length, s))
+    u = s * _GL_U / np.where(ln > 0, ln, 1.0)
+    th = a * u * u * (3.0 - 2.0 * u)
+    return s[..., 0] * (np.cos(th) @ _GL_W), s[..., 0] * (np.sin(th) @ _GL_W)
+
+
 def sample(alpha: float, length: float, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points ``(x, y, heading)`` at increasing arc lengths ``s`` (m) of one spiral from the origin, heading 0.
 

@@ -235,3 +235,33 @@ def test_jittered_bench_answers_from_rounded_relative_poses(pv311, mh):
             _check(tr, o, mh, pv311)
             assert tr.duration_s <= ref.duration_s * 1.5 + 30.0
     assert found >= 3
+
+
+def test_quick_origin_pile_test_rejects_only_what_sampling_rejects(pv311, mh, open_oracle):
+    """_origin_blocked looks at a few exact sample poses instead of sampling the word: every word it
+    rejects fails the sampled origin-pile test too, and it catches most of the words that fail it."""
+    from dp3_cp.motion import path as pth
+    o, step = open_oracle, open_oracle.params.step
+    planner, touch = o.planner(pv311), pv311.pile_radius + o.params.margin
+    failing = caught = 0
+    for goal in [(-16.0, 0.0, 0.0), (-8.0, 14.0, 0.0), (8.0, 14.0, math.pi), (-8.0, -14.0, math.pi / 2),
+                 (16.0, 0.0, math.pi), (0.0, 28.0, -math.pi / 4)]:
+        for tier in (1, 2):
+            for cand in planner.candidates(goal, True, tier)[:25]:
+                path, seg_of = pth.sample(cand.segments, pv311, step)
+                rest = path[int(np.argmax(seg_of >= cand.exempt_segments)):]
+                clear = mh.min_pile_distance(rest, pv311, 0.0, 0.0) >= touch - 1e-9
+                blocked = o._origin_blocked(pv311, cand, step)
+                assert not (blocked and clear), (goal, cand.family)
+                failing += not clear
+                caught += blocked
+    assert failing > 20 and caught >= 0.6 * failing
+
+
+def test_spiral_points_at_agree_with_the_sampling():
+    from dp3_cp.motion import spiral
+    for alpha, length in [(0.0, 5.0), (1.3, 14.0), (-3.9, 25.0)]:
+        s = np.linspace(0.25, length, 17)
+        x, y, _ = spiral.sample(alpha, length, s)
+        px, py = spiral.points_at(np.full(17, alpha), np.full(17, length), s)
+        assert np.abs(px - x).max() < 1e-9 and np.abs(py - y).max() < 1e-9
