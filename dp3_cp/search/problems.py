@@ -403,7 +403,7 @@ class AllocationProblem:
                 start_tr[rig.id], park_tr[rig.id], run_tr[rig.id] = None, tr, []
                 continue
             legs = self._run_legs(st, rig, run)
-            if legs is None and self.reverse_runs and len(run) > 1:
+            if legs is None and self.reverse_runs and not st.row_plan and len(run) > 1:  # a row plan fixes the sense
                 legs = self._run_legs(st, rig, run[::-1], reverse=True)
                 if legs is not None:
                     reversed_runs[rig.id] = tuple(run[::-1])
