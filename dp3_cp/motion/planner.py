@@ -13,7 +13,7 @@ with 0 or +-1 extra full turn); the spirals have ``scale`` times the minimal
 length ``3 |a| / (2 kappa_max)``. For a given ``a1`` the end headings agree by
 construction and the line's direction is fixed, so the position matches when
 the residual is parallel to the line: a 1-D root search on ``a1`` (grid
-bracketing on tabulated spiral integrals, then Illinois refinement on the exact
+bracketing on tabulated spiral integrals, then secant refinement on the exact
 quadrature), keeping roots with a line of length >= 0.
 
 Candidate families, tried in tiers (a tier is used only when every candidate of
@@ -108,32 +108,42 @@ def _integral_table() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return a, c, s
 
 
-def _cs_table(alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Tabulated spiral integrals, linearly interpolated (for bracketing roots only)."""
-    a, c, s = _integral_table()
+@lru_cache(maxsize=8)
+def _grid_terms(max_turn: float, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """cos, sin and ``G(a) = |a| (cos a S(a) - sin a C(a))`` (exact quadrature) on the bracketing grid."""
+    grid = np.arange(-max_turn, max_turn + 1e-12, step)
+    c, s = spiral.unit_integrals(grid)
+    cg, sg = np.cos(grid), np.sin(grid)
+    return cg, sg, np.abs(grid) * (cg * s - sg * c)
+
+
+@lru_cache(maxsize=1)
+def _h_values() -> np.ndarray:
+    a, _, s = _integral_table()
+    return np.abs(a) * s
+
+
+def _h_table(alpha: np.ndarray) -> np.ndarray:
+    """``H(a) = |a| S(a)`` linearly interpolated on the table (for bracketing roots only)."""
+    a, h = _integral_table()[0], _h_values()
     u = (np.asarray(alpha, float) - a[0]) * ((len(a) - 1) / (a[-1] - a[0]))
     i = np.clip(u.astype(np.int64), 0, len(a) - 2)
     w = u - i
-    return c[i] + w * (c[i + 1] - c[i]), s[i] + w * (s[i + 1] - s[i])
+    return h[i] + w * (h[i + 1] - h[i])
 
 
-def _residual(alpha1, delta, rx, ry, k1, k2, cs, first=None):
-    """Cross product of the line direction with the residual vector; also the line length.
-
-    ``first``: ``(C, S, cos, sin)`` of ``alpha1`` when already known (grid points)."""
-    c1, s1, ca, sa = first if first is not None else (*cs(alpha1), np.cos(alpha1), np.sin(alpha1))
+def _residual(alpha1, delta, rx, ry, k1, k2):
+    """Cross product of the line direction with the residual vector, and the line length (exact quadrature)."""
+    c1, s1 = spiral.unit_integrals(alpha1)
+    ca, sa = np.cos(alpha1), np.sin(alpha1)
     a2 = delta - alpha1
-    c2, s2 = cs(a2)
+    c2, s2 = spiral.unit_integrals(a2)
     l1, l2 = k1 * np.abs(alpha1), k2 * np.abs(a2)
     e1x, e1y = l1 * c1, l1 * s1
     e2x, e2y = l2 * c2, l2 * s2
     qx = rx - e1x - (ca * e2x - sa * e2y)
     qy = ry - e1y - (sa * e2x + ca * e2y)
     return -qx * sa + qy * ca, qx * ca + qy * sa
-
-
-def _exact_cs(alpha):
-    return spiral.unit_integrals(alpha)
 
 
 @dataclass(frozen=True)
@@ -190,35 +200,33 @@ def solve_sls(starts: np.ndarray, goal: tuple[float, float, float], gears: np.nd
     D = rth[K] + TWO_PI * M
     k1, k2 = kk * sc[Q, 0], kk * sc[Q, 1]
     RX, RY = rx[K], ry[K]
-    # the grid points of each row where both turns stay within max_turn: one contiguous run per row,
-    # evaluated as one flat array (rows of the +-1 windings have short runs or none)
-    g0 = np.ceil((np.maximum(-mt, D - mt) + mt) / params.grid_step - 1e-9).astype(np.int64)
-    g1 = np.minimum(np.floor((np.minimum(mt, D + mt) + mt) / params.grid_step + 1e-9).astype(np.int64),
-                    len(grid) - 1)
-    g0 = np.maximum(g0, 0)
-    cnt = np.maximum(g1 - g0 + 1, 0)
-    row = np.repeat(np.arange(len(D)), cnt)
-    gi = g0[row] + np.arange(len(row)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    valid = np.abs(D[row] - grid[gi]) <= mt
-    row, gi = row[valid], gi[valid]
-    cg, sg = _cs_table(grid)
-    first = (cg[gi], sg[gi], np.cos(grid)[gi], np.sin(grid)[gi])
-    f, _ = _residual(grid[gi], D[row], RX[row], RY[row], k1[row], k2[row], _cs_table, first)
+    # the tabulated residual on the whole grid, one dense (rows, grid) array: with the line's direction
+    # u = (cos a1, sin a1), cross(u, q) = RY cos a1 - RX sin a1 - k1 G(a1) - k2 H(D - a1), where
+    # G(a) = |a| (cos a S(a) - sin a C(a)) (exact on the grid) and H(a) = |a| S(a) (interpolated); the
+    # last two terms depend on the row only through (D, scale pair), shared by the rows of prefixes
+    # that end on one heading. Grid points where the second turn exceeds max_turn are masked out.
+    cosg, sing, gg = _grid_terms(mt, params.grid_step)
+    valid = np.abs(D[:, None] - grid[None, :]) <= mt
+    keys, inv = np.unique(np.column_stack([D, Q.astype(float)]), axis=0, return_inverse=True)
+    inv = inv.ravel()
+    uq = keys[:, 1].astype(np.int64)
+    shared = (kk * sc[uq, 0])[:, None] * gg[None, :] + \
+        (kk * sc[uq, 1])[:, None] * _h_table(keys[:, 0][:, None] - grid[None, :])
+    f = RY[:, None] * cosg[None, :] - RX[:, None] * sing[None, :] - shared[inv]
     sign = np.sign(f)
-    same = (row[1:] == row[:-1]) & (gi[1:] == gi[:-1] + 1)
-    e = np.flatnonzero(same & ((sign[:-1] * sign[1:] < 0) | (f[:-1] == 0.0)))
-    if len(e):
-        ir, ia = row[e], gi[e]
+    brk = valid[:, :-1] & valid[:, 1:] & ((sign[:, :-1] * sign[:, 1:] < 0) | (f[:, :-1] == 0.0))
+    ir, ia = np.nonzero(brk)  # row-major: rows in order, grid points in order within a row
+    if len(ir):
         lo, hi = grid[ia], grid[ia + 1]
-        flo, fhi = f[e], f[e + 1]
+        flo, fhi = f[ir, ia], f[ir, ia + 1]
         dl, rxx, ryy, q1, q2 = D[ir], RX[ir], RY[ir], k1[ir], k2[ir]
         # linear interpolation of the tabulated residual, then secant steps on the exact one
         # (each root iterated until it has converged)
         x0 = np.where(fhi != flo, lo - flo * (hi - lo) / np.where(fhi != flo, fhi - flo, 1.0), 0.5 * (lo + hi))
-        f0, d0 = _residual(x0, dl, rxx, ryy, q1, q2, _exact_cs)
+        f0, d0 = _residual(x0, dl, rxx, ryy, q1, q2)
         x1 = np.clip(x0 + 1e-4, lo, hi)
         x1 = np.where(x1 == x0, x0 - 1e-4, x1)
-        f1, d1 = _residual(x1, dl, rxx, ryy, q1, q2, _exact_cs)
+        f1, d1 = _residual(x1, dl, rxx, ryy, q1, q2)
         act = np.flatnonzero(~(np.abs(f1) < 1e-10))
         for _ in range(8):
             if not len(act):
@@ -229,7 +237,7 @@ def solve_sls(starts: np.ndarray, goal: tuple[float, float, float], gears: np.nd
             x2 = np.clip(x2, lo[act], hi[act])
             x0[act], f0[act], d0[act] = x1[act], f1[act], d1[act]
             x1[act] = x2
-            f1[act], d1[act] = _residual(x2, dl[act], rxx[act], ryy[act], q1[act], q2[act], _exact_cs)
+            f1[act], d1[act] = _residual(x2, dl[act], rxx[act], ryy[act], q1[act], q2[act])
             act = act[~(np.abs(f1[act]) < 1e-10)]
         pick = np.abs(f0) < np.abs(f1)
         a1 = np.where(pick, x0, x1)
