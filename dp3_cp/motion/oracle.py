@@ -265,6 +265,7 @@ class Oracle:
         self._predicted: collections.OrderedDict[tuple, LocalPath] = collections.OrderedDict()  #: rounded poses
         self._memo: dict[tuple, tuple[Transition | None, int, int, bool]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
+        self._key_memo: tuple | None = None  #: the last word's key samples (see _key_poses)
         self._tables: dict[str, TransitionTable] = {}
         self._hole_tables: dict[str, dict] = {}
         self.counters = {"queries": 0, "checks": 0, "local_paths": 0}
@@ -405,6 +406,9 @@ class Oracle:
             gkey = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave)
         for tier in range(1, max_tier + 1):
             for idx, cand in enumerate(planner.candidates(goal, leave, tier)[:max_checks]):
+                if self._screen(model, gkey, tier, idx, cand, leave, np.array([o.x]), np.array([o.y]),
+                                np.array([o.heading]))[0]:
+                    continue
                 lp = self._cached_local(model, gkey, goal, leave, tier, idx, cand)
                 tr = self._accept(ctx, lp, cand, full_prefilter=True)
                 if tr is not None:
@@ -438,35 +442,39 @@ class Oracle:
         left = np.arange(len(todo))
         self.counters["queries"] += len(todo)
         for tier in range(1, max_tier + 1):
+            if not len(left):  # every member answered: the deeper tiers' candidates are not needed
+                break
             for idx, cand in enumerate(planner.candidates(goal0, True, tier)[:max_checks]):
                 if not len(left):
                     break
+                sub = left[~self._screen(model, gkey, tier, idx, cand, True, ox[left], oy[left], oh[left])]
+                if not len(sub):
+                    continue
                 lp = self._cached_local(model, gkey, goal0, True, tier, idx, cand)
                 if not lp.origin_clear:
                     continue
                 lx, ly, lh = lp.path[:, 1], lp.path[:, 2], lp.path[:, 3]
-                cl, sl = c[left], s[left]
-                x = ox[left, None] + cl * lx - sl * ly  # the placements of _to_world, all at once
-                y = oy[left, None] + sl * lx + cl * ly
-                h = oh[left, None] + lh
-                x[:, -1], y[:, -1] = gx[left], gy[left]
-                h[:, -1] += (gh[left] - h[:, -1] + math.pi) % TWO_PI - math.pi
-                self.counters["checks"] += len(left)
+                cl, sl = c[sub], s[sub]
+                x = ox[sub, None] + cl * lx - sl * ly  # the placements of _to_world, all at once
+                y = oy[sub, None] + sl * lx + cl * ly
+                h = oh[sub, None] + lh
+                x[:, -1], y[:, -1] = gx[sub], gy[sub]
+                h[:, -1] += (gh[sub] - h[:, -1] + math.pi) % TWO_PI - math.pi
+                self.counters["checks"] += len(sub)
                 ok = world.paths_ok_many(x, y, h, self.params.coarse_every)
                 if not ok.any():
                     continue
-                hit = np.flatnonzero(ok)
-                rows = left[hit]
+                rows = sub[ok]
                 touches = world.touched_many(lp.path, ox[rows], oy[rows], oh[rows], rel[rows], lp.reach,
                                              excl[rows])
                 lp.used = True
-                for k, tch in zip(left[hit].tolist(), touches):
+                for k, tch in zip(rows.tolist(), touches):
                     a, b, _ = todo[k]
                     src = Placed(lp.word, *poses[k])
                     tr = LazyTransition.placed(a, b, cand.duration_s, cand.length_m, cand.cusps, src, tch,
                                                frozenset(), cand.family)
                     self._memo[(model.name, a, b, frozenset())] = (tr, max_tier, max_checks, exact_fallback)
-                left = left[~ok]
+                left = left[~np.isin(left, rows)]
         for k in left.tolist():
             a, b, _ = todo[k]
             self._memo[(model.name, a, b, frozenset())] = (None, max_tier, max_checks, exact_fallback)
@@ -550,41 +558,79 @@ class Oracle:
                 origin_clear = bool(d.min() >= model.pile_radius + self.params.margin - 1e-9)
         return LocalPath(path, reach, origin_clear, Word(model, step, cand.segments, path))
 
-    def _origin_blocked(self, model: RigModel, cand: Candidate, step: float) -> bool:
-        """Quick exact rejection before sampling: True when the middle or the last sample (at ``step`` m)
-        of some segment after the back-out puts the footprint on the origin pile.
-
-        Those samples are among the ones :meth:`_sample_local` tests, computed here directly (segment
-        end poses and :func:`~.spiral.points_at`, no sampling), so a word rejected here is one the
-        sampled test rejects too (1e-6 m of slack against the ~1e-11 m the two computations differ);
-        on bench76 this spares about 8 000 of 17 000 samplings."""
+    def _key_poses(self, cand: Candidate, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The middle and the last sample (at ``step`` m, where :func:`~.path.sample` puts them) of each
+        segment of a word, computed directly (segment end poses and :func:`~.spiral.points_at`, no sampling):
+        segment indices and local poses ``x, y`` (m), ``h`` (rad). They agree with the sampled ones to
+        ~1e-11 m, so a test that fails on them with 1e-6 m of slack fails on the sampling too. The last
+        word's answer is kept (the origin-pile and the world tests of one candidate follow each other)."""
+        memo = self._key_memo
+        if memo is not None and memo[0] is cand.segments and memo[1] == step:
+            return memo[2]
         segs = pth.clean(cand.segments)
-        k0 = cand.exempt_segments
-        if k0 >= len(segs):
-            return False
+        ks, ss = [], []
+        for k, sg in enumerate(segs):  # the sample indices of path.sample: s_j = L j / n, j = 1..n
+            n = max(1, math.ceil(sg.length / step - 1e-9))
+            for j in sorted({(n + 1) // 2, n}):
+                ks.append(k)
+                ss.append(sg.length * j / n)
+        nseg = len(segs)
         al = np.array([sg.alpha for sg in segs])
         ln = np.array([sg.length for sg in segs])
         gear = np.array([sg.gear for sg in segs], float)
-        ex, ey = spiral.points_at(al, ln, ln)  # each segment's end in its own start frame
-        starts = np.empty((len(segs), 3))
+        kk, sj = np.array(ks, dtype=int), np.array(ss)
+        # each segment's end in its own start frame, then the key samples, in one quadrature
+        px, py = spiral.points_at(np.concatenate([al, al[kk]]), np.concatenate([ln, ln[kk]]),
+                                  np.concatenate([ln, sj]))
+        starts = np.empty((nseg, 3))
         x = y = h = 0.0
-        for k, (ox, oy) in enumerate(zip(ex.tolist(), ey.tolist())):
+        for k, (ox, oy) in enumerate(zip(px[:nseg].tolist(), py[:nseg].tolist())):
             starts[k] = x, y, h
             c, s = math.cos(h), math.sin(h)
             x, y, h = x + gear[k] * (c * ox - s * oy), y + gear[k] * (s * ox + c * oy), h + al[k]
-        ks, ss = [], []
-        for k in range(k0, len(segs)):  # the sample indices of path.sample: s_j = L j / n, j = 1..n
-            n = max(1, math.ceil(segs[k].length / step - 1e-9))
-            for j in sorted({(n + 1) // 2, n}):
-                ks.append(k)
-                ss.append(segs[k].length * j / n)
-        kk, sj = np.array(ks), np.array(ss)
-        px, py = spiral.points_at(al[kk], ln[kk], sj)
+        px, py = px[nseg:], py[nseg:]
         st = starts[kk]
         c, s = np.cos(st[:, 2]), np.sin(st[:, 2])
-        d = _origin_pile_distance(st[:, 0] + gear[kk] * (c * px - s * py), st[:, 1] + gear[kk] * (s * px + c * py),
-                                  st[:, 2] + spiral.heading(al[kk], ln[kk], sj), model)
+        out = (kk, st[:, 0] + gear[kk] * (c * px - s * py), st[:, 1] + gear[kk] * (s * px + c * py),
+               st[:, 2] + spiral.heading(al[kk], ln[kk], sj))
+        self._key_memo = (cand.segments, step, out)
+        return out
+
+    def _screen(self, model: RigModel, gkey: tuple, tier: int, idx: int, cand: Candidate, leave: bool,
+                ox: np.ndarray, oy: np.ndarray, oh: np.ndarray) -> np.ndarray:
+        """Per origin (R,): the candidate is sure to fail there, known before sampling it (the origin pile,
+        remembered in the local cache, then the world at its key samples). Nothing is known of a
+        candidate sampled already: its full tests decide."""
+        key = (gkey, tier, idx)
+        if key in self._local:
+            return np.zeros(len(ox), bool)
+        if leave and self._origin_blocked(model, cand, self.params.step):
+            self._local[key] = LocalPath(_NO_PATH, 0.0, False, None)
+            return np.ones(len(ox), bool)
+        return self._world_blocked(model, cand, ox, oy, oh)
+
+    def _origin_blocked(self, model: RigModel, cand: Candidate, step: float) -> bool:
+        """Quick exact rejection before sampling: True when the middle or the last sample of some segment
+        after the back-out puts the footprint on the origin pile (see :meth:`_key_poses`): a word rejected
+        here is one the sampled test of :meth:`_sample_local` rejects too; on bench76 this spares about
+        10 000 of 17 000 samplings."""
+        if cand.exempt_segments >= len(pth.clean(cand.segments)):
+            return False
+        k, x, y, h = self._key_poses(cand, step)
+        after = k >= cand.exempt_segments
+        d = _origin_pile_distance(x[after], y[after], h[after], model)
         return bool(d.min() < model.pile_radius + self.params.margin - 1e-6)
+
+    def _world_blocked(self, model: RigModel, cand: Candidate, ox: np.ndarray, oy: np.ndarray,
+                       oh: np.ndarray) -> np.ndarray:
+        """Quick exact rejection before sampling, per origin pose (R,): the word placed there leaves the
+        fence or meets an obstacle at one of its key samples (:meth:`_key_poses`, the last one left out:
+        placements end exactly on the destination), so the full world test rejects it too."""
+        _, lx, ly, lh = self._key_poses(cand, self.params.step)
+        lx, ly, lh = lx[:-1], ly[:-1], lh[:-1]
+        c, s = np.cos(oh)[:, None], np.sin(oh)[:, None]
+        return self.world(model).poses_surely_blocked(ox[:, None] + c * lx - s * ly, oy[:, None] + s * lx + c * ly,
+                                                      oh[:, None] + lh)
 
     @staticmethod
     def _to_world(local: np.ndarray, o: Pose, g: Pose) -> np.ndarray:

@@ -70,17 +70,18 @@ class CollisionWorld:
                                            model.width / 2.0 + self.margin)) + 1e-6
 
     # -- standing and moving footprints ----------------------------------------------
-    def footprints_ok(self, x, y, h) -> np.ndarray:
-        """Per pose: the footprint grown by the margin is inside the fence and off every obstacle.
+    def footprints_ok(self, x, y, h, slack: float = 0.0) -> np.ndarray:
+        """Per pose: the footprint grown by the margin (less ``slack`` m) is inside the fence and off every obstacle.
 
         With a convex fence and no obstacles a rectangle is inside when its four corners are
         (shapely ``contains_xy``, no polygons built); otherwise shapely tests the polygons.
         """
+        grow = self.margin - slack
         if self.convex_fence and self.obstacles is None:
-            c = footprint_corners(x, y, h, self.model, self.margin)
+            c = footprint_corners(x, y, h, self.model, grow)
             inside = shapely.contains_xy(self.fence, c[..., 0].ravel(), c[..., 1].ravel())
             return inside.reshape(-1, 4).all(axis=1)
-        polys = footprint_polygons(x, y, h, self.model, self.margin)
+        polys = footprint_polygons(x, y, h, self.model, grow)
         ok = shapely.contains(self.fence, polys)
         if self.obstacles is not None:
             ok &= ~shapely.intersects(self.obstacles, polys)
@@ -164,6 +165,16 @@ class CollisionWorld:
                 break
             unclear[r[good], cidx[good]] = False  # checked already
         return ok
+
+    def poses_surely_blocked(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, slack: float = 1e-6) -> np.ndarray:
+        """Per row of (R, P) pose arrays: some footprint, grown by the margin less ``slack`` m, leaves the
+        fence or meets an obstacle (so the same pose moved by less than ``slack`` fails :meth:`path_ok`).
+        Bits in the safe raster are clear without more ado, the others are tested in one shapely call."""
+        bad = np.zeros(x.shape, bool)
+        r, c = np.nonzero(~self.bits_clear(x.ravel(), y.ravel()).reshape(x.shape))
+        if len(r):
+            bad[r, c] = ~self.footprints_ok(x[r, c], y[r, c], h[r, c], slack)
+        return bad.any(axis=1)
 
     def touched_many(self, local: np.ndarray, ox: np.ndarray, oy: np.ndarray, oh: np.ndarray,
                      last: np.ndarray, reach: float, excludes: np.ndarray) -> list[frozenset[str]]:

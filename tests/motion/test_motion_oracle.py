@@ -265,3 +265,31 @@ def test_spiral_points_at_agree_with_the_sampling():
         x, y, _ = spiral.sample(alpha, length, s)
         px, py = spiral.points_at(np.full(17, alpha), np.full(17, length), s)
         assert np.abs(px - x).max() < 1e-9 and np.abs(py - y).max() < 1e-9
+
+
+def test_quick_world_test_rejects_only_what_the_full_test_rejects(pv311, mh):
+    """_world_blocked tests a word's key samples placed at origins without sampling it: every origin it
+    rejects is one where the sampled path leaves the fence, and it catches some of them."""
+    from dp3_cp.geometry import footprint_polygons, wrap_angle
+    from dp3_cp.instance import Pose
+    bench = mh.make_bench(pv311, rows=2, per_row=3, margins=(12.0, 14.0, 12.0, 12.0))
+    o, fence = Oracle(bench), bench.geofence_polygon()
+    world, planner = o.world(pv311), o.planner(pv311)
+    origins = [o.pose(e) for t in bench.targets for e in o.hole_endpoints(t.id)[::3]]
+    ox, oy, oh = (np.array([getattr(p, f) for p in origins]) for f in ("x", "y", "heading"))
+    bad = caught = 0
+    for goal in [(-16.0, 0.0, 0.0), (8.0, 14.0, math.pi), (-8.0, -14.0, math.pi / 2)]:
+        for cand in planner.candidates(goal, True, 1)[:15]:
+            quick = o._world_blocked(pv311, cand, ox, oy, oh)
+            local = o._sample_local(pv311, goal, False, cand, o.params.step).path
+            for r, p in enumerate(origins):
+                g = Pose(*(np.array([p.x, p.y]) + [math.cos(p.heading) * goal[0] - math.sin(p.heading) * goal[1],
+                                                  math.sin(p.heading) * goal[0] + math.cos(p.heading) * goal[1]]),
+                         wrap_angle(p.heading + goal[2]))
+                wp = o._to_world(local, p, g)
+                full_ok = bool(fence.contains(footprint_polygons(wp[:, 1], wp[:, 2], wp[:, 3], pv311,
+                                                                 o.params.margin)).all())
+                assert not (quick[r] and full_ok), (goal, cand.family, r)
+                bad += not full_ok
+                caught += bool(quick[r])
+    assert bad > 20 and caught >= 0.3 * bad
