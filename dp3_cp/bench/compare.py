@@ -20,7 +20,7 @@ import argparse
 import time
 from pathlib import Path
 
-from ..cli.common import add_force, output_path
+from ..cli.common import add_force, output_path, help_text
 from . import tables
 from .tables import machine
 
@@ -122,7 +122,7 @@ def plot(rows: list[dict], time_limit: float, path: Path) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="heuristic search with/without sequence patterns vs CP-SAT",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=help_text(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("benches", nargs="*", default=list(DEFAULT_BENCHES),
                    help="bench names in instances/ or instance files (default bench27 bench53 bench76)")
     p.add_argument("--time-limit", type=float, default=300.0, metavar="S", help="per run, in s (default 300)")

@@ -15,6 +15,7 @@ import argparse
 import os
 import time
 
+from ..cli.common import help_text
 from ..errors import InputError, Problem
 from ..instance import load_instance
 from ..plan import load_plan
@@ -69,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
 
 def register(kinds: argparse._SubParsersAction) -> None:
     p = kinds.add_parser("delays", help="the paper's three drilling-delay experiments on a plan",
-                         description=__doc__.split("\n\n")[0])
+                         description=help_text(__doc__).split("\n\n")[0])
     p.add_argument("instance", help="dp3-instance/1 file or a bundled bench's name")
     p.add_argument("plan", help="dp3-plan/1 file of that instance")
     p.add_argument("--delay", type=float, default=600.0, help="drilling delay (s) of each run (600)")

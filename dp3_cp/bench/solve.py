@@ -16,7 +16,7 @@ import resource
 import time
 from pathlib import Path
 
-from ..cli.common import add_force, output_path
+from ..cli.common import add_force, output_path, help_text
 from . import tables
 
 DEFAULT_BENCHES = ("tiny4", "tiny8", "tiny_rules", "bench27", "bench53", "bench76", "bench91", "bench300")
@@ -53,7 +53,7 @@ def markdown(rows: list[dict], note: str) -> str:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("solve", help="CP-SAT planner on the bundled benches (markdown + CSV table)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=help_text(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("benches", nargs="*", help=f"instance files or names in instances/ (default: {' '.join(DEFAULT_BENCHES)})")
     p.add_argument("--time-limit", type=float, default=60.0, metavar="S", help="per bench (default 60)")
     p.add_argument("--time-limit-300", type=float, default=120.0, metavar="S", help="for bench300 (default 120)")

@@ -39,6 +39,7 @@ from ..errors import InputError
 from ..instance import RigModel, load_instance, load_rig_model, models_search_path
 from ..stn import INF, ORIGIN, STN
 from ..stn.reference import APSPNetwork, floyd_warshall_step
+from ..cli.common import help_text
 
 MOTION_PIECES = (3, 7)  #: synthetic: motion pieces per move, inclusive range
 PIECE_M = (2.0, 4.0)  #: synthetic: length of a motion piece (m)
@@ -310,7 +311,7 @@ def _load_model(name: str) -> RigModel:
 
 def register(kinds: argparse._SubParsersAction) -> None:
     p = kinds.add_parser("stn", help="STN update time per 1 Hz tick against the all-pairs reference",
-                         description=__doc__.split("\n\n")[0])
+                         description=help_text(__doc__).split("\n\n")[0])
     p.add_argument("--plan", nargs=2, metavar=("PLAN", "INSTANCE"), help="build the network from a plan")
     p.add_argument("--points", type=int, default=5000, help="synthetic: about this many time points (5000)")
     p.add_argument("--rigs", type=int, default=5, help="synthetic: number of rigs (5)")

@@ -11,11 +11,12 @@ import argparse
 from ..check import check_instance, summarize
 from ..errors import InfeasibleError
 from ..instance import load_instance
+from .common import help_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("check", help="validate a bench file and its geometry",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=help_text(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("instance", help="instance file (dp3-instance/1)")
     p.set_defaults(func=run)
 

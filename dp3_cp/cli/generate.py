@@ -17,7 +17,7 @@ from ..errors import InputError, Problem
 from ..generate import (bundled_params, generate, params_from_description, params_from_json, write_bench)
 from ..instance import parse_instance
 from ..validate import read_json
-from .common import add_force, output_path
+from .common import add_force, output_path, help_text
 
 
 def _floats(text: str) -> list[float]:
@@ -51,7 +51,7 @@ def _polygon(text: str) -> list[list[float]]:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("generate", help="generate a bench (drill pattern, geofence, obstacles, rigs)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=help_text(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("-o", "--output", required=True, help="instance file to write (dp3-instance/1)")
     add_force(p)
     src = p.add_mutually_exclusive_group()

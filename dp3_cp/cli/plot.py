@@ -9,12 +9,12 @@ import argparse
 
 from ..instance import load_instance
 from ..plan import load_plan
-from .common import add_force, output_path
+from .common import add_force, output_path, help_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plot", help="draw a bench, or a plan over its bench, to an image file",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=help_text(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("instance", help="instance file (dp3-instance/1)")
     p.add_argument("plan", nargs="?", help="plan file (dp3-plan/1)")
     p.add_argument("-o", "--output", required=True, help="image file to write (.png, .svg, .pdf)")

@@ -19,12 +19,12 @@ from ..execute.run import RunSettings, simulate
 from ..instance import load_instance
 from ..plan import load_plan, save_plan
 from ..verify import verify
-from .common import add_force, output_path
+from .common import add_force, output_path, help_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="execute a plan in the 1 Hz simulator (delays, stops, breakdowns)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=help_text(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("instance", help="dp3-instance/1 file")
     p.add_argument("plan", help="dp3-plan/1 file to execute")
     p.add_argument("-o", "--output", required=True, help="executed plan to write (dp3-plan/1, executed: true)")
