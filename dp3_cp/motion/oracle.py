@@ -266,6 +266,7 @@ class Oracle:
         self._memo: dict[tuple, tuple[Transition | None, int, int, bool]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
         self._key_memo: tuple | None = None  #: the last word's key samples (see _key_poses)
+        self._hole_poses: dict[Endpoint, Pose] = {}
         self._tables: dict[str, TransitionTable] = {}
         self._hole_tables: dict[str, dict] = {}
         self.counters = {"queries": 0, "checks": 0, "local_paths": 0}
@@ -273,8 +274,11 @@ class Oracle:
     # -- endpoints -----------------------------------------------------------------------
     def pose(self, endpoint: Endpoint) -> Pose:
         if endpoint.kind == HOLE:
-            t = self.instance.target(endpoint.ref)
-            return Pose(t.x, t.y, self.grid[endpoint.heading])
+            hit = self._hole_poses.get(endpoint)
+            if hit is None:  # kept: a table asks for each hole pose tens of times
+                t = self.instance.target(endpoint.ref)
+                hit = self._hole_poses[endpoint] = Pose(t.x, t.y, self.grid[endpoint.heading])
+            return hit
         rig = self.instance.rig(endpoint.ref)
         if endpoint.kind == START:
             return rig.start
@@ -377,7 +381,7 @@ class Oracle:
         if not on_grid:
             qkey = (model.name, round(qgoal[0], 4), round(qgoal[1], 4), round(qgoal[2], 6), leave)
             for tier in range(1, max_tier + 1):
-                for idx, cq in enumerate(planner.candidates(qgoal, leave, tier)[:max_checks]):
+                for idx, cq in enumerate(planner.iter_candidates(qgoal, leave, tier, max_checks)):
                     lpq = self._lru_get(self._predicted, (qkey, tier, idx))
                     if lpq is None:
                         lpq = self._lru_put(self._predicted, (qkey, tier, idx),
@@ -405,7 +409,7 @@ class Oracle:
         else:
             gkey = (model.name, round(goal[0], 4), round(goal[1], 4), round(goal[2], 6), leave)
         for tier in range(1, max_tier + 1):
-            for idx, cand in enumerate(planner.candidates(goal, leave, tier)[:max_checks]):
+            for idx, cand in enumerate(planner.iter_candidates(goal, leave, tier, max_checks)):
                 if self._screen(model, gkey, tier, idx, cand, leave, np.array([o.x]), np.array([o.y]),
                                 np.array([o.heading]))[0]:
                     continue
@@ -444,7 +448,7 @@ class Oracle:
         for tier in range(1, max_tier + 1):
             if not len(left):  # every member answered: the deeper tiers' candidates are not needed
                 break
-            for idx, cand in enumerate(planner.candidates(goal0, True, tier)[:max_checks]):
+            for idx, cand in enumerate(planner.iter_candidates(goal0, True, tier, max_checks)):
                 if not len(left):
                     break
                 sub = left[~self._screen(model, gkey, tier, idx, cand, True, ox[left], oy[left], oh[left])]
@@ -739,20 +743,18 @@ class Oracle:
                for t in self.instance.targets}
         # relative poses met four times or more (regular patterns) are planned exactly and cached;
         # the others (jitter) are answered from the rounded pose's candidates
-        counts = collections.Counter(self._relkey(self._relative(a, b), True)
-                                     for i, j in arcs for a in eps[i] for b in eps[j])
+        queries = [(a, b, self._relative(a, b)) for i, j in arcs for a in eps[i] for b in eps[j]]
+        rkeys = [self._relkey(goal, True) for _, _, goal in queries]
+        counts = collections.Counter(rkeys)
         self._repeated |= {k for k, n in counts.items() if n >= 4}
         transitions: dict = {}
         tried = pruned = 0
         # queries of one repeated relative pose are answered together (one world test of each candidate
         # for all their origins at once); the others one by one
         groups: dict[tuple, list] = collections.defaultdict(list)
-        for i, j in arcs:
-            for a in eps[i]:
-                for b in eps[j]:
-                    goal = self._relative(a, b)
-                    if self._relkey(goal, True) in self._repeated:
-                        groups[self._relkey(goal, True)].append((a, b, goal))
+        for q, k in zip(queries, rkeys):
+            if k in self._repeated:
+                groups[k].append(q)
         for members in groups.values():
             self._plan_group(model, members, self.params.table_max_tier, self.params.table_max_checks,
                              self.params.table_exact_fallback)

@@ -64,7 +64,10 @@ def end_pose(segments, x: float = 0.0, y: float = 0.0, h: float = 0.0) -> tuple[
 
 def cusps(segments) -> int:
     """Number of gear changes along a word."""
-    segs = clean(segments)
+    return _cusps(clean(segments))
+
+
+def _cusps(segs: tuple[Segment, ...]) -> int:
     return sum(1 for a, b in zip(segs, segs[1:]) if a.gear != b.gear)
 
 
@@ -75,8 +78,9 @@ def length(segments) -> float:
 
 def duration(segments, model: RigModel) -> float:
     """Time (s) to drive a word: lengths over the gear's speed plus ``gear_change_s`` per cusp."""
-    t = sum(s.length / (model.max_speed if s.gear > 0 else model.reverse_speed) for s in clean(segments))
-    return float(t + cusps(segments) * model.gear_change_s)
+    segs = clean(segments)
+    t = sum(s.length / (model.max_speed if s.gear > 0 else model.reverse_speed) for s in segs)
+    return float(t + _cusps(segs) * model.gear_change_s)
 
 
 @lru_cache(maxsize=4096)

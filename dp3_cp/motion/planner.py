@@ -332,12 +332,8 @@ class LocalPlanner:
                 np.array([pf.segments[-1].gear if pf.segments else 0 for pf in prefixes]))
         return hit
 
-    def candidates(self, goal: tuple[float, float, float], leave_hole: bool, tier: int = 1) -> list[Candidate]:
-        """Candidate words of one tier from the origin to ``goal`` (local frame), fastest first.
-
-        At most ``params.max_candidates`` are kept, and none slower than
-        ``params.slack_factor`` times the fastest of the tier plus ``params.slack_s``.
-        """
+    def _tier_list(self, goal: tuple[float, float, float], leave_hole: bool, tier: int) -> "_TierList":
+        """The (cached) lazily built candidate list of one tier for a relative goal pose."""
         key = (round(goal[0], 4), round(goal[1], 4), round((goal[2] + math.pi) % TWO_PI - math.pi, 6), leave_hole)
         tiers = self._cache.get(key)
         if tiers is None:
@@ -353,35 +349,27 @@ class LocalPlanner:
         n = len(prefixes)
         row_pf = np.concatenate([np.arange(n), np.arange(n)])
         row_gear = np.concatenate([np.ones(n, int), -np.ones(n, int)])
-        sol = solve_sls(ends[row_pf], goal, row_gear, m.max_curvature, p)
-        out: list[Candidate] = []
-        if len(sol.k):
-            pk, gk = row_pf[sol.k], row_gear[sol.k]
-            speed = np.where(gk > 0, m.max_speed, m.reverse_speed)
-            dur = pre_dur[pk] + sol.length / speed + np.where((pre_gear[pk] != 0) & (pre_gear[pk] != gk),
-                                                              m.gear_change_s, 0.0)
-            order = np.lexsort((-gk, np.round(dur, 6)))
-            limit = dur[order[0]] * p.slack_factor + p.slack_s
-            seen: set[tuple] = set()
-            for j in order:
-                if dur[j] > limit or len(out) >= p.max_candidates:
-                    break
-                gear = int(gk[j])
-                pf = prefixes[int(pk[j])]
-                word = pth.clean(pf.segments + sol.segments(j, gear))
-                gname = "F" if gear > 0 else "R"
-                fam = f"{pf.family}+sls-{gname}" if pf.family else f"sls-{gname}"
-                sig = _canonical(word)
-                if sig in seen:  # the same path found twice (a line, a root on a grid point, back-out lengths)
-                    continue
-                seen.add(sig)
-                qj = int(sol.q[j])
-                out.append(Candidate(word, pth.duration(word, m), pth.length(word), pth.cusps(word), fam,
-                                     pf.exempt, pf.segments, gear, p.spiral_scales[qj] if qj >= 0 else None,
-                                     float(sol.a1[j]), float(sol.a1[j] + sol.a2[j])))
-        out.sort(key=lambda c: (round(c.duration_s, 6), c.cusps))
-        tiers[tier] = out
-        return out
+        lst = tiers[tier] = _TierList(self, prefixes, row_pf, row_gear,
+                                      solve_sls(ends[row_pf], goal, row_gear, m.max_curvature, p), pre_dur, pre_gear)
+        return lst
+
+    def candidates(self, goal: tuple[float, float, float], leave_hole: bool, tier: int = 1) -> list[Candidate]:
+        """Candidate words of one tier from the origin to ``goal`` (local frame), fastest first.
+
+        At most ``params.max_candidates`` are kept, and none slower than
+        ``params.slack_factor`` times the fastest of the tier plus ``params.slack_s``.
+        """
+        return self._tier_list(goal, leave_hole, tier).all()
+
+    def iter_candidates(self, goal: tuple[float, float, float], leave_hole: bool, tier: int, limit: int):
+        """The first ``limit`` of :meth:`candidates`, in the same order, each built only when the caller
+        gets to it (a caller that stops at the first clear one builds few)."""
+        lst = self._tier_list(goal, leave_hole, tier)
+        for i in range(limit):
+            c = lst.get(i)
+            if c is None:
+                return
+            yield c
 
     def retarget(self, cand: Candidate, goal: tuple[float, float, float]) -> Candidate | None:
         """The same family (prefix, gear, spiral scales, winding) as ``cand`` solved exactly for a nearby ``goal``.
@@ -408,3 +396,79 @@ class LocalPlanner:
 
     def cache_size(self) -> int:
         return len(self._cache)
+
+
+class _TierList:
+    """The candidates of one tier for one goal, built in order of the vectorised durations as far as asked.
+
+    ``all()`` is the list :meth:`LocalPlanner.candidates` always gave: candidates generated fastest first
+    (durations rounded to 1e-6 s, forward gear first), duplicates of one path dropped, at most
+    ``max_candidates`` and within the slack, then sorted by (duration rounded to 1e-6 s, cusps).
+    ``get(i)`` builds only until the i-th of that list is certain: a candidate not built yet has a
+    vectorised duration of at least the next one's, which is more than 2e-6 s above the i-th (the
+    vectorised and the exact durations differ by far less than 1e-9 s), so it sorts after.
+    """
+
+    def __init__(self, planner: LocalPlanner, prefixes, row_pf, row_gear, sol: SlsSolutions, pre_dur, pre_gear):
+        self.planner, self.prefixes, self.sol = planner, prefixes, sol
+        self.built: list[Candidate] = []
+        self.sorted: list[Candidate] | None = []
+        self.seen: set[tuple] = set()
+        self.pos = 0
+        self.done = not len(sol.k)
+        if not self.done:
+            m, p = planner.model, planner.params
+            pk, gk = row_pf[sol.k], row_gear[sol.k]
+            speed = np.where(gk > 0, m.max_speed, m.reverse_speed)
+            dur = pre_dur[pk] + sol.length / speed + np.where((pre_gear[pk] != 0) & (pre_gear[pk] != gk),
+                                                              m.gear_change_s, 0.0)
+            self.rdur = np.round(dur, 6)
+            self.order = np.lexsort((-gk, self.rdur))
+            self.dur, self.pk, self.gk = dur, pk, gk
+            self.limit = dur[self.order[0]] * p.slack_factor + p.slack_s
+
+    def _build_one(self) -> None:
+        """Generate the next candidate in order (or find that there is none)."""
+        m, p, sol = self.planner.model, self.planner.params, self.sol
+        while self.pos < len(self.order):
+            j = self.order[self.pos]
+            if self.dur[j] > self.limit or len(self.built) >= p.max_candidates:
+                break
+            self.pos += 1
+            gear = int(self.gk[j])
+            pf = self.prefixes[int(self.pk[j])]
+            word = pth.clean(pf.segments + sol.segments(j, gear))
+            sig = _canonical(word)
+            if sig in self.seen:  # the same path found twice (a line, a root on a grid point, back-out lengths)
+                continue
+            self.seen.add(sig)
+            gname = "F" if gear > 0 else "R"
+            fam = f"{pf.family}+sls-{gname}" if pf.family else f"sls-{gname}"
+            qj = int(sol.q[j])
+            self.built.append(Candidate(word, pth.duration(word, m), pth.length(word), pth.cusps(word), fam,
+                                        pf.exempt, pf.segments, gear, p.spiral_scales[qj] if qj >= 0 else None,
+                                        float(sol.a1[j]), float(sol.a1[j] + sol.a2[j])))
+            self.sorted = None
+            return
+        self.done = True
+
+    def _final(self) -> list[Candidate]:
+        if self.sorted is None:
+            self.sorted = sorted(self.built, key=lambda c: (round(c.duration_s, 6), c.cusps))
+        return self.sorted
+
+    def get(self, i: int) -> Candidate | None:
+        """The i-th candidate of :meth:`all` (None past its end), building no more than needed."""
+        while not self.done:
+            s = self._final()
+            if len(s) > i and self.pos < len(self.order) and \
+                    self.rdur[self.order[self.pos]] > round(s[i].duration_s, 6) + 2e-6:
+                break
+            self._build_one()
+        s = self._final()
+        return s[i] if i < len(s) else None
+
+    def all(self) -> list[Candidate]:
+        while not self.done:
+            self._build_one()
+        return self._final()

@@ -63,3 +63,17 @@ def test_lane_change_forward(pv311):
     assert best.family == "sls-F" and best.cusps == 0
     alphas = [s.alpha for s in best.segments if s.alpha]
     assert len(alphas) == 2 and alphas[0] == -alphas[1] and alphas[0] > 0
+
+
+def test_candidates_built_on_demand_are_the_full_lists_first_ones(pv311):
+    """iter_candidates builds a tier's list only as far as it is read: the same candidates, in the
+    same order, as the full list (read first, partly, or after)."""
+    for goal, leave in [((-16.0, 0.0, 0.0), True), ((-8.0, 14.0, math.pi), True), ((24.0, 4.0, 0.3), False),
+                        ((5.0, -20.0, -2.0), True)]:
+        for tier in (1, 2):
+            full = LocalPlanner(pv311).candidates(goal, leave, tier)
+            lazy = LocalPlanner(pv311)
+            first = list(lazy.iter_candidates(goal, leave, tier, 3))
+            assert len(lazy._tier_list(goal, leave, tier).built) < len(full)  # built only as far as needed
+            assert first == full[:3]
+            assert list(lazy.iter_candidates(goal, leave, tier, 100)) == full == lazy.candidates(goal, leave, tier)
