@@ -20,6 +20,13 @@ word when first read (:class:`LazyTransition`), and transitions of equal words
 share one sampling and one set of local hulls, so a table of tens of thousands
 of transitions holds a few thousand sampled paths at most.
 
+Before a candidate is sampled it is screened (:meth:`Oracle._screen`): the
+middle and last sample of each of its segments are computed directly
+(:meth:`Oracle._key_poses`), and the candidate is dropped where they already put
+the footprint on the origin pile or outside the fence / on an obstacle (with
+1e-6 m of slack, so only what the full test would reject). On bench76 this
+spares about nine in ten samplings; the tables are the same.
+
 Durations in seconds, lengths in metres, headings in radians.
 """
 from __future__ import annotations
@@ -51,7 +58,7 @@ class OracleParams:
     """Settings of the oracle.
 
     ``margin``: clearance (m) kept from fence, obstacles and piles; ``step``: sample
-    spacing (m, <= 0.5); ``radius``: neighbour radius (m) of the table's hole arcs (None:
+    spacing (m, <= 0.5; see the note below); ``radius``: neighbour radius (m) of the table's hole arcs (None:
     ``radius_factor`` x the median nearest-hole distance); ``min_arcs``: each hole keeps
     at least this many out-arcs (its nearest holes); ``start_holes`` / ``park_holes``:
     holes nearest to a rig's start / park pose given arcs from start / to park;
@@ -66,6 +73,20 @@ class OracleParams:
     exactly); ``retarget_cache``: how many re-solved (and rounded) candidate samplings are kept;
     ``table_exact_fallback``: while building tables, also plan exactly when no re-solved
     candidate passes (single queries always do).
+
+    The step and the margin: between two samples ``s`` m apart on a turn of radius ``R`` the
+    footprint turns by ``s / R`` about the turn's centre, and a corner at ``(a, b)`` from that
+    centre (along / across the rig) sweeps a sliver outside both footprints about
+    ``(s / R) a b / (a + b)`` deep. For the Pit Viper 311 model (R 9 m, 13 m bit to rear,
+    5.6 m wide) the outer rear corner gives 0.17 m at s = 0.25, 0.30 m at 0.45 and 0.34 m at
+    0.5 (computed with shapely on dense footprints), all more than the 0.08 m margin, so a
+    coarser step is not covered by the margin and 0.25 is kept. What the checks guarantee: with
+    a convex fence and no obstacles a footprint pair is inside when its corners are, and the
+    sweep between them stays within the corner arcs' sagitta (< 7 mm at 0.5 m) of their hull;
+    non-convex fences, obstacles and piles are checked at the samples only (slivers < 0.5 m). On
+    bench76, re-testing every table transition on a 10x denser interpolation finds 168 that come
+    closer to some pile than ``pile_radius + margin`` (at most 9 mm closer), none within
+    ``pile_radius``.
     """
 
     margin: float = 0.08

@@ -36,6 +36,10 @@ tier 3
   * ``turn3+sls``: three alternating turns then a word (tight turnarounds near a
     fence).
 
+A tier's candidate list is built on demand (:meth:`LocalPlanner.iter_candidates`):
+the roots are all found at once, the words are made in order of duration only as
+far as a caller reads them, with the same result as the whole list.
+
 Everything here is deterministic: fixed grids, fixed orders, ties broken by the
 order of generation.
 """
