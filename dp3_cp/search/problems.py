@@ -136,6 +136,7 @@ class Representation:
     pairs: list[tuple[Occupancy, Occupancy]] | None = None  #: spatially overlapping pairs (cache)
     base_stn: STN | None = None  #: the STN of the temporal sub-problem alone (before coordination)
     coord_failures: dict[str, int] = field(default_factory=dict)  #: conflict -> dead ends, this allocation
+    forced: list[tuple] = field(default_factory=list)  #: posted coordination values that had no alternative
     coordinations: int = 0
     replanned: int = 0  #: motions the plan realisation had to re-plan
     names: itertools.count = field(default_factory=itertools.count)
@@ -744,9 +745,10 @@ class Coordination:
         if not scored:
             what = _describe(var)
             st.coord_failures[what] = st.coord_failures.get(what, 0) + 1
-            if st.base_stn is not None and not any(_feasible_alone(st, o) for o in options):
-                # no ordering fits even without any coordination decision: only an earlier choice of
-                # sequence, heading or allocation can remove this conflict
+            if st.base_stn is not None and not _feasible_forced(st, options):
+                # no ordering fits even with only the coordination decisions that had no alternative
+                # (a move touching a pile before it appears): only an earlier choice of sequence,
+                # heading or allocation can remove this conflict
                 raise Backjump({"coordination", "temporal"}, f"unresolvable: {what}")
             if st.coord_failures[what] >= self.max_dead_ends:
                 # the same conflict keeps failing whatever was decided before it under this
@@ -760,11 +762,17 @@ class Coordination:
         if c is None:
             return None
         st.coordinations += 1
-        return c
+        forced = var.pile is not None  # a pile conflict has one ordering: whatever else is decided
+        if forced:
+            st.forced.append(value)
+        return c, forced
 
     def undo(self, st: Representation, token: Any) -> None:
-        st.stn.remove_constraint(token)
+        c, forced = token
+        st.stn.remove_constraint(c)
         st.coordinations -= 1
+        if forced:
+            st.forced.pop()
 
 
 def _post(st: Representation, value: tuple, stn: STN | None = None) -> int | None:
@@ -783,14 +791,21 @@ def _post(st: Representation, value: tuple, stn: STN | None = None) -> int | Non
         return None
 
 
-def _feasible_alone(st: Representation, value: tuple) -> bool:
-    """Whether an ordering fits the temporal sub-problem's STN without any coordination decision."""
+def _feasible_forced(st: Representation, options: Sequence[tuple]) -> bool:
+    """Whether some ordering of ``options`` fits the temporal sub-problem's STN with only the forced
+    coordination decisions posted (:attr:`Representation.forced`, the pile orderings: they hold
+    under this allocation whatever the other coordination decisions are)."""
     assert st.base_stn is not None
-    c = _post(st, value, st.base_stn)
-    if c is None:
-        return False
-    st.base_stn.remove_constraint(c)
-    return True
+    stn = st.base_stn.copy() if st.forced else st.base_stn
+    for v in st.forced:
+        if _post(st, v, stn) is None:
+            return False
+    for o in options:
+        c = _post(st, o, stn)
+        if c is not None:
+            stn.remove_constraint(c)
+            return True
+    return False
 
 
 def _describe(c: Conflict) -> str:
