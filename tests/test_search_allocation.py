@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from hypothesis import given, settings, strategies as st
 
-from dp3_cp.search.allocation import MAX_IMBALANCE, allocations, contiguous_splits
+from dp3_cp.search.allocation import MAX_IMBALANCE, allocations, contiguous_splits, open_cuts
 
 
 def is_contiguous_partition(order, runs):
@@ -74,3 +74,20 @@ def test_allocations_assign_runs_to_nearest_rigs_and_respect_forbid():
     # fewer holes than rigs: the rig left over gets an empty run
     few = list(allocations(["H0", "H1"], ["R1", "R2", "R3"], distance=dist))[0]
     assert sorted(len(r) for r in few.runs.values()) == [0, 1, 1]
+
+
+def test_unbalanced_split_at_an_open_cut_comes_first():
+    # four rows of three holes driven as a serpentine from the open east end (bench53 in small):
+    # the open holes are the rows' east ends; 3 rigs
+    rows = [["A2", "A1", "A0"], ["B0", "B1", "B2"], ["C2", "C1", "C0"], ["D0", "D1", "D2"]]
+    order = [h for r in rows for h in r]
+    open_set = {"A2", "B2", "C2", "D2"}
+    assert open_cuts(order, open_set) == {6}
+    # the cut at 6 is outside the window of the balanced cuts (4 and 8, +- 1), yet tried
+    splits = contiguous_splits(order, 3, open_set=open_set, window=1)
+    assert any(len(s[0][0]) == 3 and len(s[0][1]) == 3 for s in splits)
+    first = next(allocations(order, ["R1", "R2", "R3"], open_set=open_set, window=1))
+    assert sorted(len(r) for r in first.runs.values()) == [3, 3, 6]
+    assert first.imbalance > MAX_IMBALANCE and first.closed_ends == 2
+    runs = sorted(first.runs.values(), key=lambda r: order.index(r[0]))
+    assert runs[1][-1] == "B2" and runs[2][0] == "C2"

@@ -8,7 +8,12 @@ order of priority (closed run ends counted per run), except that splits using
 every rig come first (an idle rig still drives from its start to its park pose,
 across the ways in and out of the others: on the bundled benches its start
 footprint then blocks a working rig and coordination finds no order), and
-splits more unbalanced than :data:`MAX_IMBALANCE` come after the others. Runs go
+splits more unbalanced than :data:`MAX_IMBALANCE` come after the others unless
+they cut the order where it passes through an open area (the last hole of a
+run and the first of the next both open: the rigs meet where they do not block
+each other) and stay within twice that limit (bench53's 4 rows for 3 rigs
+split as 1 row / 1 row / 2 rows, imbalance 0.74, the only split found to plan;
+the limit keeps out splits that get open ends from a run of one hole). Runs go
 to rigs by the permutation with the shortest straight-line distance from each
 rig's start pose to its first hole and from its last hole to its park pose;
 permutations that give a rig a hole it must not drill are skipped.
@@ -47,7 +52,8 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
     """Splits of ``order`` into ``n_runs`` non-empty contiguous runs, best first.
 
     Each item is (runs, imbalance, closed ends). Only cuts within ``window`` holes of
-    the evenly balanced cut positions are tried (default: a third of a mean run, at least 2).
+    the evenly balanced cut positions are tried (default: a third of a mean run, at least 2),
+    and the open cuts (:func:`open_cuts`) anywhere.
     Ranked by (closed ends, imbalance rounded to 5 %, imbalance).
     """
     n = len(order)
@@ -63,7 +69,8 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
     for j in range(1, k):  # cut j: the first index of run j, where the work passes j/k of the total
         target = total * j / k
         ideal.append(min(range(1, n), key=lambda c: abs(cum[c - 1] - target)) if n > 1 else 1)
-    ranges = [range(max(1, c - window), min(n - 1, c + window) + 1) for c in ideal]
+    extra = open_cuts(order, open_set)
+    ranges = [sorted(set(range(max(1, c - window), min(n - 1, c + window) + 1)) | extra) for c in ideal]
     out = []
     for cuts in itertools.product(*ranges):
         if any(b <= a for a, b in zip(cuts, cuts[1:])):
@@ -79,6 +86,12 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
         out.append((runs, imbalance, closed))
     out.sort(key=lambda s: (s[2], round(s[1] / 0.05), s[1]))
     return out
+
+
+def open_cuts(order: Sequence[str], open_set: frozenset[str] | set[str]) -> set[int]:
+    """Cut positions c (run boundaries before ``order[c]``) where ``order[c - 1]`` and ``order[c]``
+    are both next to an open area: the order leaves the pattern there and enters it again."""
+    return {c for c in range(1, len(order)) if order[c - 1] in open_set and order[c] in open_set}
 
 
 def allocations(order: Sequence[str], rigs: Sequence[str], *,
@@ -100,9 +113,13 @@ def allocations(order: Sequence[str], rigs: Sequence[str], *,
         splits += [(closed, k_max - k, imbalance, runs)
                    for runs, imbalance, closed in contiguous_splits(order, k, weights, open_set, window)]
     # every rig first (rigs left idle must still drive from their start to their park pose, across
-    # the others' ways in and out), then splits within MAX_IMBALANCE, then closed ends per run,
-    # then balance
-    splits.sort(key=lambda s: (s[1], s[2] > MAX_IMBALANCE, round(s[0] / max(1, len(s[3])), 6),
+    # the others' ways in and out), then splits within MAX_IMBALANCE (twice that with an open
+    # cut), then closed ends per run, then balance
+    def late(imbalance: float, runs: tuple[tuple[str, ...], ...]) -> bool:
+        cut_open = any(a[-1] in open_set and b[0] in open_set for a, b in zip(runs, runs[1:]))
+        return imbalance > (2.0 if cut_open else 1.0) * MAX_IMBALANCE
+
+    splits.sort(key=lambda s: (s[1], late(s[2], s[3]), round(s[0] / max(1, len(s[3])), 6),
                                round(s[2] / 0.05), s[2]))
     for closed, _, imbalance, runs in splits:
         options = []
