@@ -14,6 +14,7 @@ exists and --force was not given.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from typing import Callable
 
@@ -42,6 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cache-dir", metavar="DIR", help="keep the motion oracle's tables in this folder between runs")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     p.add_argument("--no-patterns", action="store_true", help="search: plan without the sequence patterns")
+    p.add_argument("--target-ttc", type=float, metavar="S",
+                   help="cp: stop as soon as a verified plan with a TTC of at most S seconds is found")
+    p.add_argument("--first", action="store_true",
+                   help="cp: stop at the first verified plan (the search always does)")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -62,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         print(line, file=sys.stderr, flush=True)
 
     extra: dict = {"patterns": not args.no_patterns} if args.solver == "search" else {}
+    if args.solver == "cp" and (args.first or args.target_ttc is not None):
+        extra["target_ttc_s"] = math.inf if args.first else args.target_ttc
     if args.cache_dir:
         from ..motion.oracle import Oracle
 

@@ -160,9 +160,10 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
              hint: dict[str, int] | None = None, t0: float | None = None,
              solver_name: str = "cp-sat", zones: dict[str, set[str]] | None = None,
              initial: Realised | None = None, initial_s: float | None = None,
-             only: tuple[str, ...] | None = None, cuts: list | None = None) -> LazyOutcome:
-    """Run the loop until a verified plan is optimal for the full model (or meets the lower bound)
-    or ``time_limit`` (s) is spent.
+             only: tuple[str, ...] | None = None, cuts: list | None = None,
+             target_s: float | None = None) -> LazyOutcome:
+    """Run the loop until a verified plan is optimal for the full model (or meets the lower bound,
+    or has a TTC of at most ``target_s`` s) or ``time_limit`` (s) is spent.
 
     Stages (:func:`_stages`): CP-SAT first only chooses headings and times along the
     constructive routes, then also the order within the constructive assignment, then everything;
@@ -182,6 +183,8 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
         out.time_to_first_s = time.monotonic() - t0 if initial_s is None else initial_s
         out.history.append((out.time_to_first_s, out.best_ttc_s, lower_bound_s))
     lb_u = scaling.down(lower_bound_s or 0.0)
+    #: a verified plan this short (s) ends the loop: the bound, or the caller's target if larger
+    enough_s = max((b for b in (lower_bound_s, target_s) if b is not None), default=None)
     cuts = list(cuts or [])
     values = dict(hint or {})
     stages = [st for st in _stages(hint) if only is None or st[0] in only]
@@ -190,7 +193,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
     it = 0
     retried_infeasible = False
     eager_done = False
-    while time.monotonic() < deadline - 0.5 and stage < len(stages):
+    while time.monotonic() < deadline - 0.5 and stage < len(stages) and not _enough(out, enough_s):
         it += 1
         label, fixed = stages[stage]
         full = fixed is None
@@ -270,7 +273,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
                 f"{'verified' if verified else f'{len(violations)} violations ({_rules(violations)})'}, +{len(new_cuts)} cuts "
                 f"({len(cuts)} total), +{options_added} options | best {best}, bound {bnd}, "
                 f"gap {gap}, {wall:.1f} s")
-        if out.best_ttc_s is not None and lower_bound_s is not None and out.best_ttc_s <= lower_bound_s + 1e-6:
+        if _enough(out, enough_s):
             break
         if not verified and not new_cuts and not options_added:
             if not full:
@@ -291,6 +294,11 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
     out.cuts = cuts
     out.stats = {"options": arcs.count()}
     return out
+
+
+def _enough(out: LazyOutcome, enough_s: float | None) -> bool:
+    """Whether the best verified plan so far is short enough to stop (TTC <= ``enough_s`` s)."""
+    return out.best_ttc_s is not None and enough_s is not None and out.best_ttc_s <= enough_s + 1e-6
 
 
 def _rules(violations) -> str:

@@ -125,7 +125,8 @@ def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs,
 
 def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, seed: int = 0,
              log: Callable[[str], None] | None = None, oracle: MotionOracle | None = None,
-             verify: Callable | None = None, initial: Realised | None = None) -> Result:
+             verify: Callable | None = None, initial: Realised | None = None,
+             target_ttc_s: float | None = None) -> Result:
     """Plan ``instance`` with CP-SAT and the lazy motion loop within ``time_limit`` seconds.
 
     Returns a :class:`Result`: status OPTIMAL (the verified plan meets the lower bound, or is
@@ -134,6 +135,8 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     ``lower_bound_s`` is the assignment-relaxation bound of :mod:`.bounds`, a bound on every plan.
     ``initial``: a verified plan to start from (e.g. the re-planned work of a run under execution,
     :func:`dp3_cp.execute.replan.warm_start`), kept as the best plan until the loop beats it.
+    ``target_ttc_s``: stop as soon as a verified plan with a TTC of at most this (s) is found
+    (``math.inf``: the first verified plan).
     """
     t0 = time.monotonic()
     verify = verify or verify_plan
@@ -211,7 +214,7 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     out = run_lazy(instance, oracle, arcs, space, lower_bound_s=bound.ttc_s, time_limit=max(0.1, remaining),
                    workers=workers, seed=seed, verify=verify, log=log, hint=hint, t0=t0,
                    solver_name=SOLVER_NAME, zones=zone_map, initial=initial, initial_s=first_s,
-                   cuts=known_cuts if timed_done else None, only=_LATER)
+                   cuts=known_cuts if timed_done else None, only=_LATER, target_s=target_ttc_s)
     wall = time.monotonic() - t0
     stats = {"iterations": [vars(i) for i in out.iterations], "cuts": len(out.cuts),
              "pruned_to": pruned, "zones": zone_map is not None,

@@ -105,6 +105,10 @@ def test_cli_writes_a_plan_that_verifies_and_refuses_to_overwrite(tmp_path, root
     assert verify(load_instance(inst_path), load_plan(out)) == []
     assert dp3_main(["solve", inst_path, "--time-limit", "5", "-o", str(out), "-q"]) == 5
     assert dp3_main(["solve", inst_path, "--time-limit", "0", "-q"]) == 2
+    first = tmp_path / "first.json"  # --first: the run ends at its first verified plan, not at the limit
+    assert dp3_main(["solve", inst_path, "--time-limit", "120", "--first", "-o", str(first), "-q"]) == 0
+    plan = load_plan(first)
+    assert verify(load_instance(inst_path), plan) == [] and plan.solver["wall_s"] < 119.0
 
 
 def _crossing() -> Instance:
