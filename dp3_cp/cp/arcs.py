@@ -86,6 +86,29 @@ class Arcs:
         if self.direct[rig_id] is not None:
             yield self.direct[rig_id]
 
+    def arc_list(self, scope: str, o: Endpoint, d: Endpoint) -> list[Option]:
+        """The (mutable) option list of the arc from ``o`` to ``d``: hole arcs by rig group
+        ``scope``, legs from the start (keyed by ``d.ref``) and to the park (keyed by ``o.ref``) by
+        rig ``scope``."""
+        if o.is_hole and d.is_hole:
+            return self.hole[scope].setdefault((o.ref, d.ref), [])
+        if o.kind == "start":
+            return self.start[scope].setdefault(d.ref, [])
+        return self.park[scope].setdefault(o.ref, [])
+
+    def add(self, scope: str, tr: Transition) -> tuple[Option, bool]:
+        """Add the oracle's transition ``tr`` as an option of its arc (see :meth:`arc_list`): the
+        option, and whether it is new; an equal option (same endpoints, duration and touched piles)
+        already there is returned instead."""
+        lst = self.arc_list(scope, tr.origin, tr.dest)
+        new = make_option(tr, len(lst))
+        for x in lst:
+            if x.origin == new.origin and x.dest == new.dest and x.duration_u == new.duration_u \
+                    and x.touches == new.touches:
+                return x, False
+        lst.append(new)
+        return new, True
+
     def count(self) -> int:
         n = sum(len(o) for g in self.hole.values() for o in g.values())
         n += sum(len(o) for r in self.start.values() for o in r.values())

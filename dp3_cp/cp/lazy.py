@@ -24,7 +24,7 @@ from ..instance import Instance
 from ..motion.api import MotionOracle
 from ..realise import Realised, realise
 from . import scaling
-from .arcs import Arcs, make_option
+from .arcs import Arcs
 from .conflicts import cuts_from_violations, find_conflicts, route_cuts
 from .model import PlanModel, add_cuts, build_model
 from .solution import Solution, add_hint, items_of, read_solution, schedules
@@ -115,28 +115,11 @@ def add_detours(instance: Instance, oracle: MotionOracle, arcs: Arcs, sol: Solut
         tr = oracle.transition(rig, opt.origin, opt.dest, opt.touches)
         new = None
         if tr is not None and not (frozenset(tr.touches) & opt.touches):
-            new = _append_option(arcs, scope, tr)
-            added += new is not None
+            new, fresh = arcs.add(scope, tr)
+            new = new if fresh else None
+            added += fresh
         arcs.replanned[key] = new
     return added
-
-
-def _append_option(arcs: Arcs, scope: str, tr):
-    o, d = tr.origin, tr.dest
-    if o.is_hole and d.is_hole:
-        lst = arcs.hole[scope].setdefault((o.ref, d.ref), [])
-    elif o.kind == "start":
-        lst = arcs.start[scope].setdefault(d.ref, [])
-    elif d.kind == "park":
-        lst = arcs.park[scope].setdefault(o.ref, [])
-    else:
-        return None
-    new = make_option(tr, len(lst))
-    if any(x.duration_u == new.duration_u and x.touches == new.touches for x in lst
-           if x.origin == new.origin and x.dest == new.dest):
-        return None
-    lst.append(new)
-    return new
 
 
 def _stages(hint: dict[str, int] | None) -> list[tuple[str, dict[str, int] | None]]:
@@ -244,7 +227,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
         for (rid, o, d, piles, tr) in rz.replanned:
             if tr is not None:
                 scope = arcs.group_of[rid] if (o.is_hole and d.is_hole) else rid
-                options_added += _append_option(arcs, scope, tr) is not None
+                options_added += arcs.add(scope, tr)[1]
         violations = verify(instance, rz.plan) if rz.ok else ["realisation failed"]
         verified = rz.ok and not violations
         new_cuts: list = []

@@ -38,7 +38,7 @@ from ..instance import Instance
 from ..motion.api import Endpoint, MotionOracle, Transition
 from ..realise import RigSchedule, Visit
 from ..topology import instance_rows
-from .arcs import Arcs, Option, make_option
+from .arcs import Arcs, Option
 from .model import PARK, START
 
 MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in order)
@@ -181,16 +181,12 @@ class _Steps:
         self.arcs, self.oracle = arcs, oracle
         self.asked: dict[tuple, Option | None] = {}
 
-    def _list(self, rig: str, o: Endpoint, d: Endpoint) -> list[Option]:
-        if o.is_hole and d.is_hole:
-            return self.arcs.hole[self.arcs.group_of[rig]].setdefault((o.ref, d.ref), [])
-        if o.kind == "start":
-            return self.arcs.start[rig].setdefault(d.ref, [])
-        return self.arcs.park[rig].setdefault(o.ref, [])
+    def _scope(self, rig: str, o: Endpoint, d: Endpoint) -> str:
+        return self.arcs.group_of[rig] if o.is_hole and d.is_hole else rig
 
     def options(self, rig: str, o: Endpoint, d: Endpoint, piles: frozenset[str]) -> list[Option]:
         """Known options from ``o`` to any heading of ``d.ref`` (``d.heading`` ignored for holes)."""
-        lst = self._list(rig, o, d)
+        lst = self.arcs.arc_list(self._scope(rig, o, d), o, d)
         return [x for x in lst if x.origin == o and (not d.is_hole or x.dest.ref == d.ref)
                 and not (x.touches & piles)]
 
@@ -202,15 +198,7 @@ class _Steps:
         tr: Transition | None = self.oracle.transition(rig, o, d, piles)
         opt = None
         if tr is not None and not (frozenset(tr.touches) & piles):
-            lst = self._list(rig, o, d)
-            new = make_option(tr, len(lst))
-            same = [x for x in lst if x.origin == new.origin and x.dest == new.dest
-                    and x.duration_u == new.duration_u and x.touches == new.touches]
-            if same:
-                opt = same[0]
-            else:
-                lst.append(new)
-                opt = new
+            opt = self.arcs.add(self._scope(rig, o, d), tr)[0]
         self.asked[key] = opt
         return opt
 

@@ -43,8 +43,6 @@ def _confirm(instance: Instance, oracle: MotionOracle, arcs: Arcs, tid: str, ont
     """Single oracle queries (never pruned, the planner's full tiers) for a motion onto (``onto``)
     or away from hole ``tid``: from / to the start or park pose of every rig that may drill it and
     the nearest holes, every heading; the first one found becomes an option and ends the search."""
-    from .lazy import _append_option
-
     rigs = [r.id for r in instance.rigs if instance.may_drill(r.id, tid)]
     me = instance.target(tid)
     near = sorted((t for t in instance.targets if t.id != tid),
@@ -55,7 +53,7 @@ def _confirm(instance: Instance, oracle: MotionOracle, arcs: Arcs, tid: str, ont
             pose = Endpoint.start(r) if onto else Endpoint.park(r)
             tr = oracle.transition(r, pose, here) if onto else oracle.transition(r, here, pose)
             if tr is not None:
-                _append_option(arcs, r, tr)
+                arcs.add(r, tr)
                 return True
         for g, members in arcs.groups.items():
             r = next((q for q in members if q in rigs), None)
@@ -66,7 +64,7 @@ def _confirm(instance: Instance, oracle: MotionOracle, arcs: Arcs, tid: str, ont
                     there = Endpoint.hole(other.id, a)
                     tr = oracle.transition(r, there, here) if onto else oracle.transition(r, here, there)
                     if tr is not None:
-                        _append_option(arcs, g, tr)
+                        arcs.add(g, tr)
                         return True
     return False
 
@@ -109,8 +107,6 @@ def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs,
     pose (every heading); the first one found becomes an option."""
     if oracle is None:
         return False
-    from .lazy import _append_option
-
     park = instance.rig(rig_id).park
     near = sorted((t for t in instance.targets if instance.may_drill(rig_id, t.id)),
                   key=lambda t: (t.x - park.x) ** 2 + (t.y - park.y) ** 2)[:CONFIRM_NEIGHBOURS]
@@ -118,7 +114,7 @@ def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs,
         for a in arcs.headings[t.id]:
             tr = oracle.transition(rig_id, Endpoint.hole(t.id, a), Endpoint.park(rig_id))
             if tr is not None:
-                _append_option(arcs, rig_id, tr)
+                arcs.add(rig_id, tr)
                 return True
     return False
 
