@@ -212,15 +212,7 @@ class CollisionWorld:
         rr, hh, qx, qy, inv = rr[keep], hh[keep], qx[keep], qy[keep], inv[keep]
         if len(rr) == 0:
             return out
-        m = self.model
-
-        def dist(px, py, ch, sh):
-            u = ch * px + sh * py
-            v = -sh * px + ch * py
-            du = np.maximum(np.maximum(-m.bit_to_rear - u, u - m.bit_to_front), 0.0)
-            dv = np.maximum(np.abs(v) - m.width / 2.0, 0.0)
-            return np.hypot(du, dv)
-
+        dist = self._footprint_distance
         used, back = np.unique(inv, return_inverse=True)
         d = dist(ux[used][:, None] - body[None, :, 1], uy[used][:, None] - body[None, :, 2],
                  np.cos(body[:, 3])[None, :], np.sin(body[:, 3])[None, :]).min(axis=1)[back.ravel()]
@@ -246,8 +238,11 @@ class CollisionWorld:
     def hole_distances(self, path: np.ndarray, holes: np.ndarray) -> np.ndarray:
         """(N, M) distances (m) from holes ``holes`` (indices) to the footprints at each sample."""
         x, y, h = path[:, 1:2], path[:, 2:3], path[:, 3:4]
-        px, py = self.tx[holes][None, :] - x, self.ty[holes][None, :] - y
-        c, s = np.cos(h), np.sin(h)
+        return self._footprint_distance(self.tx[holes][None, :] - x, self.ty[holes][None, :] - y, np.cos(h), np.sin(h))
+
+    def _footprint_distance(self, px, py, c, s) -> np.ndarray:
+        """Distances (m) from points at offsets (px, py) from the bit to the un-grown footprint of
+        heading (cos, sin) = (c, s); arrays broadcast."""
         u = c * px + s * py
         v = -s * px + c * py
         m = self.model
