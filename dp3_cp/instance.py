@@ -128,12 +128,20 @@ class Target:
 
 @dataclass(frozen=True)
 class Rig:
-    """A rig on the bench: its model name, start pose and park pose."""
+    """A rig on the bench: its model name, start pose and park pose.
+
+    ``start_on_hole``: the start pose is the bit on a hole the rig has just drilled (a re-plan
+    under execution, :mod:`dp3_cp.execute.replan`): that hole's pile (a disc of the model's
+    ``pile_radius`` m around the start position) exists; the rig leaves it in reverse as from any
+    drilled hole, exempt from its own pile only while it backs out, and every other motion keeps
+    clear of it. In memory only: not part of the ``dp3-instance/1`` format (never written).
+    """
 
     id: str
     model: str
     start: Pose
     park: Pose
+    start_on_hole: bool = False
 
     def to_json(self) -> dict:
         return {"id": self.id, "model": self.model, "start": self.start.to_json(), "park": self.park.to_json()}

@@ -27,6 +27,11 @@ the footprint on the origin pile or outside the fence / on an obstacle (with
 1e-6 m of slack, so only what the full test would reject). On bench76 this
 spares about nine in ten samplings; the tables are the same.
 
+A rig whose start pose is on a drilled hole (``Rig.start_on_hole``, a re-plan under
+execution) leaves its start as from a hole (in reverse, exempt from that pile only while
+backing out); every other motion is checked in a world holding that pile as an obstacle
+(:meth:`Oracle.world`).
+
 Durations in seconds, lengths in metres, headings in radians.
 """
 from __future__ import annotations
@@ -327,17 +332,46 @@ class Oracle:
             self._planners[model.name] = LocalPlanner(model, self.planner_params)
         return self._planners[model.name]
 
-    def world(self, model: RigModel) -> CollisionWorld:
-        if model.name not in self._worlds:
-            self._worlds[model.name] = CollisionWorld(self.instance, model, self.params.margin)
-        return self._worlds[model.name]
+    def start_piles(self) -> dict[str, Pose]:
+        """The start poses of the rigs that start on a drilled hole (``Rig.start_on_hole``), by rig id:
+        the pile of each is there from the start."""
+        return {r.id: r.start for r in self.instance.rigs if r.start_on_hole}
+
+    def leaves_pile(self, origin: Endpoint) -> bool:
+        """A motion from ``origin`` leaves a pile in reverse: a hole, or the start of a rig starting on one."""
+        return origin.is_hole or (origin.kind == START and self.instance.rig(origin.ref).start_on_hole)
+
+    def world(self, model: RigModel, spare: str | None = None) -> CollisionWorld:
+        """The collision world of ``model``: the instance's fence and obstacles plus the piles of the rigs
+        that start on a hole (:meth:`start_piles`, as polygons circumscribing their discs), but for the
+        pile of rig ``spare`` (its own start: the origin-pile test of a leaving motion checks that one)."""
+        key = (model.name, spare)
+        if key not in self._worlds:
+            inst = self.instance
+            piles = {rid: p for rid, p in self.start_piles().items() if rid != spare}
+            if piles:
+                from ..geometry import circles
+                extra = []
+                for rid, p in sorted(piles.items()):
+                    r = self.instance.model_of(rid).pile_radius
+                    disc = circles(np.array([p.x]), np.array([p.y]), r / math.cos(math.pi / 32), quad_segs=8)[0]
+                    extra.append(tuple(map(tuple, np.asarray(disc.exterior.coords)[:-1])))
+                inst = replace(inst, obstacles=tuple(inst.obstacles) + tuple(extra))
+            self._worlds[key] = CollisionWorld(inst, model, self.params.margin)
+        return self._worlds[key]
+
+    def _world_from(self, model: RigModel, origin: Endpoint) -> CollisionWorld:
+        """The world a motion from ``origin`` is checked in (its own start pile spared, see :meth:`world`)."""
+        spare = origin.ref if origin.kind == START and origin.ref in self.start_piles() else None
+        return self.world(model, spare)
 
     def endpoint_ok(self, endpoint: Endpoint, model: RigModel) -> bool:
         """The footprint standing on the endpoint is inside the fence and off the obstacles (with margin)."""
         key = (model.name, endpoint)
         if key not in self._endpoint_ok:
             p = self.pose(endpoint)
-            self._endpoint_ok[key] = bool(self.world(model).footprints_ok([p.x], [p.y], [p.heading])[0])
+            world = self._world_from(model, endpoint)
+            self._endpoint_ok[key] = bool(world.footprints_ok([p.x], [p.y], [p.heading])[0])
         return self._endpoint_ok[key]
 
     def dwell_touches(self, endpoint: Endpoint, model: RigModel) -> frozenset[str]:
@@ -388,8 +422,8 @@ class Oracle:
         c, s = math.cos(o.heading), math.sin(o.heading)
         dx, dy = g.x - o.x, g.y - o.y
         goal = (c * dx + s * dy, -s * dx + c * dy, _wrap(g.heading - o.heading))
-        leave = origin.is_hole
-        world = self.world(model)
+        leave = self.leaves_pile(origin)
+        world = self._world_from(model, origin)
         planner = self.planner(model)
         ctx = (model, origin, dest, o, g, avoid, np.array(sorted(world.index[a] for a in avoid if a in world.index),
                                                            dtype=int), tuple(e.ref for e in (origin, dest) if e.is_hole))
@@ -432,7 +466,7 @@ class Oracle:
         for tier in range(1, max_tier + 1):
             for idx, cand in enumerate(planner.iter_candidates(goal, leave, tier, max_checks)):
                 if self._screen(model, gkey, tier, idx, cand, leave, np.array([o.x]), np.array([o.y]),
-                                np.array([o.heading]))[0]:
+                                np.array([o.heading]), world)[0]:
                     continue
                 lp = self._cached_local(model, gkey, goal, leave, tier, idx, cand)
                 tr = self._accept(ctx, lp, cand, full_prefilter=True)
@@ -540,7 +574,7 @@ class Oracle:
         model, origin, dest, o, g, avoid, avoid_idx, exclude = ctx
         if not lp.origin_clear:
             return None
-        world = self.world(model)
+        world = self._world_from(model, origin)
         # quick rejection on every k-th sample (exact poses), then the full test
         if full_prefilter and not world.path_ok(self._to_world(lp.path[::self.params.coarse_every], o, g)):
             return None
@@ -622,7 +656,7 @@ class Oracle:
         return out
 
     def _screen(self, model: RigModel, gkey: tuple, tier: int, idx: int, cand: Candidate, leave: bool,
-                ox: np.ndarray, oy: np.ndarray, oh: np.ndarray) -> np.ndarray:
+                ox: np.ndarray, oy: np.ndarray, oh: np.ndarray, world: CollisionWorld | None = None) -> np.ndarray:
         """Per origin (R,): the candidate is sure to fail there, known before sampling it (the origin pile,
         remembered in the local cache, then the world at its key samples). Nothing is known of a
         candidate sampled already: its full tests decide."""
@@ -632,7 +666,7 @@ class Oracle:
         if leave and self._origin_blocked(model, cand, self.params.step):
             self._local[key] = LocalPath(_NO_PATH, 0.0, False, None)
             return np.ones(len(ox), bool)
-        return self._world_blocked(model, cand, ox, oy, oh)
+        return self._world_blocked(model, cand, ox, oy, oh, world)
 
     def _origin_blocked(self, model: RigModel, cand: Candidate, step: float) -> bool:
         """Quick exact rejection before sampling: True when the middle or the last sample of some segment
@@ -647,14 +681,14 @@ class Oracle:
         return bool(d.min() < model.pile_radius + self.params.margin - 1e-6)
 
     def _world_blocked(self, model: RigModel, cand: Candidate, ox: np.ndarray, oy: np.ndarray,
-                       oh: np.ndarray) -> np.ndarray:
+                       oh: np.ndarray, world: CollisionWorld | None = None) -> np.ndarray:
         """Quick exact rejection before sampling, per origin pose (R,): the word placed there leaves the
         fence or meets an obstacle at one of its key samples (:meth:`_key_poses`, the last one left out:
         placements end exactly on the destination), so the full world test rejects it too."""
         _, lx, ly, lh = self._key_poses(cand, self.params.step)
         lx, ly, lh = lx[:-1], ly[:-1], lh[:-1]
         c, s = np.cos(oh)[:, None], np.sin(oh)[:, None]
-        return self.world(model).poses_surely_blocked(ox[:, None] + c * lx - s * ly, oy[:, None] + s * lx + c * ly,
+        return (world or self.world(model)).poses_surely_blocked(ox[:, None] + c * lx - s * ly, oy[:, None] + s * lx + c * ly,
                                                       oh[:, None] + lh)
 
     @staticmethod

@@ -34,13 +34,17 @@ VERSION = 5  #: bump when planner output or the file layout changes
 
 def _instance_doc(oracle) -> dict:
     inst = oracle.instance
-    return {
+    doc = {
         "geofence": [list(p) for p in inst.geofence],
         "obstacles": [[list(p) for p in o] for o in inst.obstacles],
         "targets": [[t.id, t.x, t.y] for t in inst.targets],
         "settings": inst.settings.to_json(),
         "headings": {k: list(v) for k, v in sorted(inst.rules.headings.items())},
     }
+    piles = oracle.start_piles()
+    if piles:  # rigs starting on a drilled hole: their piles are in every table (absent: keys as before)
+        doc["start_piles"] = [[rid, p.x, p.y] for rid, p in sorted(piles.items())]
+    return doc
 
 
 def part_key(oracle, model: RigModel, rig_id: str | None = None) -> str:
