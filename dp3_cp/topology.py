@@ -121,7 +121,7 @@ def _cluster_edges(angles: np.ndarray, n_clusters: int | None, seed: int) -> tup
         k = max(1, min(k, len(angles)))
         km = KMeans(n_clusters=k, n_init=5, random_state=seed).fit(feats)
         labels = km.labels_
-        if n_clusters is None and len(set(labels)) > 1:
+        if n_clusters is None and 1 < len(set(labels)) < len(feats):  # the silhouette needs 2..n-1 labels
             score = float(silhouette_score(feats, labels))
         else:
             score = 0.0

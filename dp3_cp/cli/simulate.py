@@ -43,6 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "are built; the current plan's order and headings are the warm start (default 20)")
     p.add_argument("--replan-solver", choices=("cp", "search"), default="cp",
                    help="planner of the re-planned work: CP-SAT (default) or the paper's heuristic search")
+    p.add_argument("--replan-append", action="store_true",
+                   help="after a breakdown, re-plan the orphaned holes after the other rigs' own work only "
+                        "(default: jointly with their remaining work, from where they are; this is its fallback)")
     p.add_argument("--replan-threshold", type=float, default=None, metavar="F",
                    help="re-balance the remaining work (CP-SAT) when the TTC estimate exceeds the planned TTC "
                         "by the fraction F (e.g. 0.1); kept only if the estimate improves")
@@ -83,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(Problem("--replan-threshold", "", f"expected a positive fraction, got "
                                                            f"{args.replan_threshold:g}"))
     settings = RunSettings(args.seed, args.noise, tuple(contingencies), not args.no_replan, args.replan_time_limit,
-                           args.replan_threshold, args.replan_solver)
+                           args.replan_threshold, args.replan_solver,
+                           "append" if args.replan_append else "joint")
     res = simulate(instance, plan, settings, log_path=args.log, resume=args.resume)
     save_plan(res.executed, out, overwrite=args.force)
     if args.ttc:

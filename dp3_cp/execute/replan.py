@@ -2,7 +2,23 @@
 
 The CP-SAT planner (:func:`dp3_cp.cp.solve_cp`) plans whole benches from start
 poses; it has no entry point for a fleet caught mid-execution. So the
-remaining work is posed as a *sub-instance* it can solve:
+remaining work is posed as a *sub-instance* it can solve.
+
+The joint re-plan (tried first, :func:`joint_instance`, :func:`splice_joint`):
+every rig still on the bench that has not started its move to park takes over
+where it will be when its current hole is done (:class:`Takeover`): on the hole
+it is drilling or moving to, once de-levelled (a start pose on a hole,
+``Rig.start_on_hole``: it backs out of it like out of every drilled hole, and
+that pile exists), or on its start pose when it has not left it. The targets
+are the orphaned holes plus every such rig's holes after its takeover hole;
+obstacles are the piles of all other holes. Its plan replaces each rig's legs
+after the takeover hole, all shifted to start at one time after every kept
+leg's planned end (the sub-plan assumes the rigs start together), so the
+plan's order puts every new interval after every kept one; the executive runs
+them as soon as their STN predecessors allow. The warm start is the current
+plan's remainder with the orphans appended to one rig's (or two rigs') work
+(:func:`warm_start` with :attr:`WarmStart.base`). When the joint re-plan finds
+no verified plan, the *append* re-plan below is the fallback:
 
 * targets: the holes of the broken rig whose drilling did not finish
   (including one it was drilling when it broke down);
@@ -41,13 +57,13 @@ more with twice the time (the tables are kept).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from typing import Callable
+from dataclasses import dataclass, field, replace
+from typing import Callable, Mapping
 
 import numpy as np
 
 from ..geometry import circles
-from ..instance import Instance, Rig, Rules
+from ..instance import Instance, Pose, Rig, Rules
 from ..plan import G, H, PARK, START, T, Activity, Move, Plan, RigPlan
 
 
@@ -58,16 +74,21 @@ class WarmStart:
 
     holes: tuple[str, ...]
     headings: dict[str, float]
+    #: per rig, the holes it drills first, in order (its own remaining work; the joint re-plan)
+    base: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
 
     @classmethod
-    def from_plan(cls, plan: Plan, holes: list[str]) -> "WarmStart":
-        """The arrival heading of each of ``holes`` in ``plan`` (holes the plan does not drill get none)."""
+    def from_plan(cls, plan: Plan, holes: list[str], base: Mapping[str, tuple[str, ...]] | None = None
+                  ) -> "WarmStart":
+        """The arrival heading in ``plan`` of each of ``holes`` and of the ``base`` holes (holes the plan
+        does not drill get none)."""
+        want = set(holes) | {h for hs in (base or {}).values() for h in hs}
         heads = {}
         for rp in plan.rigs:
             for leg in rp.legs:
-                if isinstance(leg, Move) and leg.dest in holes:
+                if isinstance(leg, Move) and leg.dest in want:
                     heads[leg.dest] = float(leg.path[-1, H])
-        return cls(tuple(holes), heads)
+        return cls(tuple(holes), heads, dict(base or {}))
 
 
 #: a function planning a sub-instance: (instance, warm start or None) -> plan (or None when it finds none)
@@ -87,21 +108,73 @@ def pile_polygons(instance: Instance, holes: list[str], radius: float, quad_segs
     return list(circles(np.array(xs), np.array(ys), r_out, quad_segs=quad_segs))
 
 
-def sub_instance(instance: Instance, orphans: list[str], rigs: list[str]) -> Instance:
-    """The bench of the remaining work: ``orphans`` for ``rigs`` (start = park = their park pose)."""
-    others = [t.id for t in instance.targets if t.id not in set(orphans)]
-    radius = max(instance.models[instance.rig(r).model].pile_radius for r in rigs)
+def _remaining(instance: Instance, holes: list[str], rigs: tuple[Rig, ...], no_pile: set[str]) -> Instance:
+    """The bench of ``holes`` for ``rigs``: every other hole's pile (but those of ``no_pile``) an obstacle."""
+    keep = set(holes)
+    others = [t.id for t in instance.targets if t.id not in keep and t.id not in no_pile]
+    radius = max(instance.models[r.model].pile_radius for r in rigs)
     piles = pile_polygons(instance, others, radius)
     obstacles = tuple(instance.obstacles) + tuple(tuple(map(tuple, np.asarray(p.exterior.coords)[:-1]))
                                                   for p in piles)
-    new_rigs = tuple(Rig(r, instance.rig(r).model, instance.rig(r).park, instance.rig(r).park) for r in rigs)
-    keep = set(orphans)
+    ids = [r.id for r in rigs]
     rules = Rules(tuple(h for h in instance.rules.drill_last if h in keep),
-                  {r: frozenset(h for h in instance.rules.forbid.get(r, ()) if h in keep) for r in rigs
+                  {r: frozenset(h for h in instance.rules.forbid.get(r, ()) if h in keep) for r in ids
                    if r in instance.rules.forbid},
                   {h: v for h, v in instance.rules.headings.items() if h in keep})
-    return replace(instance, name=f"{instance.name}-replan", targets=tuple(instance.target(h) for h in orphans),
-                   rigs=new_rigs, obstacles=obstacles, rules=rules, source="")
+    return replace(instance, name=f"{instance.name}-replan", targets=tuple(instance.target(h) for h in holes),
+                   rigs=rigs, obstacles=obstacles, rules=rules, source="")
+
+
+def sub_instance(instance: Instance, orphans: list[str], rigs: list[str]) -> Instance:
+    """The bench of the remaining work: ``orphans`` for ``rigs`` (start = park = their park pose)."""
+    new_rigs = tuple(Rig(r, instance.rig(r).model, instance.rig(r).park, instance.rig(r).park) for r in rigs)
+    return _remaining(instance, orphans, new_rigs, set())
+
+
+@dataclass(frozen=True)
+class Takeover:
+    """Where a rig on the bench is when a joint re-plan takes over its work.
+
+    ``hole``: the hole it stands on once de-levelled (None: it has not left its start pose);
+    ``pose``: the bit pose there (m, rad); ``keep``: how many of its legs in the current plan are
+    kept (up to that hole's de-levelling); ``free_s``: when those end in the plan (s);
+    ``pending``: its holes after ``hole``, in plan order (re-planned).
+    """
+
+    rig: str
+    hole: str | None
+    pose: Pose
+    keep: int
+    free_s: float
+    pending: tuple[str, ...]
+
+    @classmethod
+    def of(cls, instance: Instance, plan: Plan, rig: str, last_started: int) -> "Takeover | None":
+        """The takeover of ``rig`` whose last started move is leg ``last_started`` of its plan (-1: none);
+        None when that move goes to park (nothing left to re-plan)."""
+        rp = plan.rig(rig)
+        if last_started < 0:
+            return cls(rig, None, instance.rig(rig).start, 0, 0.0, tuple(rp.drilled()))
+        mv = rp.legs[last_started]
+        assert isinstance(mv, Move)
+        if mv.dest == PARK:
+            return None
+        keep = next(i for i in range(last_started, len(rp.legs)) if isinstance(rp.legs[i], Activity)
+                    and rp.legs[i].kind == "delevel" and rp.legs[i].target == mv.dest) + 1
+        holes = rp.drilled()
+        tg = instance.target(mv.dest)
+        return cls(rig, mv.dest, Pose(tg.x, tg.y, float(mv.path[-1, H])), keep, float(rp.legs[keep - 1].t_end),
+                   tuple(holes[holes.index(mv.dest) + 1:]))
+
+
+def joint_instance(instance: Instance, orphans: list[str], takeovers: list[Takeover]) -> Instance:
+    """The bench of all remaining work: ``orphans`` and every takeover's pending holes, for the rigs of
+    ``takeovers``, each starting on its takeover pose (on its hole: ``start_on_hole``) and parking on
+    its park pose; the piles of all other holes exist (those of the takeover holes via the rigs)."""
+    holes = list(orphans) + [h for tk in takeovers for h in tk.pending if h not in orphans]
+    rigs = tuple(Rig(tk.rig, instance.rig(tk.rig).model, tk.pose, instance.rig(tk.rig).park,
+                     start_on_hole=tk.hole is not None) for tk in takeovers)
+    return _remaining(instance, holes, rigs, {tk.hole for tk in takeovers if tk.hole is not None})
 
 
 def _shift(leg, dt: float):
@@ -137,6 +210,29 @@ def splice(instance: Instance, plan: Plan, sub: Plan, after_s: float) -> Plan:
         merged = np.vstack([last.path[:-1], end, hold, tail])
         legs = list(rp.legs[:-1]) + [Move(last.origin, first.dest, merged)] + [_shift(leg, shift) for leg in extra[1:]]
         new_rigs.append(RigPlan(rp.id, tuple(legs), rp.removed_at_s))
+    ttc = max((r.t_end for r in new_rigs if r.removed_at_s is None), default=0.0)
+    solver = dict(plan.solver)
+    solver["replanned"] = list(solver.get("replanned", [])) + [dict(sub.solver)]
+    return Plan(plan.instance, ttc, tuple(new_rigs), solver, plan.executed)
+
+
+def splice_joint(plan: Plan, sub: Plan, takeovers: list[Takeover], after_s: float) -> Plan:
+    """``plan`` with each takeover rig's legs after its takeover replaced by its legs in ``sub`` (a plan
+    of :func:`joint_instance`), shifted by ``after_s`` (s, at least every kept leg's end); the first new
+    move leaves the takeover hole (or the start pose)."""
+    by_rig = {tk.rig: tk for tk in takeovers}
+    new_rigs = []
+    for rp in plan.rigs:
+        tk = by_rig.get(rp.id)
+        if tk is None:
+            new_rigs.append(rp)
+            continue
+        extra = [_shift(leg, after_s) for leg in sub.rig(rp.id).legs]
+        if extra:
+            first = extra[0]
+            assert isinstance(first, Move) and first.origin == START
+            extra[0] = Move(tk.hole if tk.hole is not None else START, first.dest, first.path)
+        new_rigs.append(RigPlan(rp.id, tuple(rp.legs[:tk.keep]) + tuple(extra), rp.removed_at_s))
     ttc = max((r.t_end for r in new_rigs if r.removed_at_s is None), default=0.0)
     solver = dict(plan.solver)
     solver["replanned"] = list(solver.get("replanned", [])) + [dict(sub.solver)]
@@ -182,10 +278,11 @@ def _headings_near(oracle, instance: Instance, hole: str, heading: float | None)
                                                                             2 * math.pi)))]
 
 
-def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: WarmStart, budget: int = 400):
+def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: WarmStart,
+                  budget: int | None = None):
     """``rig`` drills ``holes`` in order from its start, back to back from 0 s, each at the warm start's
     heading when the motions in and on allow it (else the nearest heading that does: a depth-first
-    search over the headings, at most ``budget`` motion queries, remembering the endpoints from which
+    search over the headings, at most ``budget`` motion queries (default 400, or 20 per hole), remembering the endpoints from which
     the rest failed); None when no headings work."""
     from ..motion.api import Endpoint
     from ..realise import RigSchedule, Visit
@@ -194,7 +291,7 @@ def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: 
     model = instance.model_of(rig)
     dwell = {h: model.level_s + instance.drill_time(h, model) + model.delevel_s for h in holes}
     order = {h: _headings_near(oracle, instance, h, warm.headings.get(h)) for h in holes}
-    left = [budget]
+    left = [budget if budget is not None else max(400, 20 * len(holes))]
 
     def ask(a, b, piles):
         left[0] -= 1
@@ -233,13 +330,16 @@ def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: 
 
 def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callable | None = None):
     """The shortest verified realisation (:class:`dp3_cp.realise.Realised`) of the current plan's order
-    and headings on ``instance`` (a :func:`sub_instance`): every rig alone, forwards and backwards, and
-    for two or more rigs the order cut in two between each pair; None when none verifies."""
+    and headings on ``instance`` (a :func:`sub_instance` or :func:`joint_instance`): each rig drills its
+    :attr:`WarmStart.base` holes, then the orphans go to one rig, forwards or backwards, or for two or
+    more rigs the order is cut in two between each pair; None when none verifies."""
     from ..realise import realise
     from ..verify import verify as verify_default
     check = verify_plan or verify_default
-    holes = [h for h in warm.holes if any(t.id == h for t in instance.targets)]
+    ids = {t.id for t in instance.targets}
+    holes = [h for h in warm.holes if h in ids]
     rigs = [r.id for r in instance.rigs]
+    base = {r: [h for h in warm.base.get(r, ()) if h in ids and h not in holes] for r in rigs}
     splits: list[list[tuple[str, list[str]]]] = []
     for order in (holes, holes[::-1]):
         splits += [[(r, order)] for r in rigs]
@@ -251,7 +351,10 @@ def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callabl
                     splits.append([(a, holes[:cut]), (b, holes[cut:][::-1])])
     best = None
     for split in splits:
-        scheds = [_rig_schedule(instance, oracle, r, hs, warm) for r, hs in split]
+        lists = {r: list(base[r]) for r in rigs}
+        for r, hs in split:
+            lists[r] += hs
+        scheds = [_rig_schedule(instance, oracle, r, hs, warm) for r, hs in lists.items() if hs]
         if any(s is None for s in scheds):
             continue
         rz = realise(instance, oracle, scheds, solver={"name": "warm start", "status": "FEASIBLE"})

@@ -39,18 +39,22 @@ class RunSettings:
     replan_time_limit: float = 20.0  #: s of planning after the sub-instance's motion tables are built
     replan_threshold: float | None = None  #: re-balance when the TTC estimate exceeds the reference by this
     replan_solver: str = "cp"  #: "cp" (CP-SAT) or "search" (the paper's heuristic search)
+    #: after a breakdown: "joint" (the orphans with every rig's remaining work, from where the rigs are;
+    #: falls back to "append" when it finds no plan) or "append" (after the rigs' own work)
+    replan_mode: str = "joint"
 
     def to_json(self) -> dict:
         return {"seed": self.seed, "noise": self.noise, "contingencies": [c.to_json() for c in self.contingencies],
                 "replan": self.replan, "replan_time_limit": self.replan_time_limit,
-                "replan_threshold": self.replan_threshold, "replan_solver": self.replan_solver}
+                "replan_threshold": self.replan_threshold, "replan_solver": self.replan_solver,
+                "replan_mode": self.replan_mode}
 
     @classmethod
     def from_json(cls, doc: dict) -> "RunSettings":
         thr = doc.get("replan_threshold")
         return cls(int(doc["seed"]), float(doc["noise"]), tuple(from_json(c) for c in doc["contingencies"]),
                    bool(doc["replan"]), float(doc["replan_time_limit"]), None if thr is None else float(thr),
-                   str(doc.get("replan_solver", "cp")))
+                   str(doc.get("replan_solver", "cp")), str(doc.get("replan_mode", "joint")))
 
 
 @dataclass
@@ -85,6 +89,7 @@ def simulate(instance: Instance, plan: Plan, settings: RunSettings = RunSettings
         make = search_planner if settings.replan_solver == "search" else cp_planner
         sim.planner = planner or make(settings.replan_time_limit, settings.seed)
         sim.replan_threshold = settings.replan_threshold
+        sim.joint = settings.replan_mode == "joint"
         sim.park_path = park_path or oracle_park_path(instance)
     header = make_header(plan, settings.to_json())
     log: EventLog | None = None

@@ -38,7 +38,8 @@ from .contingency import Breakdown, Contingency, Delay, Stop
 from .durations import DurationModel
 from .executive import Executive
 from .plan_stn import PlanSTN, build_plan_stn
-from .replan import ParkPath, Planner, WarmStart, splice, sub_instance, truncate
+from .replan import (ParkPath, Planner, Takeover, WarmStart, joint_instance, splice, splice_joint, sub_instance,
+                     truncate)
 
 HOLD, RUN, PARKED, REMOVED = "hold", "run", "parked", "removed"
 
@@ -101,6 +102,8 @@ class Simulator:
         self._stops_done: set[int] = set()
         #: plans the orphaned holes after a breakdown (see :mod:`.replan`); None: no re-planning
         self.planner: Planner | None = None
+        #: re-plan a breakdown's orphans jointly with the other rigs' remaining work (else: append them)
+        self.joint = True
         self.notes: list[str] = []  #: what re-planning did (for people)
         #: re-balance when the TTC estimate exceeds the reference by this fraction (None: never)
         self.replan_threshold: float | None = None
@@ -448,10 +451,16 @@ class Simulator:
         if not rigs:
             return [{"e": "note", "text": f"t={self.t:.0f} s: no rig can take the holes "
                                           f"{', '.join(orphans)} (all are parking)"}]
+        notes: list[dict] = []
+        if self.joint:
+            joint = self._joint_replan_events(orphans, rigs)
+            if joint and joint[-1]["e"] == "replan":
+                return joint
+            notes = joint
         sub = self.planner(sub_instance(self.instance, orphans, rigs), WarmStart.from_plan(self.plan, orphans))
         if sub is None:
-            return [{"e": "note", "text": f"t={self.t:.0f} s: the planner found no plan for "
-                                          f"{', '.join(orphans)} with {', '.join(rigs)}"}]
+            return notes + [{"e": "note", "text": f"t={self.t:.0f} s: the planner found no plan for "
+                                                  f"{', '.join(orphans)} with {', '.join(rigs)}"}]
         after = max(self.plan.ttc_s, max(leg.t_end for rp in self.plan.rigs for leg in rp.legs), self.t + 1.0)
         base = Plan(self.plan.instance, self.plan.ttc_s,
                     tuple(rp for rp in self.plan.rigs if self.state[rp.id].mode != REMOVED),
@@ -460,8 +469,51 @@ class Simulator:
         removed = tuple(RigPlan(rp.id, (), self.state[rp.id].removed_at) for rp in self.plan.rigs
                         if self.state[rp.id].mode == REMOVED)
         new = Plan(new.instance, new.ttc_s, new.rigs + removed, new.solver, False)
-        return [{"e": "note", "text": f"t={self.t:.0f} s: re-planned {', '.join(orphans)} for {', '.join(rigs)} "
-                                      f"({sub.solver.get('name', 'planner')} plan, TTC {sub.ttc_s:.0f} s of its own)"},
+        return notes + [{"e": "note", "text": f"t={self.t:.0f} s: re-planned {', '.join(orphans)} for "
+                                              f"{', '.join(rigs)} after their own work "
+                                              f"({sub.solver.get('name', 'planner')} plan, TTC {sub.ttc_s:.0f} s "
+                                              f"of its own)"},
+                        {"e": "replan", "t": self.t, "plan": new.to_json()}]
+
+    def takeovers(self, rigs: list[str]) -> list[Takeover]:
+        """Where each of ``rigs`` takes over in a joint re-plan (see :class:`~.replan.Takeover`)."""
+        out = []
+        for rid in rigs:
+            rp = self.plan.rig(rid)
+            started = [i for i, leg in enumerate(rp.legs) if isinstance(leg, Move) and self._move_started(rid, i)]
+            tk = Takeover.of(self.instance, self.plan, rid, started[-1] if started else -1)
+            if tk is not None:
+                out.append(tk)
+        return out
+
+    def _joint_replan_events(self, orphans: list[str], rigs: list[str]) -> list[dict]:
+        """Re-plan ``orphans`` with every one of ``rigs``' holes after its current one, from where each
+        will be (:mod:`.replan`, joint re-plan); a note alone when no verified plan is found."""
+        from ..verify import verify
+        tks = self.takeovers(rigs)
+        if not tks:
+            return []
+        sub_inst = joint_instance(self.instance, orphans, tks)
+        warm = WarmStart.from_plan(self.plan, orphans, {tk.rig: tk.pending for tk in tks})
+        sub = self.planner(sub_inst, warm)
+        problems = ["no plan"] if sub is None else verify(sub_inst, sub)
+        if problems:
+            return [{"e": "note", "text": f"t={self.t:.0f} s: joint re-plan of {len(sub_inst.targets)} holes for "
+                                          f"{', '.join(tk.rig for tk in tks)}: no verified plan "
+                                          f"({problems[0]}); appending the orphans instead"}]
+        base = Plan(self.plan.instance, self.plan.ttc_s,
+                    tuple(rp for rp in self.plan.rigs if self.state[rp.id].mode != REMOVED), self.plan.solver, False)
+        after = max([tk.free_s for tk in tks] + [self.t + 1.0])
+        new = splice_joint(base, sub, tks, after)
+        removed = tuple(RigPlan(rp.id, (), self.state[rp.id].removed_at) for rp in self.plan.rigs
+                        if self.state[rp.id].mode == REMOVED)
+        new = Plan(new.instance, new.ttc_s, new.rigs + removed, new.solver, False)
+        shares = ", ".join(f"{tk.rig}: {len(sub.rig(tk.rig).drilled())} holes "
+                           f"({sum(h in orphans for h in sub.rig(tk.rig).drilled())} orphaned)" for tk in tks)
+        return [{"e": "note", "text": f"t={self.t:.0f} s: joint re-plan of {', '.join(orphans)} with the remaining "
+                                      f"work of {', '.join(tk.rig for tk in tks)} from their current holes "
+                                      f"({sub.solver.get('name', 'planner')} plan, TTC {sub.ttc_s:.0f} s of its own; "
+                                      f"{shares})"},
                 {"e": "replan", "t": self.t, "plan": new.to_json()}]
 
     def _critical(self) -> str | None:

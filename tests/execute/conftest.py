@@ -172,3 +172,34 @@ def lanes():
     """(instance, plan, planner, park_path) of the lanes bench."""
     inst = lanes_instance()
     return inst, lanes_plan(inst), lanes_planner, row_park_path(inst)
+
+
+# ---------------------------------------------------------------------------------------
+# Two rows for a joint re-plan: A backs along y = 0 into A1, A2 and on west to park; B drills
+# B1, B2 on the row y = 20, then comes down to the row y = 0 for B3, west of A's holes. When A
+# breaks down, A1 and A2 lie on B's way from B2 to B3: a joint re-plan slots them in between.
+# ---------------------------------------------------------------------------------------
+
+def interleave_instance() -> Instance:
+    from dp3_cp.instance import Settings
+    targets = (Target("A1", 32.0, 0.0, 15.0), Target("A2", 16.0, 0.0, 15.0),
+               Target("B1", 64.0, 20.0, 15.0), Target("B2", 48.0, 20.0, 15.0), Target("B3", -16.0, 0.0, 15.0))
+    rigs = (Rig("A", MODEL.name, Pose(52.0, 0.0, 0.0), Pose(-50.0, 0.0, 0.0)),
+            Rig("B", MODEL.name, Pose(84.0, 20.0, 0.0), Pose(-30.0, 20.0, 0.0)))
+    return Instance(name="exec-interleave",
+                    geofence=((-70.0, -12.0), (100.0, -12.0), (100.0, 32.0), (-70.0, 32.0)),
+                    targets=targets, rigs=rigs, models={MODEL.name: MODEL}, settings=Settings(headings=4))
+
+
+@pytest.fixture(scope="module")
+def interleave():
+    """(instance, plan): the interleave bench and a CP-SAT plan of it (its first verified one) in which
+    A drills A1, A2 and B drills B1, B2, B3 (forbid rules of a copy of the instance fix the split)."""
+    from dataclasses import replace
+    from dp3_cp.cp.solve import solve_cp
+    from dp3_cp.instance import Rules
+    inst = interleave_instance()
+    ruled = replace(inst, rules=Rules(forbid={"A": frozenset({"B1", "B2", "B3"}), "B": frozenset({"A1", "A2"})}))
+    res = solve_cp(ruled, time_limit=30.0, workers=1, seed=0, target_ttc_s=math.inf)
+    assert res.plan is not None
+    return inst, res.plan

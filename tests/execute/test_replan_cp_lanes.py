@@ -1,5 +1,6 @@
-"""Re-planning after a breakdown with the real CP-SAT planner: motion tables of the sub-instance,
-the current plan as warm start, every hole drilled and the executed plan verified."""
+"""Re-planning after a breakdown with the real CP-SAT planner, the orphans appended after the other
+rig's own work (``replan_mode="append"``, the joint re-plan's fallback): motion tables of the
+sub-instance, the current plan as warm start, every hole drilled and the executed plan verified."""
 from __future__ import annotations
 
 import math
@@ -14,8 +15,8 @@ def test_a_breakdown_mid_drill_is_replanned_by_cp_sat_from_the_current_plan(lane
     inst, plan, _, _ = lanes
     logs: list[str] = []
     planner = cp_planner(time_limit=5.0, log=logs.append)
-    res = simulate(inst, plan, RunSettings(seed=3, noise=0.1, contingencies=(Breakdown("A", 300.0),)),
-                   planner=planner)
+    res = simulate(inst, plan, RunSettings(seed=3, noise=0.1, contingencies=(Breakdown("A", 300.0),),
+                                           replan_mode="append"), planner=planner)
     ex = res.executed
     assert verify(inst, ex) == []
     drilled = ex.drill_legs()
