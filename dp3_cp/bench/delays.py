@@ -6,7 +6,12 @@ run (rig 1 in its first row where the delay reaches the other rigs, rig 1 in
 its second row, the first hole of each other rig). Prints a markdown table:
 the TTC and its increase, each rig's park-arrival increase (measured in the
 simulator) and the TTC increase the plan's STN predicts before running, and
-whether the executed plan passed the verifier with every hole drilled.
+whether the executed plan passed the verifier with every hole drilled; then which
+rigs' park arrivals moved and by how much (the paper's point: a first-row delay
+of rig 1 reaches the other rigs, a second-row one does not), and whether the
+run keeps the bound of :mod:`dp3_cp.execute.experiments` (a delay ``d`` moves
+the TTC by at most ``d`` with the plan's orders kept). Exit status 1 when a run
+fails either check.
 ``--plot`` draws :func:`dp3_cp.plotting.ttc.plot_delay_experiments`.
 """
 from __future__ import annotations
@@ -46,14 +51,17 @@ def run(args: argparse.Namespace) -> int:
         row = {"run": r.label, "TTC (s)": r.ttc_s, "TTC increase (s)": r.increase_s,
                "STN predicted (s)": r.predicted_s.get("ttc"), "verified": "yes" if ok else "NO"}
         row.update({f"{rid} park (s)": r.rig_increase_s.get(rid) for rid in rigs})
+        moved = r.moved()
+        row["rigs moved"] = ", ".join(f"{rid} {v:+.1f}" for rid, v in moved.items()) if moved else "none"
+        row["<= delay"] = "yes" if r.within_delay else "NO"
         rows.append(row)
     cols = ["run", "TTC (s)", "TTC increase (s)", "STN predicted (s)"] + [f"{rid} park (s)" for rid in rigs] + \
-        ["verified"]
+        ["verified", "rigs moved", "<= delay"]
     print(f"{instance.name}: plan {args.plan} (TTC {plan.ttc_s:.1f} s), drilling delays of {args.delay:g} s; "
           f"{len(runs)} runs in {wall:.1f} s (host load {os.getloadavg()[0]:.1f})")
     print(markdown(rows, cols), end="")
     print("With the plan's orders kept, a delay d raises every earliest time by at most d (longest paths, one "
-          "edge grew by d); the park columns show who waits.")
+          "edge grew by d; checked in '<= delay'); 'rigs moved' shows whose park arrival the delay reached.")
     if outs[0] is not None:
         import matplotlib
         matplotlib.use("Agg")
@@ -65,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if outs[1] is not None:
         write_csv(rows, cols, outs[1])
         print(f"table: {outs[1]}")
-    return 0 if all(r["verified"] == "yes" for r in rows) else 1
+    return 0 if all(r["verified"] == "yes" and r["<= delay"] == "yes" for r in rows) else 1
 
 
 def register(kinds: argparse._SubParsersAction) -> None:

@@ -16,12 +16,24 @@ and each rig's park arrival increase (s), measured in the simulator, beside
 what the STN predicts before running (:func:`stn_increase`).
 
 The paper reports: run 1 raises the TTC "drastically" (the other rigs wait
-for rig 1's row change), run 2 by about the delay, run 3 not at all. With the
-plan's orders kept and minimum durations, a delay of ``d`` raises every
-earliest time by at most ``d`` (earliest times are longest paths from the
-origin, and one edge grew by ``d``), so the TTC cannot grow by more than the
-delay plus the 1 Hz rounding of the waits; what run 1 shows beyond run 2 is
-*who* is delayed: the other rigs' park arrivals move too.
+for rig 1's row change), run 2 by about the delay, run 3 not at all.
+
+**What this executive can show, and checks.** It keeps the plan's orders (who
+passes a shared area first, which motion ends before a pile appears) and
+starts every interval at its earliest time, so the times are the longest paths
+from the origin in the plan's STN. Delaying one activity by ``d`` makes one
+constraint ``d`` longer; a consistent network's longest path uses it at most
+once, so **no time point, hence no park arrival and not the TTC, moves by more
+than ``d``** (plus the 1 Hz clock's rounding of waits in a simulated run). A
+TTC increase beyond the delay (the paper's run 1) needs the rigs' order in a
+shared area to be re-decided online, which this executive does not do. What
+run 1 shows beyond run 2 is *who* moves: the other rigs' park arrivals move
+with rig 1's (:attr:`DelayRun.moved`); in run 2 only rig 1's does.
+:attr:`DelayRun.within_delay` checks the bound on every run (the STN's
+prediction exactly, the simulated increase within 2 s), and the property is
+tested on random networks (``tests/test_stn_delay_bound.py``) and random small
+plans through the plan-to-STN code and the simulator
+(``tests/execute/test_delay_bound.py``).
 """
 from __future__ import annotations
 
@@ -47,6 +59,19 @@ class DelayRun:
     increase_s: float
     rig_increase_s: dict[str, float] = field(default_factory=dict)
     predicted_s: dict[str, float] = field(default_factory=dict)
+
+    def moved(self, tol_s: float = 1.0) -> dict[str, float]:
+        """The rigs whose park arrival moved by more than ``tol_s`` (s; the 1 Hz clock), with the increase (s)."""
+        return {r: v for r, v in self.rig_increase_s.items() if abs(v) > tol_s}
+
+    @property
+    def within_delay(self) -> bool:
+        """The bound of the module docstring holds: the STN predicts a TTC increase of at most the delay,
+        and the simulated one is at most the delay plus 2 s of clock rounding (True without a delay)."""
+        if self.delay is None:
+            return True
+        d = self.delay.seconds
+        return self.predicted_s.get("ttc", 0.0) <= d + 1e-6 and self.increase_s <= d + 2.0
 
 
 def _row_of(instance: Instance) -> dict[str, int]:

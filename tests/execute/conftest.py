@@ -203,3 +203,10 @@ def interleave():
     res = solve_cp(ruled, time_limit=30.0, workers=1, seed=0, target_ttc_s=math.inf)
     assert res.plan is not None
     return inst, res.plan
+
+
+@pytest.fixture(scope="session")
+def builders():
+    """The bench and plan builders of this file, for tests that draw their own benches (hypothesis)."""
+    return {"crossing_instance": crossing_instance, "crossing_plan": crossing_plan,
+            "lanes_instance": lanes_instance, "lanes_plan": lanes_plan}

@@ -21,6 +21,10 @@ def test_bench_delays_prints_the_table_and_draws_the_plot(tmp_path, lanes, capsy
     # B finishes last and shares nothing with A: its delay adds exactly to the TTC and its own park arrival
     b = [c.strip() for c in by["B, first hole (B1)"].strip("| ").split("|")]
     assert b[2] == "300.0" and b[3] == "300.0" and b[4] == "0.0" and b[5] == "300.0" and b[6] == "yes"
+    assert b[7] == "B +300.0" and b[8] == "yes"   # only B's park arrival moved; within the bound
+    a = [c.strip() for c in by["rig 1, first row (reaches no other rig) (A2)"].strip("| ").split("|")]
+    assert a[7] == f"A {float(a[4]):+.1f}" and a[8] == "yes"
+    assert "none" in by["no delay"]
     assert png.stat().st_size > 0 and csv.read_text().count("\n") == 4
     # the outputs exist now: the same command refuses to overwrite them
     assert main(["bench", "delays", str(ipath), str(ppath), "--plot", str(png)]) == 5
