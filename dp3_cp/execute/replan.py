@@ -57,6 +57,7 @@ more with twice the time (the tables are kept).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
@@ -279,11 +280,15 @@ def _headings_near(oracle, instance: Instance, hole: str, heading: float | None)
 
 
 def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: WarmStart,
-                  budget: int | None = None):
+                  budget: int | None = None, fixed: int = 0, memo: dict | None = None):
     """``rig`` drills ``holes`` in order from its start, back to back from 0 s, each at the warm start's
     heading when the motions in and on allow it (else the nearest heading that does: a depth-first
-    search over the headings, at most ``budget`` motion queries (default 400, or 20 per hole), remembering the endpoints from which
-    the rest failed); None when no headings work."""
+    search over the headings, at most ``budget`` motion queries (default 400, or 20 per hole),
+    remembering the endpoints from which the rest failed); None when no headings work.
+
+    ``fixed``: the first ``fixed`` holes (the rig's own remaining work) are searched on their own first,
+    and the search of the rest starts from where they end, never changing them (with ``memo``, a dict
+    the caller keeps, that first part is searched once per rig)."""
     from ..motion.api import Endpoint
     from ..realise import RigSchedule, Visit
     if not all(instance.may_drill(rig, h) for h in holes):
@@ -299,9 +304,11 @@ def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: 
 
     dead: set[tuple[int, object]] = set()  # (i, endpoint) from which the rest cannot be done
 
-    def dfs(i: int, here, t: float) -> list | None:
+    def dfs(i: int, here, t: float, stop: int) -> list | None:
         piles = frozenset(holes[:i])
-        if i == len(holes):
+        if i == stop:
+            if stop < len(holes):
+                return [(here, t)]
             tr = ask(here, Endpoint.park(rig), piles)
             return None if tr is None else [(None, t, tr)]
         for k in order[holes[i]]:
@@ -313,14 +320,27 @@ def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: 
             tr = ask(here, dest, piles)
             if tr is None:
                 continue
-            rest = dfs(i + 1, dest, t + tr.duration_s + dwell[holes[i]])
+            rest = dfs(i + 1, dest, t + tr.duration_s + dwell[holes[i]], stop)
             if rest is not None:
                 return [(k, t, tr)] + rest
             if left[0] > 0:
                 dead.add((i + 1, dest))
         return None
 
-    steps = dfs(0, Endpoint.start(rig), 0.0)
+    fixed = min(fixed, len(holes))
+    if 0 < fixed < len(holes):
+        key = (rig, tuple(holes[:fixed]))
+        memo = {} if memo is None else memo
+        if key not in memo:
+            memo[key] = dfs(0, Endpoint.start(rig), 0.0, fixed)
+        head = memo[key]
+        if head is None:
+            return None
+        here, t = head[-1]
+        rest = dfs(fixed, here, t, len(holes))
+        steps = None if rest is None else head[:-1] + rest
+    else:
+        steps = dfs(0, Endpoint.start(rig), 0.0, len(holes))
     if steps is None:
         return None
     visits = tuple(Visit(h, k, t, t + tr.duration_s, transition=tr) for h, (k, t, tr) in zip(holes, steps))
@@ -328,11 +348,14 @@ def _rig_schedule(instance: Instance, oracle, rig: str, holes: list[str], warm: 
     return RigSchedule(rig, visits, t_park, park_transition=tr_park)
 
 
-def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callable | None = None):
+def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callable | None = None,
+               time_limit: float = 20.0):
     """The shortest verified realisation (:class:`dp3_cp.realise.Realised`) of the current plan's order
     and headings on ``instance`` (a :func:`sub_instance` or :func:`joint_instance`): each rig drills its
     :attr:`WarmStart.base` holes, then the orphans go to one rig, forwards or backwards, or for two or
-    more rigs the order is cut in two between each pair; None when none verifies."""
+    more rigs the order is cut in two between each pair (in the middle and where the two rigs' hole
+    counts even out, each part either way); each rig's own work is searched once and kept. No new
+    variant is tried after ``time_limit`` s once one verified. None when none verifies."""
     from ..realise import realise
     from ..verify import verify as verify_default
     check = verify_plan or verify_default
@@ -343,18 +366,36 @@ def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callabl
     splits: list[list[tuple[str, list[str]]]] = []
     for order in (holes, holes[::-1]):
         splits += [[(r, order)] for r in rigs]
-    if len(holes) >= 2:
-        cut = len(holes) // 2
+    m = len(holes)
+    if m >= 2:
         for a in rigs:
             for b in rigs:
-                if a != b:
-                    splits.append([(a, holes[:cut]), (b, holes[cut:][::-1])])
+                if a == b:
+                    continue
+                # the halves, and the cut that evens out the two rigs' hole counts; each part either way
+                even = min(m - 1, max(1, round((len(base[b]) + m - len(base[a])) / 2)))
+                for cut in sorted({m // 2, even}):
+                    for head in (holes[:cut], holes[:cut][::-1]):
+                        for tail in (holes[cut:][::-1], holes[cut:]):
+                            splits.append([(a, head), (b, tail)])
+    memo: dict[tuple, object] = {}
+    heads: dict = {}
+
+    def schedule(r: str, hs: list[str]):
+        key = (r, tuple(hs))
+        if key not in memo:
+            memo[key] = _rig_schedule(instance, oracle, r, hs, warm, fixed=len(base[r]), memo=heads)
+        return memo[key]
+
     best = None
+    deadline = time.monotonic() + time_limit
     for split in splits:
+        if best is not None and time.monotonic() > deadline:
+            break
         lists = {r: list(base[r]) for r in rigs}
         for r, hs in split:
             lists[r] += hs
-        scheds = [_rig_schedule(instance, oracle, r, hs, warm) for r, hs in lists.items() if hs]
+        scheds = [schedule(r, hs) for r, hs in lists.items() if hs]
         if any(s is None for s in scheds):
             continue
         rz = realise(instance, oracle, scheds, solver={"name": "warm start", "status": "FEASIBLE"})
