@@ -531,7 +531,10 @@ class Simulator:
         return st.k > first or (st.k == first and st.mode == RUN)
 
     def _rebalance_events(self, ttc: float) -> list[dict]:
-        """Give the critical rig's unstarted holes to every rig that can take work; keep it if it helps."""
+        """Give the last of the critical rig's unstarted holes to every rig that can take work; keep it if
+        it helps. As many holes go as cover half the critical rig's lead over the rig that finishes
+        first (the critical rig's mean time per hole in the plan), at least one: all of them would
+        overload the others."""
         rig = self._critical()
         if rig is None or self.park_path is None:
             return []
@@ -543,6 +546,13 @@ class Simulator:
         if not started or not rest:
             return [{"e": "note", "text": f"t={self.t:.0f} s: TTC {ttc:.0f} s past the threshold; "
                                           f"nothing of {rig} to re-balance"}]
+        others = [self.executive.stn.earliest(self.pstn.rigs[rid].final_point) for rid, st in self.state.items()
+                  if rid != rig and st.mode in (RUN, HOLD, PARKED)]
+        per_hole = (rp.t_end - rp.legs[0].t_start) / max(1, len(holes))
+        lead = ttc - min(others) if others else math.inf
+        n_give = len(rest) if not math.isfinite(lead) or per_hole <= 0 else \
+            min(len(rest), max(1, math.ceil(lead / (2.0 * per_hole))))
+        started, rest = started + rest[:len(rest) - n_give], rest[len(rest) - n_give:]
         last = started[-1]
         arrive = rp.legs[moves[last]]
         heading = float(arrive.path[-1, 3])
