@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from dp3_cp.stn import ORIGIN, STN, InconsistentError
 from dp3_cp.stn.reference import reference_times
@@ -39,10 +39,12 @@ def test_a_longer_duration_moves_no_earliest_time_by_more_than_its_growth(net, d
         return
     c = data.draw(st.sampled_from(cons))
     k = stn.constraint(c)
-    d = data.draw(st.floats(0.5, 500.0))
+    # a duration growing within its upper bound (raising the bound too would loosen the network)
+    d = data.draw(st.floats(0.5, min(500.0, k.ub - k.lb) if k.ub - k.lb >= 0.5 else 0.5))
+    assume(k.lb + d <= k.ub)
     before = stn.earliest_times().copy()
     try:
-        stn.tighten(c, lb=k.lb + d, ub=max(k.ub, k.lb + d))
+        stn.tighten(c, lb=k.lb + d)
     except InconsistentError:
         return  # the grown duration breaks a deadline: no schedule at all
     after = stn.earliest_times()
