@@ -354,8 +354,10 @@ def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callabl
     and headings on ``instance`` (a :func:`sub_instance` or :func:`joint_instance`): each rig drills its
     :attr:`WarmStart.base` holes, then the orphans go to one rig, forwards or backwards, or for two or
     more rigs the order is cut in two between each pair (in the middle and where the two rigs' hole
-    counts even out, each part either way); each rig's own work is searched once and kept. No new
-    variant is tried after ``time_limit`` s once one verified. None when none verifies."""
+    counts even out, each part either way), or one rig takes every orphan and hands the last of its
+    own holes to another, one more at a time up to even hole counts while that rig can take them
+    (tried after the orphans in the plan's order for one rig). Each rig's own work is searched once and kept. No new variant is tried after ``time_limit`` s once one verified. None when none
+    verifies."""
     from ..realise import realise
     from ..verify import verify as verify_default
     check = verify_plan or verify_default
@@ -363,39 +365,53 @@ def warm_start(instance: Instance, oracle, warm: WarmStart, verify_plan: Callabl
     holes = [h for h in warm.holes if h in ids]
     rigs = [r.id for r in instance.rigs]
     base = {r: [h for h in warm.base.get(r, ()) if h in ids and h not in holes] for r in rigs}
-    splits: list[list[tuple[str, list[str]]]] = []
-    for order in (holes, holes[::-1]):
-        splits += [[(r, order)] for r in rigs]
+    # a variant: per rig, the holes it keeps of its own work and the holes it drills after them
     m = len(holes)
-    if m >= 2:
+    stuck: set[tuple[str, str]] = set()  # (a, b): b could not take the last j of a's holes
+
+    def variants():
+        for r in rigs:
+            yield None, {r: (base[r], holes)}
         for a in rigs:
             for b in rigs:
-                if a == b:
+                # a takes every orphan and hands the end of its own work to b, one more hole at a time
+                # up to even hole counts, while b can take them (b may not reach the orphans at all)
+                n = len(base[a])
+                for j in range(1, min(n - 1, round((n + m - len(base[b])) / 2)) + 1):
+                    if a == b or (a, b) in stuck:
+                        break
+                    yield (a, b), {a: (base[a][:n - j], holes), b: (base[b], base[a][n - j:])}
+        for r in rigs:
+            yield None, {r: (base[r], holes[::-1])}
+        for a in rigs:
+            for b in rigs:
+                if a == b or m < 2:
                     continue
                 # the halves, and the cut that evens out the two rigs' hole counts; each part either way
                 even = min(m - 1, max(1, round((len(base[b]) + m - len(base[a])) / 2)))
                 for cut in sorted({m // 2, even}):
                     for head in (holes[:cut], holes[:cut][::-1]):
                         for tail in (holes[cut:][::-1], holes[cut:]):
-                            splits.append([(a, head), (b, tail)])
+                            yield None, {a: (base[a], head), b: (base[b], tail)}
     memo: dict[tuple, object] = {}
     heads: dict = {}
 
-    def schedule(r: str, hs: list[str]):
-        key = (r, tuple(hs))
+    def schedule(r: str, own: list[str], extra: list[str]):
+        key = (r, tuple(own), tuple(extra))
         if key not in memo:
-            memo[key] = _rig_schedule(instance, oracle, r, hs, warm, fixed=len(base[r]), memo=heads)
+            memo[key] = _rig_schedule(instance, oracle, r, own + extra, warm, fixed=len(own), memo=heads)
         return memo[key]
 
     best = None
     deadline = time.monotonic() + time_limit
-    for split in splits:
+    for pair, var in variants():
         if best is not None and time.monotonic() > deadline:
             break
-        lists = {r: list(base[r]) for r in rigs}
-        for r, hs in split:
-            lists[r] += hs
-        scheds = [schedule(r, hs) for r, hs in lists.items() if hs]
+        lists = {r: var.get(r, (base[r], [])) for r in rigs}
+        if pair is not None and schedule(pair[1], *lists[pair[1]]) is None:
+            stuck.add(pair)  # the receiving rig cannot drive its share: it cannot take more either
+            continue
+        scheds = [schedule(r, own, extra) for r, (own, extra) in lists.items() if own or extra]
         if any(s is None for s in scheds):
             continue
         rz = realise(instance, oracle, scheds, solver={"name": "warm start", "status": "FEASIBLE"})
