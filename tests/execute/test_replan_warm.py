@@ -57,3 +57,22 @@ def test_no_schedule_when_the_hole_cannot_be_left_or_the_questions_run_out(lanes
     assert never.asked == n + 2 * n
     capped = RuleOracle(inst, lambda a, b: not (a.is_hole and a.ref == "A2"))
     assert _rig_schedule(inst, capped, "B", ["A1", "A2"], warm, budget=5) is None and capped.asked <= 6
+
+
+def test_a_rigs_own_work_is_searched_once_and_kept(lanes):
+    inst = lanes[0]
+    n = len(inst.settings.heading_grid_deg())
+    warm = WarmStart(("A2",), {"B2": 0.0}, {"B": ("B2",)})
+    # B2 is reached at its plan heading (index 0) first; from there A2 cannot be reached, from any other
+    # heading of B2 it can: a free search changes B2's heading, a search with B2 kept does not
+    ok = lambda a, b: not (a.is_hole and a.ref == "B2" and a.heading == 0 and b.is_hole)  # noqa: E731
+    free = _rig_schedule(inst, RuleOracle(inst, ok), "B", ["B2", "A2"], warm)
+    assert [v.target for v in free.visits] == ["B2", "A2"] and free.visits[0].heading != 0
+    memo: dict = {}
+    oracle = RuleOracle(inst, ok)
+    assert _rig_schedule(inst, oracle, "B", ["B2", "A2"], warm, fixed=1, memo=memo) is None
+    assert memo[("B", ("B2",))][0][0] == 0    # B2 at its plan heading, searched once
+    asked = oracle.asked
+    # the kept part is not searched again
+    kept = _rig_schedule(inst, oracle, "B", ["B2", "A2"], warm, fixed=1, memo=memo)
+    assert kept is None and oracle.asked - asked == n   # only the n headings of A2 were asked again
