@@ -201,7 +201,8 @@ def interleave():
     inst = interleave_instance()
     ruled = replace(inst, rules=Rules(forbid={"A": frozenset({"B1", "B2", "B3"}), "B": frozenset({"A1", "A2"})}))
     res = solve_cp(ruled, time_limit=30.0, workers=1, seed=0, target_ttc_s=math.inf)
-    assert res.plan is not None
+    from dp3_cp.verify import verify
+    assert res.plan is not None and verify(inst, res.plan) == []
     return inst, res.plan
 
 
