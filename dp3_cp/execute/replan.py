@@ -16,7 +16,8 @@ after the takeover hole, all shifted to start at one time after every kept
 leg's planned end (the sub-plan assumes the rigs start together), so the
 plan's order puts every new interval after every kept one; the executive runs
 them as soon as their STN predecessors allow. The warm start is the current
-plan's remainder with the orphans appended to one rig's (or two rigs') work
+plan's remainder with the orphans appended to one rig's (or two rigs') work, or
+all to one rig that hands the end of its own work to another
 (:func:`warm_start` with :attr:`WarmStart.base`). When the joint re-plan finds
 no verified plan, the *append* re-plan below is the fallback:
 
@@ -29,8 +30,9 @@ no verified plan, the *append* re-plan below is the fallback:
   pile discs.
 
 Re-balancing (when the TTC estimate grows past a threshold) first takes from
-the critical rig (the one whose park arrival is latest) the holes it has not
-started moving to, sends it to park from its last started hole (a path from
+the critical rig (the one whose park arrival is latest) the last of the holes it
+has not started moving to (as many as cover half its lead over the rig that
+finishes first, see the simulator), sends it to park from its last started hole (a path from
 the motion oracle, :func:`oracle_park_path`), and re-plans those holes as above
 for every rig that can take work, itself included; the result is kept only if
 the STN's TTC estimate improves.
