@@ -462,18 +462,23 @@ class Simulator:
             return notes + [{"e": "note", "text": f"t={self.t:.0f} s: the planner found no plan for "
                                                   f"{', '.join(orphans)} with {', '.join(rigs)}"}]
         after = max(self.plan.ttc_s, max(leg.t_end for rp in self.plan.rigs for leg in rp.legs), self.t + 1.0)
-        base = Plan(self.plan.instance, self.plan.ttc_s,
-                    tuple(rp for rp in self.plan.rigs if self.state[rp.id].mode != REMOVED),
-                    self.plan.solver, False)
-        new = splice(self.instance, base, sub, after)
-        removed = tuple(RigPlan(rp.id, (), self.state[rp.id].removed_at) for rp in self.plan.rigs
-                        if self.state[rp.id].mode == REMOVED)
-        new = Plan(new.instance, new.ttc_s, new.rigs + removed, new.solver, False)
+        new = self._with_removed(splice(self.instance, self._on_bench(), sub, after))
         return notes + [{"e": "note", "text": f"t={self.t:.0f} s: re-planned {', '.join(orphans)} for "
                                               f"{', '.join(rigs)} after their own work "
                                               f"({sub.solver.get('name', 'planner')} plan, TTC {sub.ttc_s:.0f} s "
                                               f"of its own)"},
                         {"e": "replan", "t": self.t, "plan": new.to_json()}]
+
+    def _on_bench(self) -> Plan:
+        """The current plan without the rigs that have left the bench (what a re-plan splices into)."""
+        return Plan(self.plan.instance, self.plan.ttc_s,
+                    tuple(rp for rp in self.plan.rigs if self.state[rp.id].mode != REMOVED), self.plan.solver, False)
+
+    def _with_removed(self, plan: Plan) -> Plan:
+        """``plan`` (a re-plan of the rigs on the bench) with every removed rig back in, legless, as not executed."""
+        removed = tuple(RigPlan(rp.id, (), self.state[rp.id].removed_at) for rp in self.plan.rigs
+                        if self.state[rp.id].mode == REMOVED)
+        return Plan(plan.instance, plan.ttc_s, plan.rigs + removed, plan.solver, False)
 
     def takeovers(self, rigs: list[str]) -> list[Takeover]:
         """Where each of ``rigs`` takes over in a joint re-plan (see :class:`~.replan.Takeover`)."""
@@ -501,13 +506,8 @@ class Simulator:
             return [{"e": "note", "text": f"t={self.t:.0f} s: joint re-plan of {len(sub_inst.targets)} holes for "
                                           f"{', '.join(tk.rig for tk in tks)}: no verified plan "
                                           f"({problems[0]}); appending the orphans instead"}]
-        base = Plan(self.plan.instance, self.plan.ttc_s,
-                    tuple(rp for rp in self.plan.rigs if self.state[rp.id].mode != REMOVED), self.plan.solver, False)
         after = max([tk.free_s for tk in tks] + [self.t + 1.0])
-        new = splice_joint(base, sub, tks, after)
-        removed = tuple(RigPlan(rp.id, (), self.state[rp.id].removed_at) for rp in self.plan.rigs
-                        if self.state[rp.id].mode == REMOVED)
-        new = Plan(new.instance, new.ttc_s, new.rigs + removed, new.solver, False)
+        new = self._with_removed(splice_joint(self._on_bench(), sub, tks, after))
         shares = ", ".join(f"{tk.rig}: {len(sub.rig(tk.rig).drilled())} holes "
                            f"({sum(h in orphans for h in sub.rig(tk.rig).drilled())} orphaned)" for tk in tks)
         return [{"e": "note", "text": f"t={self.t:.0f} s: joint re-plan of {', '.join(orphans)} with the remaining "
@@ -560,19 +560,14 @@ class Simulator:
         path = self.park_path(rig, last, heading, keep)
         if path is None:
             return [{"e": "note", "text": f"t={self.t:.0f} s: no motion from {last} to park for {rig}"}]
-        on_bench = Plan(self.plan.instance, self.plan.ttc_s,
-                        tuple(r for r in self.plan.rigs if self.state[r.id].mode != REMOVED), self.plan.solver)
-        cut = truncate(self.instance, on_bench, rig, last, path)
+        cut = truncate(self.instance, self._on_bench(), rig, last, path)
         takers = [r.id for r in cut.rigs if self.state[r.id].mode in (RUN, HOLD)
                   and (r.id == rig or not self._move_started(r.id, len(r.legs) - 1))]
         sub = self.planner(sub_instance(self.instance, rest, takers), WarmStart.from_plan(self.plan, rest))
         if sub is None:
             return [{"e": "note", "text": f"t={self.t:.0f} s: the planner found no plan for {', '.join(rest)}"}]
         after = max(max(leg.t_end for r in cut.rigs for leg in r.legs), self.t + 1.0)
-        new = splice(self.instance, cut, sub, after)
-        removed = tuple(RigPlan(r.id, (), self.state[r.id].removed_at) for r in self.plan.rigs
-                        if self.state[r.id].mode == REMOVED)
-        new = Plan(new.instance, new.ttc_s, new.rigs + removed, new.solver, False)
+        new = self._with_removed(splice(self.instance, cut, sub, after))
         _, trial = self._executive_for(new)
         trial.post_tick(self.pending(), self.t + 1.0)
         estimate = trial.ttc()
