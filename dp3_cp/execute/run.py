@@ -121,6 +121,10 @@ def simulate(instance: Instance, plan: Plan, settings: RunSettings = RunSettings
                      list(sim.contingency_log), list(sim.notes), n, time.monotonic() - t_wall, sim.done, sim)
 
 
+#: settings a log written before they existed ran with (its header lacks the key)
+LEGACY_SETTINGS = {"replan_mode": "append"}
+
+
 def _check_header(got: dict, want: dict, path: str) -> None:
     if got.get("instance") != want["instance"]:
         raise InputError(Problem(path, "instance", f"the log is of instance {got.get('instance')!r}, "
@@ -129,8 +133,9 @@ def _check_header(got: dict, want: dict, path: str) -> None:
         raise InputError(Problem(path, "plan_sha256", "the log was written for a different plan"))
     g, w = got.get("settings", {}), want["settings"]
     for key in w:
-        if json.dumps(g.get(key), sort_keys=True) != json.dumps(w[key], sort_keys=True):
-            raise InputError(Problem(path, f"settings.{key}", f"the log has {json.dumps(g.get(key))}, this run "
+        had = g.get(key, LEGACY_SETTINGS.get(key))
+        if json.dumps(had, sort_keys=True) != json.dumps(w[key], sort_keys=True):
+            raise InputError(Problem(path, f"settings.{key}", f"the log has {json.dumps(had)}, this run "
                                                               f"{json.dumps(w[key])}: pass the same options"))
 
 

@@ -127,6 +127,22 @@ def test_resume_refuses_a_log_of_other_settings(crossing, tmp_path):
         simulate(inst, make(5000.0), RunSettings(seed=1, noise=0.1), resume=log)
 
 
+def test_a_log_from_before_the_joint_replan_resumes_in_append_mode(crossing, tmp_path):
+    inst, make = crossing
+    log = tmp_path / "old.jsonl"
+    settings = RunSettings(seed=3, noise=0.1, replan_mode="append")
+    full = simulate(inst, make(), settings)
+    simulate(inst, make(), settings, log_path=log, stop_after_ticks=20)
+    lines = log.read_text().splitlines(keepends=True)
+    header = json.loads(lines[0])
+    del header["settings"]["replan_mode"]  # headers were written without it
+    log.write_text(json.dumps(header) + "\n" + "".join(lines[1:]))
+    with pytest.raises(InputError, match='settings.replan_mode: the log has "append"'):
+        simulate(inst, make(), RunSettings(seed=3, noise=0.1), resume=log)
+    rest = simulate(inst, make(), settings, resume=log)
+    assert rest.completed and json.dumps(rest.executed.to_json()) == json.dumps(full.executed.to_json())
+
+
 @pytest.mark.parametrize("t_break", [10.0, 300.0])
 def test_a_breakdown_hands_the_holes_to_the_other_rig(lanes, t_break):
     inst, plan, planner, _ = lanes
