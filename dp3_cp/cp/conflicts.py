@@ -152,8 +152,22 @@ def route_cuts(pm: PlanModel, oracle: MotionOracle, fixed: dict[str, int]) -> li
             win += wins
             owner += [ri] * len(polys)
             item_of += [item] * len(polys)
+    spans = meeting_spans(geoms, owner, item_of, win)
+    return [Cut(k[0], k[1], wa, wb) for k, (wa, wb) in spans.items()]
+
+
+def meeting_spans(geoms: list, owner: list[int], item_of: list, win: list, *, stands: bool = False
+                  ) -> dict[tuple, list]:
+    """Pairs of items of different owners whose polygons meet, with the stretch of each that meets.
+
+    ``geoms[k]``: a polygon of item ``item_of[k]`` of owner ``owner[k]``, occupied over window
+    ``win[k]`` (start, end, relative to the item, any time unit) or None (a stand: the whole item).
+    Returns ``{(a, b): [span_a, span_b]}`` for a motion against a stand (the hull of the windows of
+    the pieces that meet; None for the stand) and ``{(a, b, w_a, w_b): [w_a, w_b]}`` for two
+    motions, piece by piece (so rigs may follow each other down a lane); ``a`` orders before ``b``
+    by (kind, a, b). Stand against stand pairs only with ``stands``. One bulk STRtree query."""
     if not geoms:
-        return []
+        return {}
     g = np.array(geoms, dtype=object)
     left, right = STRtree(g).query(g, predicate="intersects")
     own = np.array(owner)
@@ -161,7 +175,7 @@ def route_cuts(pm: PlanModel, oracle: MotionOracle, fixed: dict[str, int]) -> li
     spans: dict[tuple, list] = {}
     for p, q in zip(left[keep].tolist(), right[keep].tolist()):
         a, b = item_of[p], item_of[q]
-        if a.kind == "dwell" and b.kind == "dwell":
+        if not stands and a.kind == "dwell" and b.kind == "dwell":
             continue
         if (a.kind, a.a, str(a.b)) > (b.kind, b.a, str(b.b)):
             p, q, a, b = q, p, b, a
@@ -171,8 +185,7 @@ def route_cuts(pm: PlanModel, oracle: MotionOracle, fixed: dict[str, int]) -> li
         sp = spans.setdefault((a, b), [None, None])
         sp[0] = _widen(sp[0], win[p])
         sp[1] = _widen(sp[1], win[q])
-    return [Cut(k[0], k[1], wa, wb) for k, (wa, wb) in spans.items()]
-
+    return spans
 
 def _widen(span: tuple[int, int] | None, w: tuple[int, int] | None) -> tuple[int, int] | None:
     """The hull of two windows; an item's windows are all None (a stand: the whole item) or all

@@ -199,3 +199,57 @@ def test_diagnose_confirms_a_pruned_reason_with_single_queries(bench, oracle):
     assert any(tid in r and "away from the hole" in r for r in reasons)
     assert diagnose(inst, arcs, space, orc) == []
     assert arcs.park[rig].get(tid), "the confirmed motion became an option"
+
+
+# --- fixed routes timed without CP-SAT (dp3_cp.cp.timing) ---------------------------------------
+
+def _timing_routes(inst: Instance, arcs):
+    """Each rig: its one hole by the fastest start option, then the fastest park option from there."""
+    out = {}
+    for rig, hole in (("R1", "T1"), ("R2", "T2")):
+        into = min(arcs.start[rig][hole], key=lambda o: o.duration_u)
+        park = min((o for o in arcs.park[rig][hole] if o.origin.heading == into.dest.heading),
+                   key=lambda o: o.duration_u)
+        out[rig] = ([hole], [into], park)
+    return out
+
+
+def test_crossing_routes_are_timed_apart_and_verify(oracle):
+    """Two rigs whose paths cross: with no waits the plan has rig overlaps; the timed routes verify."""
+    from dp3_cp.cp.arcs import build_arcs
+    from dp3_cp.cp.serpentine import Serpentine
+    from dp3_cp.cp.space import build_space
+    from dp3_cp.cp.timing import time_routes
+    from dp3_cp.realise import realise
+
+    inst = _crossing()
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    space = build_space(inst, orc, arcs)
+    routes = _timing_routes(inst, arcs)
+    tm = time_routes(inst, orc, arcs, space, routes)
+    assert tm.schedules is not None and tm.pairs > 0, tm.cycle
+    nowait = time_routes(inst, orc, arcs, space, routes)
+    rz = realise(inst, orc, tm.schedules)
+    assert rz.ok and verify(inst, rz.plan) == []
+    assert rz.plan.ttc_s >= tm.nowait_ttc_s - 1e-6 and abs(rz.plan.ttc_s - tm.ttc_s) < 1e-3
+    # the same routes back to back from 0 s (no decisions): the verifier sees the rigs meet
+    snake = Serpentine({r: v[0] for r, v in routes.items()}, {r: v[1] for r, v in routes.items()},
+                       {r: v[2] for r, v in routes.items()}, True)
+    raw = realise(inst, orc, snake.schedules(inst))
+    assert any(getattr(v, "rule", "") == "rig-overlap" for v in verify(inst, raw.plan))
+    assert nowait.ttc_s == tm.ttc_s  # deterministic
+
+
+def test_longest_paths_allow_cycles_of_no_length_and_name_a_positive_one():
+    """Bellman-Ford on the precedence arrays: t1 >= t0 + 5, t2 >= t1 + 3 and t1 >= t2 - 3 hold
+    together (t = 0, 5, 8); with t1 >= t2 - 2 instead the cycle 1 -> 2 -> 1 gains 1 ms and is named."""
+    import numpy as np
+
+    from dp3_cp.cp.timing import _longest
+
+    src, dst = np.array([0, 1, 2]), np.array([1, 2, 1])
+    t, cyc = _longest(3, (src, dst, np.array([5, 3, -3])))
+    assert cyc is None and t.tolist() == [0, 5, 8]
+    t, cyc = _longest(3, (src, dst, np.array([5, 3, -2])))
+    assert cyc is not None and sorted(cyc) == [1, 2]
