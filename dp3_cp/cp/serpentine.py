@@ -78,6 +78,11 @@ class Serpentine:
                 hint[f"o_{r}_{self.park[r].name}"] = 1
         return hint
 
+    def routes(self) -> dict[str, tuple[list[str], list[Option], Option | None]]:
+        """Rig -> (holes in order, the option into each, the park option), as
+        :func:`.timing.time_routes` reads them."""
+        return {r: (list(seq), list(self.options.get(r, [])), self.park.get(r)) for r, seq in self.sequences.items()}
+
     def schedules(self, instance: Instance) -> list[RigSchedule]:
         """No-wait schedules (every rig starts at 0 s, legs back to back at the options' durations
         and nominal dwell) for :func:`realise`, which reads the piles off these times."""
@@ -177,9 +182,10 @@ def _assign(instance: Instance, blocks: list[list[list[str]]]) -> dict[str, list
 class _Steps:
     """Motions between endpoints that avoid a set of piles: table options first, then the oracle."""
 
-    def __init__(self, arcs: Arcs, oracle: MotionOracle):
-        self.arcs, self.oracle = arcs, oracle
+    def __init__(self, arcs: Arcs, oracle: MotionOracle, reuse: bool = False):
+        self.arcs, self.oracle, self.reuse = arcs, oracle, reuse
         self.asked: dict[tuple, Option | None] = {}
+        self.answers: dict[tuple, list[tuple[frozenset[str], Option | None]]] = {}  # (rig, o, d) -> asked
 
     def _scope(self, rig: str, o: Endpoint, d: Endpoint) -> str:
         return self.arcs.group_of[rig] if o.is_hole and d.is_hole else rig
@@ -191,15 +197,25 @@ class _Steps:
                 and not (x.touches & piles)]
 
     def ask(self, rig: str, o: Endpoint, d: Endpoint, piles: frozenset[str]) -> Option | None:
-        """The oracle's motion from ``o`` to ``d`` around ``piles``, added to the options."""
+        """The oracle's motion from ``o`` to ``d`` around ``piles``, added to the options.
+
+        With ``reuse``, earlier answers for the same motion are reused: a motion found around other
+        piles that touches none of ``piles``, or no motion when an earlier query around a subset of
+        ``piles`` found none (more piles never open a way)."""
         key = (rig, o, d, piles)
         if key in self.asked:
             return self.asked[key]
+        for p, got in self.answers.get(key[:3], ()) if self.reuse else ():
+            if got is not None and not (got.touches & piles):
+                return got
+            if got is None and p <= piles:
+                return None
         tr: Transition | None = self.oracle.transition(rig, o, d, piles)
         opt = None
         if tr is not None and not (frozenset(tr.touches) & piles):
             opt = self.arcs.add(self._scope(rig, o, d), tr)[0]
         self.asked[key] = opt
+        self.answers.setdefault(key[:3], []).append((piles, opt))
         return opt
 
 
@@ -222,7 +238,8 @@ def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: l
 
     ``pile_time``: the other rigs' holes and when (s) their piles may exist at the earliest; a
     motion leaving at time t avoids those with a time before t + ``PILE_MARGIN_S`` (and the rig's
-    own piles). The start leg, driven at 0 s, avoids nothing. Gives up (None) past ``deadline``
+    own piles). The start leg, driven at 0 s, avoids only the piles with a negative time (there
+    before any drilling: :func:`timed_construction`'s re-routing). Gives up (None) past ``deadline``
     (``time.monotonic()``)."""
     heads = steps.arcs.headings
     model = instance.model_of(rig)
@@ -259,7 +276,8 @@ def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: l
         if budget[0] < 0:
             return None
         h = seq[i]
-        piles = own | {k for k, tk in pile_time.items() if tk < t + PILE_MARGIN_S} if i else frozenset()
+        piles = own | {k for k, tk in pile_time.items() if tk < t + PILE_MARGIN_S} if i else \
+            frozenset(k for k, tk in pile_time.items() if tk < 0.0)
         piles = frozenset(piles) - {h}
         if (i, here) in dead:
             return None
@@ -458,3 +476,92 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
         if ok and sig not in seen:  # the facing variant often finds the very same motions
             seen.add(sig)
             yield Serpentine({r: list(cand[r]) for r in cand}, opts, parks, True)
+
+
+def candidates(instance: Instance):
+    """Rig id -> holes in drilling order, best first (:func:`_candidates` over the oriented rows)."""
+    got = _oriented_rows(instance)
+    if got is not None:
+        yield from _candidates(instance, got[0])
+
+
+REPAIRS = 40  #: re-routings at most while breaking the pile cycles of one timed construction
+BATCHES = 4  #: ... of which rounds that route every rig around all the piles its no-wait times break
+
+
+def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand: dict[str, list[str]],
+                       deadline: float | None = None, log=None):
+    """Routes for ``cand`` (rig -> holes in order) timed by :func:`.timing.time_routes`, without
+    CP-SAT: the heading search first avoids each rig's own piles only; while the precedences of the
+    routes and piles have a cycle (a motion of one rig touching a hole of another that must be
+    drilled first, both ways round), the most backward motion's rig is routed again around that
+    pile for good. Returns ``(Serpentine, Timed)`` with the schedules, or None (a rig with no route,
+    no repair left, or past ``deadline``, ``time.monotonic()``)."""
+    from .timing import time_routes
+
+    got = _oriented_rows(instance)
+    if got is None:
+        return None
+    rows, direction = got
+    steps = _Steps(arcs, oracle, reuse=True)
+    forced: dict[str, set[str]] = {r.id: set() for r in instance.rigs}
+    routes: dict[str, tuple] = {}
+
+    def route(r: str) -> bool:
+        seq = cand.get(r, [])
+        found = _route(instance, steps, r, seq, _sense_of(rows, seq), direction,
+                       {h: -math.inf for h in forced[r]}, deadline)
+        if found is None:
+            return False
+        routes[r] = (list(seq), found[0], found[1])
+        return True
+
+    if not all(route(r.id) for r in instance.rigs):
+        return None
+    tried: set[tuple[str, str]] = set()
+    batches = 0
+    for _ in range(REPAIRS + 1):
+        if deadline is not None and time.monotonic() > deadline:
+            return None
+        tm = time_routes(instance, oracle, arcs, space, routes)
+        if tm.schedules is not None:
+            snake = Serpentine({r: v[0] for r, v in routes.items()}, {r: v[1] for r, v in routes.items()},
+                               {r: v[2] for r, v in routes.items()}, True)
+            return snake, tm
+        if tm.blocking and batches < BATCHES:
+            # every pile the no-wait times break at once, per rig; a rig that cannot route around
+            # all of its own keeps its route (the single repairs below then take over)
+            batches += 1
+            by_rig: dict[str, set[str]] = {}
+            for rig, hole in tm.backward:
+                if (rig, hole) not in tried:
+                    by_rig.setdefault(rig, set()).add(hole)
+            moved = 0
+            for rig, holes in by_rig.items():
+                keep = set(forced[rig])
+                forced[rig] |= holes
+                if route(rig):
+                    moved += 1
+                    tried.update((rig, h) for h in holes)
+                else:
+                    forced[rig] = keep
+            if log:
+                log(f"timed construction: {sum(map(len, by_rig.values()))} piles broken by the no-wait times; "
+                    f"{moved} of {len(by_rig)} rigs routed around theirs")
+            if moved:
+                continue
+        for rig, hole in tm.blocking:
+            if (rig, hole) in tried:
+                continue
+            tried.add((rig, hole))
+            forced[rig].add(hole)
+            if log:
+                log(f"timed construction: {rig} routed around {hole} ({'; '.join(tm.cycle[:2])})")
+            if route(rig):
+                break
+            forced[rig].discard(hole)
+        else:
+            if log:
+                log(f"timed construction: a cycle left ({'; '.join(tm.cycle[:4])})")
+            return None
+    return None

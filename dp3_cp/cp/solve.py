@@ -20,9 +20,10 @@ from .arcs import Arcs, build_arcs, prune_options
 from .bounds import lower_bound
 from .construct import add_block_legs, assign_blocks, row_sweep_hint, sweep_order, zones
 from .lazy import run_lazy
-from .serpentine import serpentines
+from .serpentine import candidates, serpentines, timed_construction
 from ..realise import Realised, realise
 from .space import Space, build_space
+from .timing import time_routes
 
 SOLVER_NAME = "cp-sat"
 MAX_OPTIONS = 60_000  #: hole-to-hole options kept in the model (the fastest per arc and origin heading)
@@ -30,6 +31,7 @@ SERPENTINE_SHARE = 0.4  #: share of the time left after the tables that the cons
 CONSTRUCTION_S = 8.0  #: at most this long (s) re-timing one construction with CP-SAT
 _LATER = ("routes pinned", "assignment pinned", "full")  #: the lazy stages after a re-timed construction
 ZONE_HOLES = 150  #: benches with more holes are decomposed into overlapping rig zones (row sweep)
+TIMED_SHARE = 0.75  #: share of the time limit that large benches' timed constructions may take
 
 
 def _first(problems) -> str:
@@ -119,6 +121,49 @@ def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs,
     return False
 
 
+def _precedence_timed(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, snake, verify: Callable,
+                      log, t0: float):
+    """A construction's routes timed by precedences (:func:`.timing.time_routes`), realised and
+    verified: the plan, or None (the legs and the pile rule alone close a cycle, the greedy pass
+    found no times, or the realised plan fails the verifier; CP-SAT's re-timing is left to try)."""
+    tm = time_routes(instance, oracle, arcs, space, snake.routes())
+    if tm.schedules is None:
+        if log:
+            log(f"serpentine: {'no times exist' if tm.fixed_cycle else 'no precedence times'} for these routes "
+                f"({'; '.join(tm.cycle[:2])})")
+        return None
+    rz = realise(instance, oracle, tm.schedules, solver={"name": SOLVER_NAME, "status": FEASIBLE})
+    problems = rz.failures or verify(instance, rz.plan)
+    if log:
+        log(f"serpentine timed by precedences: TTC {rz.plan.ttc_s:.1f} s, "
+            + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
+            + f" ({time.monotonic() - t0:.1f} s)")
+    return rz if not problems else None
+
+
+def _timed_first(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, verify: Callable,
+                 deadline: float, log, t0: float) -> tuple[Realised, dict[str, int]] | None:
+    """The first verified plan of a large bench: the serpentine candidates
+    (:func:`.serpentine.candidates`) routed and timed without CP-SAT
+    (:func:`.serpentine.timed_construction`), realised and verified; with its CP-SAT hint."""
+    for cand in candidates(instance):
+        if time.monotonic() > deadline:
+            return None
+        got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline, log=log)
+        if got is None:
+            continue
+        snake, tm = got
+        rz = realise(instance, oracle, tm.schedules, solver={"name": SOLVER_NAME, "status": FEASIBLE})
+        problems = rz.failures or verify(instance, rz.plan)
+        if log:
+            log(f"timed construction: TTC {rz.plan.ttc_s:.1f} s (no-wait {tm.nowait_ttc_s:.1f} s, {tm.pairs} "
+                f"meeting pairs), " + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
+                + f" ({time.monotonic() - t0:.1f} s)")
+        if not problems:
+            return rz, snake.hint(instance, arcs)
+    return None
+
+
 def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, seed: int = 0,
              log: Callable[[str], None] | None = None, oracle: MotionOracle | None = None,
              verify: Callable | None = None, initial: Realised | None = None,
@@ -160,7 +205,23 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     known_cuts: list = []  # cuts from the constructions' geometry, valid for every later model
     timed_done = False
     t_snake = time.monotonic() + SERPENTINE_SHARE * (time_limit - (time.monotonic() - t0))
-    for snake in serpentines(instance, oracle, arcs, deadline=t_snake):
+    if zone_map is not None:  # large benches: constructions timed by precedences (no CP-SAT)
+        got = _timed_first(instance, oracle, arcs, space, verify, t0 + TIMED_SHARE * time_limit, log, t0)
+        if got is not None:
+            initial, hint = got
+            first_s = time.monotonic() - t0
+    def retime(snake):
+        # coordination only: CP-SAT re-times the construction with every pair of its items that
+        # meet in space kept apart in time (the lazy loop's "construction" stage alone)
+        nonlocal known_cuts
+        timed = run_lazy(instance, oracle, arcs, space, lower_bound_s=None,
+                         time_limit=max(0.5, min(CONSTRUCTION_S, t_snake - time.monotonic())),
+                         workers=workers, seed=seed, verify=verify, log=log, hint=snake.hint(instance, arcs),
+                         t0=t0, solver_name=SOLVER_NAME, only=("construction",), cuts=known_cuts)
+        known_cuts = timed.cuts
+        return timed if timed.best is not None else None
+
+    for snake in serpentines(instance, oracle, arcs, deadline=t_snake) if initial is None else ():
         rz = realise(instance, oracle, snake.schedules(instance), solver={"name": SOLVER_NAME, "status": FEASIBLE})
         problems = rz.failures or verify(instance, rz.plan)
         if hint is None or not problems:
@@ -173,16 +234,19 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
             initial, first_s = rz, time.monotonic() - t0
             break
         if rz.ok and all(getattr(v, "rule", "") == "rig-overlap" for v in problems):
-            # coordination only: CP-SAT re-times the construction with every pair of its items that
-            # meet in space kept apart in time (the lazy loop's "construction" stage alone)
-            timed = run_lazy(instance, oracle, arcs, space, lower_bound_s=None,
-                             time_limit=max(0.5, min(CONSTRUCTION_S, t_snake - time.monotonic())),
-                             workers=workers, seed=seed, verify=verify, log=log, hint=snake.hint(instance, arcs),
-                             t0=t0, solver_name=SOLVER_NAME, only=("construction",), cuts=known_cuts)
-            known_cuts = timed.cuts
-            if timed.best is not None:
-                initial, first_s, hint = timed.best, timed.time_to_first_s, timed.best_values
-                timed_done = True
+            # coordination only: timed by precedences at once (a plan in a fraction of a second),
+            # then by CP-SAT, whose times may be shorter and from which the later stages start
+            got = _precedence_timed(instance, oracle, arcs, space, snake, verify, log, t0)
+            if got is not None:
+                initial, first_s, hint = got, time.monotonic() - t0, snake.hint(instance, arcs)
+                if target_ttc_s is not None and got.plan.ttc_s <= target_ttc_s + 1e-6:
+                    break  # short enough for the caller: no re-timing
+            timed = retime(snake)
+            if timed is not None:
+                hint, timed_done = timed.best_values, True
+                if initial is None or timed.best.plan.ttc_s < initial.plan.ttc_s:
+                    initial, first_s = timed.best, timed.time_to_first_s if got is None else first_s
+            if initial is not None:
                 break
         if time.monotonic() > t_snake:
             break

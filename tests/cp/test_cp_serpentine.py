@@ -61,3 +61,33 @@ def test_serpentine_on_two_rigs_gives_a_verified_plan(two_rows, oracle):
     assert res.plan is not None and res.time_to_first_s is not None
     assert verify(inst, res.plan) == []
     assert res.lower_bound_s <= res.ttc_s
+
+
+def test_timed_construction_repairs_pile_cycles_and_verifies_without_cp_sat(bench, oracle):
+    """bench76's first row-block candidate routed around own piles only has routes whose motions
+    touch each other's holes both ways round (a cycle of pile precedences); the timed construction
+    re-routes around them, times the routes by precedences alone and the plan verifies."""
+    import itertools
+
+    from dp3_cp.cp.serpentine import candidates, timed_construction
+    from dp3_cp.cp.space import build_space
+    from dp3_cp.cp.timing import time_routes
+
+    inst = bench("bench76")
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    space = build_space(inst, orc, arcs)
+    cand = next(itertools.islice(candidates(inst), 0, None))
+    notes: list[str] = []
+    got = timed_construction(inst, orc, arcs, space, cand, log=notes.append)
+    assert got is not None, notes
+    snake, tm = got
+    assert any("piles broken" in n for n in notes)  # the first routes could not be timed
+    assert snake.sequences == {r: list(v) for r, v in cand.items()}
+    rz = realise(inst, orc, tm.schedules)
+    assert rz.ok and not rz.replanned and verify(inst, rz.plan) == []
+    assert sorted(h for seq in snake.sequences.values() for h in seq) == sorted(t.id for t in inst.targets)
+    assert rz.plan.ttc_s >= tm.nowait_ttc_s - 1e-6
+    again = time_routes(inst, orc, arcs, space, {r: (snake.sequences[r], snake.options[r], snake.park[r])
+                                                 for r in snake.sequences})
+    assert again.ttc_s == tm.ttc_s  # the same routes give the same times
