@@ -11,16 +11,16 @@ rules. When routes and piles alone hold a cycle of positive length no times can
 help: it is reported with the holes and rigs concerned (for re-routing). Else
 the pairs are decided one by one in the order of their current earliest start,
 each the way the current times say (the item that can start first goes first;
-the other way when that closes a cycle of positive length, found as times that
-never settle), the earliest times pushed forward after each (a worklist); the
+the other way when that closes a cycle of positive length, which the network
+refuses), the earliest times pushed forward after each; the
 times at the end are a schedule at once. When a pair closes a cycle both ways
 (earlier decisions between the same two rigs left no way), the latest of those
 is turned and the pass starts again (at most ``RESTARTS`` times).
 
-The meeting pairs come from shapely (one STRtree query); the longest paths of the
-fixed precedences are a Bellman-Ford vectorised with numpy that also names a
-positive cycle (networkx's ``find_negative_cycle`` fails, "detected but not
-found", on some of these graphs); the incremental push is a plain worklist.
+The meeting pairs come from shapely (one STRtree query); the precedences live in
+the package's incremental STN (:class:`dp3_cp.stn.STN`: earliest times kept by a
+worklist Bellman-Ford, a refused constraint undone and its cycle named), so a
+pair decision that would close a cycle is refused and tried the other way.
 Nothing in the stack schedules fixed routes under pairwise order decisions.
 
 Units: seconds.
@@ -28,7 +28,6 @@ Units: seconds.
 from __future__ import annotations
 
 import heapq
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +39,7 @@ from .arcs import Arcs, Option
 from .conflicts import meeting_spans
 from .model import Item
 from .space import Space
+from ..stn import ORIGIN, STN, TOL, InconsistentError
 
 RESTARTS = 30  #: greedy passes started again at most, each with one more decision turned
 PAD_S = 0.05  #: slack (s) between two items kept apart in time, and before a pile's drill end
@@ -123,28 +123,34 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
                                                                              frozenset())))
         if n and legs[-1].dest.kind == "park":
             stand(Item("park", r), (r, n - 1), dur[r][n - 1], None, 0.0, Endpoint.park(r))
-    nodes: dict[tuple, int] = {SOURCE: 0}
-    base: list[tuple[int, int, int, object]] = []  # (from, to, weight ms, tag) of the fixed precedences
+    stn = STN()  # t_v - t_u >= w for every precedence; every point at or after time 0
+    point: dict[tuple, int] = {SOURCE: ORIGIN}
+    tags: dict[int, object] = {}  # constraint id -> the pile precedence it is (rig's item, hole)
 
-    def node(v: tuple) -> int:
-        return nodes.setdefault(v, len(nodes))
+    def pt(v: tuple) -> int:
+        if v not in point:
+            point[v] = stn.add_point(repr(v))
+        return point[v]
 
-    def edge(u, v, w, tag=None):
-        base.append((node(u), node(v), _ms(w), tag))
+    def precede(u: tuple, v: tuple, w: float, tag=None) -> None:
+        c = stn.add_constraint(pt(u), pt(v), lb=w, label=f"{u} -> {v}")
+        if tag is not None:
+            tags[c] = tag
 
     for r, ds in dur.items():
         for k in range(len(ds)):
-            edge(SOURCE, (r, k), 0.0)
+            pt((r, k))
             if k:
-                edge((r, k - 1), (r, k), ds[k - 1] + dwell[r][k - 1])
-    nowait = _times(nodes, _longest(len(nodes), _arrays(base))[0])
+                precede((r, k - 1), (r, k), ds[k - 1] + dwell[r][k - 1])
+    nowait = {v: stn.earliest(p) for v, p in point.items()}
+    fixed: list[tuple[tuple, tuple, float, object]] = []  # the pile and drill-last precedences
     late: dict[tuple[str, str], float] = {}
     for it, hit in touches:
         sp = span[it]
         for h in hit if sp.v is not None else ():
             if h in dep_of and dep_of[h][0] != sp.rig:  # own piles: the route already avoids them
                 # end(it) + PAD <= departure(h) + drill_off(h)
-                edge(sp.v, dep_of[h], sp.b - drill_off[h] + PAD_S, tag=("pile", it, h))
+                fixed.append((sp.v, dep_of[h], sp.b - drill_off[h] + PAD_S, (it, h)))
                 gap = nowait[dep_of[h]] + drill_off[h] - nowait[sp.v] - sp.b
                 if gap < 0:
                     late[(sp.rig, h)] = min(gap, late.get((sp.rig, h), 0.0))
@@ -153,41 +159,30 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
         mark = ("drill last",)
         for h, u in dep_of.items():
             lvl = drill_off[h] - instance.drill_time(h, instance.model_of(u[0]))  # drill start offset
-            if h in last:
-                edge(mark, u, -lvl)
-            else:
-                edge(u, mark, lvl)
+            fixed.append((mark, u, -lvl, None) if h in last else (u, mark, lvl, None))
     groups: dict[tuple[Item, Item], list[tuple[_Span, _Span]]] = {}
     for key, (wa, wb) in meeting_spans(geoms, owner, item_of, win, stands=True).items():
         x, y = span[key[0]], span[key[1]]
         if x.rig != y.rig:  # one decision per pair of items: every piece of one before the other's
             groups.setdefault((key[0], key[1]), []).append((_piece(x, wa), _piece(y, wb)))
     names = list(groups)
-    src0, dst0, w0 = _arrays(base)
-    t0, cyc = _longest(len(nodes), (src0, dst0, w0))
-    if cyc is not None:  # routes and piles alone: no times can help, the routes must change
-        inv = {v: k for k, v in nodes.items()}
-        text, piles = [], []
-        for j in _cycle_edges(cyc, src0, dst0, w0):
-            tag = base[j][3]
-            if isinstance(tag, tuple):
-                _, it, hole = tag
-                piles.append((it, hole))
-                text.append(f"{it.kind} {it.a} {it.b} before the drill end of {hole}")
-            else:
-                text.append(f"route {inv[int(src0[j])]} -> {inv[int(dst0[j])]}")
-        slack = {(span[it].rig, hole): nowait[dep_of[hole]] + drill_off[hole] - nowait[span[it].v] - span[it].b
-                 for it, hole in piles}
-        return Timed(None, _ttc(nowait, dur), None, len(groups), 0, text, sorted(slack, key=slack.get),
-                     sorted(late, key=late.get), fixed_cycle=True)
-    succ: list[list[tuple[int, int]]] = [[] for _ in nodes]
-    for u, v, w in zip(src0.tolist(), dst0.tolist(), w0.tolist()):
-        succ[u].append((v, w))
+    for u, v, w, tag in fixed:
+        try:
+            precede(u, v, w, tag)
+        except InconsistentError as err:  # routes and piles alone: no times can help, the routes must change
+            on_cycle = [tags.get(c) if c is not None else tag for c in err.constraint_ids]
+            piles = [x for x in on_cycle if x is not None]
+            text = [f"route {lab}" if x is None else f"{x[0].kind} {x[0].a} {x[0].b} before the drill end of {x[1]}"
+                    for x, lab in zip(on_cycle, err.cycle)]
+            slack = {(span[it].rig, hole): nowait[dep_of[hole]] + drill_off[hole] - nowait[span[it].v] - span[it].b
+                     for it, hole in piles}
+            return Timed(None, _ttc(nowait, dur), None, len(groups), 0, text, sorted(slack, key=slack.get),
+                         sorted(late, key=late.get), fixed_cycle=True)
     pieces_of = list(groups.values())
     prefer: set[int] = set()  # pairs whose way is turned against the times (after a dead end)
     flips = 0
     for _ in range(RESTARTS + 1):
-        t, dead, order = _decide(succ, t0.tolist(), nodes, pieces_of, prefer)
+        done, dead, order = _decide(stn, point, pieces_of, prefer)
         if dead is None:
             break
         # a dead end: turn the latest decision between the same two rigs not turned yet, start again
@@ -209,8 +204,7 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
         return Timed(None, _ttc(nowait, dur), None, len(groups), flips,
                      [f"{a.kind} {a.a} {a.b} ({pcs[0][0].rig}) and {b.kind} {b.a} {b.b} ({pcs[0][1].rig}): "
                       "either order closes a cycle"], blocking)
-    t = np.array(t, dtype=np.int64)
-    t = _times(nodes, t)
+    t = {v: done.earliest(p) for v, p in point.items()}
     out = []
     nowait_ttc, ttc = 0.0, 0.0
     for rig in instance.rigs:
@@ -241,137 +235,51 @@ def _piece(sp: _Span, w) -> _Span:
     return _Span(sp.rig, sp.u, sp.a + float(w[0]), sp.u, sp.a + float(w[1]))
 
 
-def _start(t: dict, sp: _Span) -> float:
-    return t[sp.u] + sp.a
+def _decide(stn0: STN, point: dict, pieces_of: list, prefer: set[int]) -> tuple[STN, int | None, list[int]]:
+    """The greedy pass (see module docstring) on a copy of ``stn0`` (the fixed precedences; not
+    changed): pairs in ``prefer`` first try the way against the times. Returns the network with the
+    decisions, the pair that closed a cycle either way (None: all decided) and the decided pairs in
+    order."""
+    stn = stn0.copy()
 
+    def start(sp: _Span) -> float:
+        return stn.earliest(point[sp.u]) + sp.a
 
-def _decide(succ0: list[list[tuple[int, int]]], t: list[int], nodes: dict, pieces_of: list,
-            prefer: set[int]) -> tuple[list[int], int | None, list[int]]:
-    """The greedy pass (see module docstring) from earliest times ``t`` (ms, fixed precedences
-    ``succ0``, not changed): pairs in ``prefer`` first try the way against the times. Returns the
-    times, the pair that closed a cycle either way (None: all decided) and the decided pairs in order."""
-    succ = [list(x) for x in succ0]
-    heap = [(_key(t, nodes, pcs), k) for k, pcs in enumerate(pieces_of)]
+    def key(pcs) -> float:  # the earliest current start (s) of either item of a pair
+        return min(min(start(x), start(y)) for x, y in pcs)
+
+    heap = [(key(pcs), k) for k, pcs in enumerate(pieces_of)]
     heapq.heapify(heap)
     order: list[int] = []
     while heap:
-        key, k = heapq.heappop(heap)
+        was, k = heapq.heappop(heap)
         pcs = pieces_of[k]
-        now = _key(t, nodes, pcs)
-        if now > key:
+        now = key(pcs)
+        if now > was + TOL:
             heapq.heappush(heap, (now, k))
             continue
-        sx = min(t[nodes[x.u]] + _ms(x.a) for x, _ in pcs)
-        sy = min(t[nodes[y.u]] + _ms(y.a) for _, y in pcs)
+        sx = min(start(x) for x, _ in pcs)
+        sy = min(start(y) for _, y in pcs)
         ways = [pcs, [(y, x) for x, y in pcs]]
         if (sx > sy) != (k in prefer):
             ways.reverse()
         for way in ways:
             if any(f.v is None for f, _ in way):
                 continue
-            new = [(nodes[f.v], nodes[sec.u], _ms(f.b - sec.a + PAD_S)) for f, sec in way]
-            if _add_edges(succ, t, new):
-                order.append(k)
-                break
+            added: list[int] = []
+            try:
+                for f, sec in way:  # every piece of the first over before the second's starts
+                    added.append(stn.add_constraint(point[f.v], point[sec.u], lb=f.b - sec.a + PAD_S))
+            except InconsistentError:
+                for c in reversed(added):
+                    stn.remove_constraint(c)
+                continue
+            order.append(k)
+            break
         else:
-            return t, k, order
-    return t, None, order
-
-
-def _key(t: list[int], nodes: dict, pieces) -> int:
-    """The earliest current start (ms) of either item of a pair."""
-    return min(min(t[nodes[x.u]] + _ms(x.a), t[nodes[y.u]] + _ms(y.a)) for x, y in pieces)
-
-
-def _add_edges(succ: list[list[tuple[int, int]]], t: list[int], new: list[tuple[int, int, int]]) -> bool:
-    """Add precedences ``new`` (from, to, ms) and push the earliest times ``t`` (ms) forward along
-    ``succ`` (a first-in first-out worklist, as in Bellman-Ford); undo both and return False when
-    that does not settle (a cycle of positive length: some node updated as often as there are
-    nodes, the Bellman-Ford bound)."""
-    old: dict[int, int] = {}
-    count: dict[int, int] = {}
-    work: deque[int] = deque()
-    for u, v, w in new:
-        succ[u].append((v, w))
-        if t[u] + w > t[v]:
-            old.setdefault(v, t[v])
-            t[v] = t[u] + w
-            work.append(v)
-    while work:
-        u = work.popleft()
-        c = count[u] = count.get(u, 0) + 1
-        if c >= len(t):
-            for v, tv in old.items():
-                t[v] = tv
-            for u2, v2, w2 in new:
-                succ[u2].remove((v2, w2))
-            return False
-        tu = t[u]
-        for v, w in succ[u]:
-            if tu + w > t[v]:
-                old.setdefault(v, t[v])
-                t[v] = tu + w
-                work.append(v)
-    return True
-
-
-def _arrays(edges) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    e = np.array([x[:3] for x in edges], dtype=np.int64).reshape(-1, 3)
-    return e[:, 0], e[:, 1], e[:, 2]
-
-
-def _times(nodes: dict, t: np.ndarray) -> dict:
-    """Node -> time (s) from a longest-path array in ms."""
-    return {v: t[k] / 1000.0 for v, k in nodes.items()}
+            return stn, k, order
+    return stn, None, order
 
 
 def _ttc(t: dict, dur: dict) -> float:
     return max((t[(r, len(d) - 1)] + d[-1] for r, d in dur.items() if d), default=0.0)
-
-
-def _ms(w: float) -> int:
-    """A precedence weight (s) in whole milliseconds, rounded up (exact sums for the cycle test)."""
-    return int(np.ceil(w * 1000.0 - 1e-6))
-
-
-def _longest(n: int, edges) -> tuple[np.ndarray, list[int] | None]:
-    """Longest path lengths (ms) from node 0 over ``edges`` (from, to, weight ms arrays; a cycle of
-    non-positive length is allowed), or the nodes of a cycle of positive length, in order.
-
-    Bellman-Ford vectorised over the edges with numpy, written here because the loop re-solves
-    after every reversed decision (networkx's per-call graph copies cost ~0.1 s each on bench300,
-    and its ``find_negative_cycle`` fails, "detected but not found", on some of these graphs)."""
-    src, dst, w = edges
-    lo = np.iinfo(np.int64).min // 4
-    t = np.full(n, lo, dtype=np.int64)
-    t[0] = 0
-    pred = np.full(n, -1, dtype=np.int64)
-    changed = np.zeros(0, dtype=np.int64)
-    for _ in range(n):
-        cand = np.where(t[src] > lo, t[src] + w, lo)
-        best = np.full(n, lo, dtype=np.int64)
-        np.maximum.at(best, dst, cand)
-        changed = np.nonzero(best > t)[0]
-        if not len(changed):
-            return t, None
-        gives = (cand == best[dst]) & (best[dst] > t[dst])  # edges that give a node its new value
-        pred[dst[gives]] = src[gives]
-        t = np.maximum(t, best)
-    v = int(changed[0])
-    for _ in range(n):  # walk back into the cycle
-        v = int(pred[v])
-    cyc, u = [v], int(pred[v])
-    while u != v:
-        cyc.append(u)
-        u = int(pred[u])
-    cyc.reverse()  # each node now the predecessor of the next
-    return t, cyc
-
-
-def _cycle_edges(cyc: list[int], src, dst, w) -> list[int]:
-    """For each step of a node cycle, the index of its heaviest edge."""
-    out = []
-    for a, b in zip(cyc, cyc[1:] + cyc[:1]):
-        js = np.nonzero((src == a) & (dst == b))[0]
-        out.append(int(js[np.argmax(w[js])]))
-    return out

@@ -239,17 +239,3 @@ def test_crossing_routes_are_timed_apart_and_verify(oracle):
     raw = realise(inst, orc, snake.schedules(inst))
     assert any(getattr(v, "rule", "") == "rig-overlap" for v in verify(inst, raw.plan))
     assert nowait.ttc_s == tm.ttc_s  # deterministic
-
-
-def test_longest_paths_allow_cycles_of_no_length_and_name_a_positive_one():
-    """Bellman-Ford on the precedence arrays: t1 >= t0 + 5, t2 >= t1 + 3 and t1 >= t2 - 3 hold
-    together (t = 0, 5, 8); with t1 >= t2 - 2 instead the cycle 1 -> 2 -> 1 gains 1 ms and is named."""
-    import numpy as np
-
-    from dp3_cp.cp.timing import _longest
-
-    src, dst = np.array([0, 1, 2]), np.array([1, 2, 1])
-    t, cyc = _longest(3, (src, dst, np.array([5, 3, -3])))
-    assert cyc is None and t.tolist() == [0, 5, 8]
-    t, cyc = _longest(3, (src, dst, np.array([5, 3, -2])))
-    assert cyc is not None and sorted(cyc) == [1, 2]
