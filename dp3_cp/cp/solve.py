@@ -121,6 +121,13 @@ def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs,
     return False
 
 
+def _checked(instance: Instance, oracle: MotionOracle, schedules, verify: Callable) -> tuple[Realised, list]:
+    """A construction's schedules realised into a plan (paths from the oracle) and what is wrong
+    with it: the realisation's failures, else the verifier's problems (empty: a verified plan)."""
+    rz = realise(instance, oracle, schedules, solver={"name": SOLVER_NAME, "status": FEASIBLE})
+    return rz, rz.failures or verify(instance, rz.plan)
+
+
 def _precedence_timed(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, snake, verify: Callable,
                       log, t0: float):
     """A construction's routes timed by precedences (:func:`.timing.time_routes`), realised and
@@ -132,8 +139,7 @@ def _precedence_timed(instance: Instance, oracle: MotionOracle, arcs: Arcs, spac
             log(f"serpentine: {'no times exist' if tm.fixed_cycle else 'no precedence times'} for these routes "
                 f"({'; '.join(tm.cycle[:2])})")
         return None
-    rz = realise(instance, oracle, tm.schedules, solver={"name": SOLVER_NAME, "status": FEASIBLE})
-    problems = rz.failures or verify(instance, rz.plan)
+    rz, problems = _checked(instance, oracle, tm.schedules, verify)
     if log:
         log(f"serpentine timed by precedences: TTC {rz.plan.ttc_s:.1f} s, "
             + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
@@ -153,8 +159,7 @@ def _timed_first(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Sp
         if got is None:
             continue
         snake, tm = got
-        rz = realise(instance, oracle, tm.schedules, solver={"name": SOLVER_NAME, "status": FEASIBLE})
-        problems = rz.failures or verify(instance, rz.plan)
+        rz, problems = _checked(instance, oracle, tm.schedules, verify)
         if log:
             log(f"timed construction: TTC {rz.plan.ttc_s:.1f} s (no-wait {tm.nowait_ttc_s:.1f} s, {tm.pairs} "
                 f"meeting pairs), " + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
@@ -222,8 +227,7 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
         return timed if timed.best is not None else None
 
     for snake in serpentines(instance, oracle, arcs, deadline=t_snake) if initial is None else ():
-        rz = realise(instance, oracle, snake.schedules(instance), solver={"name": SOLVER_NAME, "status": FEASIBLE})
-        problems = rz.failures or verify(instance, rz.plan)
+        rz, problems = _checked(instance, oracle, snake.schedules(instance), verify)
         if hint is None or not problems:
             hint = snake.hint(instance, arcs)
         if log:
