@@ -232,15 +232,17 @@ def _preferred(instance: Instance, heads: tuple[int, ...], direction: float, sen
 
 
 def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: list[int],
-           direction: float, pile_time: Mapping[str, float] | None = None, deadline: float | None = None
-           ) -> tuple[list[Option], Option | None] | None:
+           direction: float, pile_time: Mapping[str, float] | None = None, deadline: float | None = None,
+           ask_preferred: bool = False) -> tuple[list[Option], Option | None] | None:
     """Options along ``seq`` (start leg first) and the park option, by depth-first search.
 
     ``pile_time``: the other rigs' holes and when (s) their piles may exist at the earliest; a
     motion leaving at time t avoids those with a time before t + ``PILE_MARGIN_S`` (and the rig's
     own piles). The start leg, driven at 0 s, avoids only the piles with a negative time (there
     before any drilling: :func:`timed_construction`'s re-routing). Gives up (None) past ``deadline``
-    (``time.monotonic()``)."""
+    (``time.monotonic()``). ``ask_preferred``: when the tables hold no option into a hole's most
+    preferred heading, ask the oracle for that one before taking the tables' other headings (for
+    pruned tables, which may have dropped the straight reverse along the row)."""
     heads = steps.arcs.headings
     model = instance.model_of(rig)
     budget = [NODE_FACTOR * (len(seq) + 1)]
@@ -289,11 +291,10 @@ def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: l
         tries = [min(c, key=lambda o: o.duration_u) for b in order
                  if (c := [o for o in known if o.dest.heading == b])]
         asks = [b for b in order if not any(o.dest.heading == b for o in known)]
-        for k in range(len(tries) + len(asks)):
-            if k < len(tries):
-                o = tries[k]
-            else:
-                o = steps.ask(rig, here, Endpoint.hole(h, asks[k - len(tries)]), piles)
+        lead = asks[:1] if ask_preferred and asks and asks[0] == order[0] else []  # asked before the tables'
+        for o in (*lead, *tries, *asks[len(lead):]):
+            if isinstance(o, int):  # a heading to ask the oracle for
+                o = steps.ask(rig, here, Endpoint.hole(h, o), piles)
                 if o is None:
                     continue
             rest = dfs(i + 1, o.dest, own | {h}, t + o.transition.duration_s + dwell)
@@ -376,6 +377,8 @@ def _candidates(instance: Instance, rows: list[list[str]]):
         return {r: (run[::-1] if run and depth[run[0]] < depth[run[-1]] else list(run)) for r, run in runs.items()}
 
     if len(order) > LARGE_HOLES:  # enumerating every split (the search's allocations) takes minutes
+        for across in (rows[::-1], rows):  # the runs' shared rows either way round
+            yield _reverse_out(instance, across, rigs, weights, distance)
         if late is not None:  # whole rows end at the open end, next to the park poses
             yield late
         yield driven(_balanced_runs(instance, order, rigs, weights, distance))
@@ -385,6 +388,22 @@ def _candidates(instance: Instance, rows: list[list[str]]):
         if k == LATE_BLOCKS and late is not None:
             yield late
         yield driven(alloc.runs)
+
+
+def _reverse_out(instance: Instance, rows: list[list[str]], rigs: list[str], weights: Mapping[str, float],
+                 distance) -> dict[str, list[str]]:
+    """Rows without turns at the tight end: the rows (in the order given, each from its open end) cut
+    into balanced contiguous runs (:func:`_balanced_runs`), and every row piece of a run drilled from its tight-end
+    hole back to the open end (the rig drives in over the piece's undrilled holes, then backs from
+    hole to hole towards the open end, its piles ahead of it). A run's first piece is the tight part
+    of a row it shares with the run before, driven through first, at the start; its last piece the
+    open part of the row it shares with the run after, drilled last: so the neighbour's drive
+    through comes before those holes are drilled, and every rig ends at the open end. Costs one
+    drive along a row per piece; spares the tight-end turns that sweep over the neighbours' rows."""
+    row_of = {h: k for k, row in enumerate(rows) for h in row}
+    runs = _balanced_runs(instance, [h for row in rows for h in row], rigs, weights, distance)
+    return {r: [h for _, piece in itertools.groupby(run, key=row_of.__getitem__) for h in list(piece)[::-1]]
+            for r, run in runs.items()}
 
 
 def _balanced_runs(instance: Instance, order: list[str], rigs: list[str], weights: Mapping[str, float],
@@ -510,7 +529,7 @@ def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, spa
     def route(r: str) -> bool:
         seq = cand.get(r, [])
         found = _route(instance, steps, r, seq, _sense_of(rows, seq), direction,
-                       {h: -math.inf for h in forced[r]}, deadline)
+                       {h: -math.inf for h in forced[r]}, deadline, ask_preferred=True)
         if found is None:
             return False
         routes[r] = (list(seq), found[0], found[1])

@@ -148,13 +148,18 @@ def _precedence_timed(instance: Instance, oracle: MotionOracle, arcs: Arcs, spac
 
 
 def _timed_first(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, verify: Callable,
-                 deadline: float, log, t0: float) -> tuple[Realised, dict[str, int]] | None:
-    """The first verified plan of a large bench: the serpentine candidates
+                 deadline: float, log, t0: float, target_s: float | None = None
+                 ) -> tuple[Realised, dict[str, int], float] | None:
+    """The shortest verified plan of a large bench among the serpentine candidates
     (:func:`.serpentine.candidates`) routed and timed without CP-SAT
-    (:func:`.serpentine.timed_construction`), realised and verified; with its CP-SAT hint."""
+    (:func:`.serpentine.timed_construction`) by ``deadline``, realised and verified; with its
+    CP-SAT hint and when it was found (s from ``t0``). Stops at the first plan no longer than
+    ``target_s`` (s)."""
+    best = None
     for cand in candidates(instance):
-        if time.monotonic() > deadline:
-            return None
+        if time.monotonic() > deadline or (best is not None and target_s is not None
+                                           and best[0].plan.ttc_s <= target_s + 1e-6):
+            break
         got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline, log=log)
         if got is None:
             continue
@@ -164,9 +169,9 @@ def _timed_first(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Sp
             log(f"timed construction: TTC {rz.plan.ttc_s:.1f} s (no-wait {tm.nowait_ttc_s:.1f} s, {tm.pairs} "
                 f"meeting pairs), " + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
                 + f" ({time.monotonic() - t0:.1f} s)")
-        if not problems:
-            return rz, snake.hint(instance, arcs)
-    return None
+        if not problems and (best is None or rz.plan.ttc_s < best[0].plan.ttc_s):
+            best = rz, snake.hint(instance, arcs), time.monotonic() - t0
+    return best
 
 
 def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, seed: int = 0,
@@ -211,10 +216,10 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     timed_done = False
     t_snake = time.monotonic() + SERPENTINE_SHARE * (time_limit - (time.monotonic() - t0))
     if zone_map is not None:  # large benches: constructions timed by precedences (no CP-SAT)
-        got = _timed_first(instance, oracle, arcs, space, verify, t0 + TIMED_SHARE * time_limit, log, t0)
+        got = _timed_first(instance, oracle, arcs, space, verify, t0 + TIMED_SHARE * time_limit, log, t0,
+                           target_ttc_s)
         if got is not None:
-            initial, hint = got
-            first_s = time.monotonic() - t0
+            initial, hint, first_s = got
     def retime(snake):
         # coordination only: CP-SAT re-times the construction with every pair of its items that
         # meet in space kept apart in time (the lazy loop's "construction" stage alone)

@@ -91,3 +91,70 @@ def test_timed_construction_repairs_pile_cycles_and_verifies_without_cp_sat(benc
     again = time_routes(inst, orc, arcs, space, {r: (snake.sequences[r], snake.options[r], snake.park[r])
                                                  for r in snake.sequences})
     assert again.ttc_s == tm.ttc_s  # the same routes give the same times
+
+
+@pytest.fixture(scope="module")
+def three_rows():
+    """3 rows x 6 holes, 2 rigs starting and parking beyond the row ends (open end)."""
+    return generate(GeneratorParams(name="cp-reverse-out-3x6", holes_per_row=(6, 6, 6), rigs=2))
+
+
+def _reverse_out_candidates(inst):
+    from dp3_cp.cp.serpentine import _reverse_out
+
+    rows, _ = _oriented_rows(inst)
+    rigs = [r.id for r in inst.rigs]
+    model = inst.model_of(rigs[0])
+    weights = {t.id: inst.drill_time(t.id, model) + model.level_s + model.delevel_s for t in inst.targets}
+    pos = {t.id: (t.x, t.y) for t in inst.targets}
+
+    def distance(r, first, last):
+        rg = inst.rig(r)
+        return (math.hypot(pos[first][0] - rg.start.x, pos[first][1] - rg.start.y)
+                + math.hypot(pos[last][0] - rg.park.x, pos[last][1] - rg.park.y))
+    return rows, [_reverse_out(inst, across, rigs, weights, distance) for across in (rows[::-1], rows)]
+
+
+def test_reverse_out_runs_drill_every_row_piece_back_to_the_open_end(three_rows):
+    """Balanced runs; each row piece from its tight-end hole towards the open end; the row two runs
+    share: its tight part is the first piece of one run, its open part the last piece of the other."""
+    rows, cands = _reverse_out_candidates(three_rows)
+    where = {h: (k, i) for k, row in enumerate(rows) for i, h in enumerate(row)}  # i = 0 at the open end
+    for cand in cands:
+        assert sorted(h for seq in cand.values() for h in seq) == sorted(where)
+        assert max(map(len, cand.values())) - min(map(len, cand.values())) <= 1
+        pieces = {r: [[h for h in seq if where[h][0] == k] for k in dict.fromkeys(where[h][0] for h in seq)]
+                  for r, seq in cand.items()}
+        for r, ps in pieces.items():
+            for p in ps:
+                assert [where[h][1] for h in p] == sorted((where[h][1] for h in p), reverse=True)
+                assert where[p[-1]][1] == 0 or p is ps[0]  # every piece but a tight part ends at the open end
+        shared = [k for k in range(len(rows)) if sum(any(where[h][0] == k for h in s) for s in cand.values()) == 2]
+        assert len(shared) == 1
+        (k,) = shared
+        firsts = [ps[0] for ps in pieces.values() if where[ps[0][0]][0] == k]
+        lasts = [ps[-1] for ps in pieces.values() if where[ps[-1][0]][0] == k]
+        assert len(firsts) == len(lasts) == 1
+        assert where[firsts[0][0]][1] == len(rows[k]) - 1  # the tight part, driven through first
+        assert where[lasts[0][-1]][1] == 0  # the open part, drilled last
+
+
+def test_reverse_out_construction_is_timed_without_cp_sat_and_verifies(three_rows, oracle):
+    from dp3_cp.cp.serpentine import timed_construction
+    from dp3_cp.cp.space import build_space
+
+    inst = three_rows
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    space = build_space(inst, orc, arcs)
+    _, cands = _reverse_out_candidates(inst)
+    for cand in cands:
+        got = timed_construction(inst, orc, arcs, space, cand)
+        assert got is not None
+        snake, tm = got
+        assert snake.sequences == cand
+        rz = realise(inst, orc, tm.schedules)
+        assert rz.ok and verify(inst, rz.plan) == []
+        assert sorted(a.target for rp in rz.plan.rigs for a in rp.activities() if a.kind == "drill") == \
+            sorted(t.id for t in inst.targets)
+        assert rz.plan.ttc_s >= tm.nowait_ttc_s - 1e-6
