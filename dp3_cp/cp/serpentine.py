@@ -9,7 +9,12 @@ the shortest straight-line start and park legs. Within a block the rig drills
 row after row in alternating directions so that its last row runs from the
 tight end to the open end: it ends next to its park pose, and its park leg
 need not cross piles (a block with an odd number of rows starts by driving
-out along its undrilled first row).
+out along its undrilled first row). Benches of more than ``LARGE_HOLES`` holes
+first get *reverse-out* runs (:func:`_reverse_out`): balanced runs in which every
+row piece is entered from the open end and drilled backing out towards it, so
+that no rig turns at the tight end; :func:`timed_construction` routes a
+candidate around each rig's own piles and times it without CP-SAT
+(:mod:`.timing`), re-routing where piles close a cycle.
 
 Headings: a depth-first search per rig over the grid headings of each hole,
 preferring headings along the row pointing back at the drilled holes (the rig
@@ -40,6 +45,7 @@ from ..realise import RigSchedule, Visit
 from ..topology import instance_rows
 from .arcs import Arcs, Option
 from .model import PARK, START
+from .timing import time_routes
 
 MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in order)
 PILE_MARGIN_S = 300.0  #: an other rig's pile counts from this long (s) before its earliest drill end
@@ -516,8 +522,6 @@ def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, spa
     drilled first, both ways round), the most backward motion's rig is routed again around that
     pile for good. Returns ``(Serpentine, Timed)`` with the schedules, or None (a rig with no route,
     no repair left, or past ``deadline``, ``time.monotonic()``)."""
-    from .timing import time_routes
-
     got = _oriented_rows(instance)
     if got is None:
         return None
