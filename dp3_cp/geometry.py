@@ -58,3 +58,11 @@ def circles(x: np.ndarray, y: np.ndarray, radius: float, quad_segs: int = 16) ->
     """Shapely disc polygons (array) of ``radius`` m around points (piles)."""
     pts = shapely.points(np.atleast_1d(np.asarray(x, float)), np.atleast_1d(np.asarray(y, float)))
     return shapely.buffer(pts, radius, quad_segs=quad_segs)
+
+
+def disc_obstacles(x, y, radius: float, quad_segs: int = 8) -> tuple[tuple[tuple[float, float], ...], ...]:
+    """Obstacle rings (vertex tuples, m) of polygons that circumscribe the discs of ``radius`` m around
+    the points (piles turned into obstacles: the polygon's edges lie outside the disc)."""
+    r_out = radius / math.cos(math.pi / (4 * quad_segs))
+    return tuple(tuple(map(tuple, np.asarray(p.exterior.coords)[:-1]))
+                 for p in circles(np.asarray(x, float), np.asarray(y, float), r_out, quad_segs=quad_segs))

@@ -65,7 +65,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from ..geometry import circles
+from ..geometry import disc_obstacles
 from ..instance import Instance, Pose, Rig, Rules
 from ..plan import G, H, PARK, START, T, Activity, Move, Plan, RigPlan
 
@@ -101,24 +101,13 @@ Planner = Callable[[Instance, "WarmStart | None"], "Plan | None"]
 ParkPath = Callable[[str, str, float, frozenset], "np.ndarray | None"]
 
 
-def pile_polygons(instance: Instance, holes: list[str], radius: float, quad_segs: int = 8) -> list:
-    """Polygons circumscribing the pile discs (``radius`` m) of ``holes``."""
-    if not holes:
-        return []
-    r_out = radius / math.cos(math.pi / (4 * quad_segs))
-    xs = [instance.target(h).x for h in holes]
-    ys = [instance.target(h).y for h in holes]
-    return list(circles(np.array(xs), np.array(ys), r_out, quad_segs=quad_segs))
-
-
 def _remaining(instance: Instance, holes: list[str], rigs: tuple[Rig, ...], no_pile: set[str]) -> Instance:
     """The bench of ``holes`` for ``rigs``: every other hole's pile (but those of ``no_pile``) an obstacle."""
     keep = set(holes)
     others = [t.id for t in instance.targets if t.id not in keep and t.id not in no_pile]
     radius = max(instance.models[r.model].pile_radius for r in rigs)
-    piles = pile_polygons(instance, others, radius)
-    obstacles = tuple(instance.obstacles) + tuple(tuple(map(tuple, np.asarray(p.exterior.coords)[:-1]))
-                                                  for p in piles)
+    obstacles = tuple(instance.obstacles) + disc_obstacles([instance.target(h).x for h in others],
+                                                           [instance.target(h).y for h in others], radius)
     ids = [r.id for r in rigs]
     rules = Rules(tuple(h for h in instance.rules.drill_last if h in keep),
                   {r: frozenset(h for h in instance.rules.forbid.get(r, ()) if h in keep) for r in ids

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..instance import Instance
 from ..plan import PARK, Activity, Move, Plan, RigPlan, T, parse_plan
+from ..verify import verify
 from .contingency import Breakdown, Contingency, Delay, Stop
 from .durations import DurationModel
 from .executive import Executive
@@ -494,7 +495,6 @@ class Simulator:
     def _joint_replan_events(self, orphans: list[str], rigs: list[str]) -> list[dict]:
         """Re-plan ``orphans`` with every one of ``rigs``' holes after its current one, from where each
         will be (:mod:`.replan`, joint re-plan); a note alone when no verified plan is found."""
-        from ..verify import verify
         tks = self.takeovers(rigs)
         if not tks:
             return []

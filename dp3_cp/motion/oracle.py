@@ -46,7 +46,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from ..geometry import footprint, footprint_corners
+from ..geometry import disc_obstacles, footprint, footprint_corners
 from ..instance import Instance, Pose, RigModel
 from .api import HOLE, PARK, START, Endpoint, Transition, TransitionTable
 from . import path as pth
@@ -350,13 +350,9 @@ class Oracle:
             inst = self.instance
             piles = {rid: p for rid, p in self.start_piles().items() if rid != spare}
             if piles:
-                from ..geometry import circles
-                extra = []
-                for rid, p in sorted(piles.items()):
-                    r = self.instance.model_of(rid).pile_radius
-                    disc = circles(np.array([p.x]), np.array([p.y]), r / math.cos(math.pi / 32), quad_segs=8)[0]
-                    extra.append(tuple(map(tuple, np.asarray(disc.exterior.coords)[:-1])))
-                inst = replace(inst, obstacles=tuple(inst.obstacles) + tuple(extra))
+                extra = tuple(ring for rid, p in sorted(piles.items())
+                              for ring in disc_obstacles([p.x], [p.y], self.instance.model_of(rid).pile_radius))
+                inst = replace(inst, obstacles=tuple(inst.obstacles) + extra)
             self._worlds[key] = CollisionWorld(inst, model, self.params.margin)
         return self._worlds[key]
 
