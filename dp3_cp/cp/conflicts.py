@@ -148,12 +148,19 @@ def route_cuts(pm: PlanModel, oracle: MotionOracle, fixed: dict[str, int]) -> li
             else:
                 ep = Endpoint.start(r) if item.kind == "start" else Endpoint.park(r)
                 polys, wins = [oracle.footprint(ep, r)], [None]
-            geoms += polys
-            win += wins
-            owner += [ri] * len(polys)
-            item_of += [item] * len(polys)
+            add_polygons(geoms, owner, item_of, win, ri, item, polys, wins)
     spans = meeting_spans(geoms, owner, item_of, win)
     return [Cut(k[0], k[1], wa, wb) for k, (wa, wb) in spans.items()]
+
+
+def add_polygons(geoms: list, owner: list[int], item_of: list, win: list, ri: int, item, polys: list,
+                 wins: list) -> None:
+    """Append ``polys`` of ``item`` (owner ``ri``, windows ``wins``) to the parallel lists that
+    :func:`meeting_spans` reads."""
+    geoms += polys
+    win += wins
+    owner += [ri] * len(polys)
+    item_of += [item] * len(polys)
 
 
 def meeting_spans(geoms: list, owner: list[int], item_of: list, win: list, *, stands: bool = False
@@ -186,6 +193,7 @@ def meeting_spans(geoms: list, owner: list[int], item_of: list, win: list, *, st
         sp[0] = _widen(sp[0], win[p])
         sp[1] = _widen(sp[1], win[q])
     return spans
+
 
 def _widen(span: tuple[int, int] | None, w: tuple[int, int] | None) -> tuple[int, int] | None:
     """The hull of two windows; an item's windows are all None (a stand: the whole item) or all

@@ -36,7 +36,7 @@ from ..instance import Instance
 from ..motion.api import Endpoint, MotionOracle
 from ..realise import RigSchedule, Visit
 from .arcs import Arcs, Option
-from .conflicts import meeting_spans
+from .conflicts import add_polygons, meeting_spans
 from .model import Item
 from .space import Space
 from ..stn import ORIGIN, STN, TOL, InconsistentError
@@ -105,8 +105,10 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
             drill_off[h] = dur[r][k] + model.level_s + instance.drill_time(h, model)
             dep_of[h] = (r, k)
         n = len(legs)
-        stand = lambda it, u, a, v, b, ep: (span.__setitem__(it, _Span(r, u, a, v, b)),
-                                            _add(geoms, owner, item_of, win, ri, it, [oracle.footprint(ep, r)], [None]))
+
+        def stand(it: Item, u: tuple, a: float, v: tuple | None, b: float, ep: Endpoint) -> None:
+            span[it] = _Span(r, u, a, v, b)
+            add_polygons(geoms, owner, item_of, win, ri, it, [oracle.footprint(ep, r)], [None])
         stand(Item("start", r), SOURCE, 0.0, (r, 0) if n else None, 0.0, Endpoint.start(r))
         touches.append((Item("start", r), space.pose_piles.get((r, "start"), frozenset())))
         for k, o in enumerate(legs):
@@ -114,7 +116,7 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
             it = Item("move", scope, o.name)
             span[it] = _Span(r, (r, k), 0.0, (r, k), dur[r][k])
             times = np.asarray(o.transition.sweep_times, dtype=float).reshape(-1, 2)
-            _add(geoms, owner, item_of, win, ri, it, list(o.transition.sweeps), [tuple(w) for w in times])
+            add_polygons(geoms, owner, item_of, win, ri, it, list(o.transition.sweeps), [tuple(w) for w in times])
             touches.append((it, o.touches))
             if o.dest.is_hole:
                 d = Item("dwell", o.dest.ref, o.dest.heading)
@@ -219,13 +221,6 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
         park_tr = park.transition if park is not None else (arcs.direct[r].transition if n and not seq else None)
         out.append(RigSchedule(r, visits, t.get((r, len(seq)), 0.0), park_tr))
     return Timed(out, nowait_ttc, ttc, len(groups), flips)
-
-
-def _add(geoms, owner, item_of, win, ri, item, polys, wins) -> None:
-    geoms += polys
-    win += wins
-    owner += [ri] * len(polys)
-    item_of += [item] * len(polys)
 
 
 def _piece(sp: _Span, w) -> _Span:
