@@ -34,11 +34,18 @@ ZONE_HOLES = 150  #: benches with more holes are decomposed into overlapping rig
 TIMED_SHARE = 0.75  #: share of the time limit that large benches' timed constructions may take
 
 
-def _first(problems) -> str:
-    return str(problems[0])[:120]
+def _verdict(problems) -> str:
+    """For the log: "verified", or how many problems a plan has and the first one."""
+    return "verified" if not problems else f"{len(problems)} problems ({str(problems[0])[:120]})"
 
 
 CONFIRM_NEIGHBOURS = 3  #: nearest holes asked (every heading pair) before a hole is declared unreachable
+
+
+def _nearest(instance: Instance, x: float, y: float, keep: Callable) -> list:
+    """The ``CONFIRM_NEIGHBOURS`` targets nearest (x, y) (m) among those ``keep`` accepts."""
+    return sorted((t for t in instance.targets if keep(t)),
+                  key=lambda t: (t.x - x) ** 2 + (t.y - y) ** 2)[:CONFIRM_NEIGHBOURS]
 
 
 def _confirm(instance: Instance, oracle: MotionOracle, arcs: Arcs, tid: str, onto: bool) -> bool:
@@ -47,8 +54,7 @@ def _confirm(instance: Instance, oracle: MotionOracle, arcs: Arcs, tid: str, ont
     the nearest holes, every heading; the first one found becomes an option and ends the search."""
     rigs = [r.id for r in instance.rigs if instance.may_drill(r.id, tid)]
     me = instance.target(tid)
-    near = sorted((t for t in instance.targets if t.id != tid),
-                  key=lambda t: (t.x - me.x) ** 2 + (t.y - me.y) ** 2)[:CONFIRM_NEIGHBOURS]
+    near = _nearest(instance, me.x, me.y, lambda t: t.id != tid)
     for b in arcs.headings[tid]:
         here = Endpoint.hole(tid, b)
         for r in rigs:
@@ -110,8 +116,7 @@ def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs,
     if oracle is None:
         return False
     park = instance.rig(rig_id).park
-    near = sorted((t for t in instance.targets if instance.may_drill(rig_id, t.id)),
-                  key=lambda t: (t.x - park.x) ** 2 + (t.y - park.y) ** 2)[:CONFIRM_NEIGHBOURS]
+    near = _nearest(instance, park.x, park.y, lambda t: instance.may_drill(rig_id, t.id))
     for t in near:
         for a in arcs.headings[t.id]:
             tr = oracle.transition(rig_id, Endpoint.hole(t.id, a), Endpoint.park(rig_id))
@@ -142,7 +147,7 @@ def _precedence_timed(instance: Instance, oracle: MotionOracle, arcs: Arcs, spac
     rz, problems = _checked(instance, oracle, tm.schedules, verify)
     if log:
         log(f"serpentine timed by precedences: TTC {rz.plan.ttc_s:.1f} s, "
-            + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
+            + _verdict(problems)
             + f" ({time.monotonic() - t0:.1f} s)")
     return rz if not problems else None
 
@@ -167,7 +172,7 @@ def _timed_first(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Sp
         rz, problems = _checked(instance, oracle, tm.schedules, verify)
         if log:
             log(f"timed construction: TTC {rz.plan.ttc_s:.1f} s (no-wait {tm.nowait_ttc_s:.1f} s, {tm.pairs} "
-                f"meeting pairs), " + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
+                f"meeting pairs), " + _verdict(problems)
                 + f" ({time.monotonic() - t0:.1f} s)")
         if not problems and (best is None or rz.plan.ttc_s < best[0].plan.ttc_s):
             best = rz, snake.hint(instance, arcs), time.monotonic() - t0
@@ -237,7 +242,7 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
             hint = snake.hint(instance, arcs)
         if log:
             log(f"serpentine: TTC {rz.plan.ttc_s:.1f} s, "
-                + ("verified" if not problems else f"{len(problems)} problems ({_first(problems)})")
+                + _verdict(problems)
                 + f" ({time.monotonic() - t0:.1f} s)")
         if not problems:
             initial, first_s = rz, time.monotonic() - t0
@@ -269,9 +274,6 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
         if log and legs:
             log(f"constructive sweep: {legs} start/park options added for the rigs' blocks")
         hint = row_sweep_hint(instance, arcs, blocks)
-    # no construction re-timed: the lazy stages start from the first one's routes, without the
-    # constructions' route cuts (conservative: whole stands, sweep hulls; they can exclude every
-    # schedule of these routes that the realised plans' own conflicts would allow)
     # the bound after the construction: the first plan does not need it
     bound = lower_bound(instance, time_limit=min(5.0, max(0.5, 0.08 * time_limit)), workers=max(1, workers), seed=seed)
     if bound.infeasible:
@@ -280,6 +282,9 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     if log:
         log(f"lower bound {bound.ttc_s:.1f} s ({bound.relaxation})")
     remaining = time_limit - (time.monotonic() - t0)
+    # with no construction re-timed by CP-SAT the lazy stages start from the first one's routes without
+    # the constructions' route cuts (conservative: whole stands, sweep hulls; they can exclude every
+    # schedule of these routes that the realised plans' own conflicts would allow)
     out = run_lazy(instance, oracle, arcs, space, lower_bound_s=bound.ttc_s, time_limit=max(0.1, remaining),
                    workers=workers, seed=seed, verify=verify, log=log, hint=hint, t0=t0,
                    solver_name=SOLVER_NAME, zones=zone_map, initial=initial, initial_s=first_s,
