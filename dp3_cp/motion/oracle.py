@@ -283,7 +283,9 @@ class Oracle:
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
         self.grid = [math.radians(h) for h in instance.settings.heading_grid_deg()]
         self._planners: dict[str, LocalPlanner] = {}
-        self._worlds: dict[str, CollisionWorld] = {}
+        self._worlds: dict[tuple[str, str | None], CollisionWorld] = {}
+        #: rig id -> start pose, of the rigs starting on a drilled hole (read once: asked per candidate)
+        self._start_piles = {r.id: r.start for r in instance.rigs if r.start_on_hole}
         self._local: dict[tuple, LocalPath] = {}  #: fine samplings of candidates, by relative pose
         #: re-solved candidates of off-grid relative poses (bounded, least recently used dropped first)
         self._retargeted: collections.OrderedDict[tuple, tuple] = collections.OrderedDict()
@@ -335,7 +337,7 @@ class Oracle:
     def start_piles(self) -> dict[str, Pose]:
         """The start poses of the rigs that start on a drilled hole (``Rig.start_on_hole``), by rig id:
         the pile of each is there from the start."""
-        return {r.id: r.start for r in self.instance.rigs if r.start_on_hole}
+        return dict(self._start_piles)
 
     def leaves_pile(self, origin: Endpoint) -> bool:
         """A motion from ``origin`` leaves a pile in reverse: a hole, or the start of a rig starting on one."""
@@ -348,7 +350,7 @@ class Oracle:
         key = (model.name, spare)
         if key not in self._worlds:
             inst = self.instance
-            piles = {rid: p for rid, p in self.start_piles().items() if rid != spare}
+            piles = {rid: p for rid, p in self._start_piles.items() if rid != spare}
             if piles:
                 extra = tuple(ring for rid, p in sorted(piles.items())
                               for ring in disc_obstacles([p.x], [p.y], self.instance.model_of(rid).pile_radius))
@@ -358,7 +360,7 @@ class Oracle:
 
     def _world_from(self, model: RigModel, origin: Endpoint) -> CollisionWorld:
         """The world a motion from ``origin`` is checked in (its own start pile spared, see :meth:`world`)."""
-        spare = origin.ref if origin.kind == START and origin.ref in self.start_piles() else None
+        spare = origin.ref if origin.kind == START and origin.ref in self._start_piles else None
         return self.world(model, spare)
 
     def endpoint_ok(self, endpoint: Endpoint, model: RigModel) -> bool:
