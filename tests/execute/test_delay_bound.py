@@ -11,6 +11,7 @@ from dp3_cp.execute.contingency import Delay
 from dp3_cp.execute.experiments import stn_increase
 from dp3_cp.execute.plan_stn import build_plan_stn
 from dp3_cp.execute.run import RunSettings, simulate
+from dp3_cp.verify import verify
 
 KINDS = ("level", "drill", "delevel")
 
@@ -59,3 +60,4 @@ def test_one_delay_of_d_raises_the_simulated_ttc_by_at_most_d(builders, data):
     late = simulate(inst, plan, RunSettings(replan=False, contingencies=(d,)))
     # the 1 Hz clock rounds each wait up to the next tick: at most one second per wait on the way
     assert base.final_ttc - 1e-6 <= late.final_ttc <= base.final_ttc + d.seconds + 2.0
+    assert verify(inst, base.executed) == [] and verify(inst, late.executed) == []
