@@ -61,3 +61,19 @@ def test_one_delay_of_d_raises_the_simulated_ttc_by_at_most_d(builders, data):
     # the 1 Hz clock rounds each wait up to the next tick: at most one second per wait on the way
     assert base.final_ttc - 1e-6 <= late.final_ttc <= base.final_ttc + d.seconds + 2.0
     assert verify(inst, base.executed) == [] and verify(inst, late.executed) == []
+
+
+def test_the_per_run_check_flags_an_increase_beyond_the_delay():
+    """DelayRun.within_delay: the STN's prediction must not exceed the delay, the simulated increase
+    not by more than the 1 Hz rounding (2 s); DelayRun.moved keeps the rigs that moved past 1 s."""
+    from dp3_cp.execute.experiments import DelayRun
+
+    d = Delay("A", "A1", "drill", 100.0)
+
+    def run(inc: float, predicted: float) -> DelayRun:
+        return DelayRun("x", d, None, 0.0, inc, {"A": inc, "B": 0.5}, {"ttc": predicted})
+    assert run(100.0, 100.0).within_delay and run(101.9, 99.0).within_delay
+    assert not run(102.5, 100.0).within_delay       # simulated increase past the delay and rounding
+    assert not run(50.0, 100.1).within_delay        # STN prediction past the delay
+    assert DelayRun("none", None, None, 0.0, 5000.0).within_delay
+    assert run(100.0, 100.0).moved() == {"A": 100.0}
