@@ -30,6 +30,7 @@ class Result:
     diagnosis: list[str] = field(default_factory=list)
     history: list[tuple[float, float | None, float | None]] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
+    pool: list[Plan] = field(default_factory=list)  #: the best distinct verified plans, best first
 
     @property
     def gap(self) -> float | None:

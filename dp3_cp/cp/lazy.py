@@ -144,7 +144,8 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
              solver_name: str = "cp-sat", zones: dict[str, set[str]] | None = None,
              initial: Realised | None = None, initial_s: float | None = None,
              only: tuple[str, ...] | None = None, cuts: list | None = None,
-             target_s: float | None = None) -> LazyOutcome:
+             target_s: float | None = None,
+             stages: list[tuple[str, dict[str, int] | None]] | None = None) -> LazyOutcome:
     """Run the loop until a verified plan is optimal for the full model (or meets the lower bound,
     or has a TTC of at most ``target_s`` s) or ``time_limit`` (s) is spent.
 
@@ -156,7 +157,9 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
     loop (the constructive solution), kept as the best plan until the loop beats it; ``initial_s``:
     when it was found (s since ``t0``; default: now). ``only``: run just these stages (by label);
     ``cuts``: cuts known from an earlier run (valid whatever the stage: they come from geometry).
-    ``lower_bound_s`` may be None (not known yet: the model then gets no bound).
+    ``lower_bound_s`` may be None (not known yet: the model then gets no bound). ``stages``:
+    (label, pinned variable values) to run instead of those derived from ``hint`` (a
+    neighbourhood of :mod:`.improve`: everything outside it pinned).
     """
     t0 = time.monotonic() if t0 is None else t0
     deadline = time.monotonic() + time_limit
@@ -170,7 +173,8 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
     enough_s = max((b for b in (lower_bound_s, target_s) if b is not None), default=None)
     cuts = list(cuts or [])
     values = dict(hint or {})
-    stages = [st for st in _stages(hint) if only is None or st[0] in only]
+    if stages is None:
+        stages = [st for st in _stages(hint) if only is None or st[0] in only]
     stage = 0
     budget = FIRST_BUDGET_S
     it = 0

@@ -36,73 +36,20 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from dataclasses import dataclass
 from typing import Mapping
 
 from ..instance import Instance
-from ..motion.api import Endpoint, MotionOracle, Transition
-from ..realise import RigSchedule, Visit
+from ..motion.api import MotionOracle
 from ..topology import instance_rows
 from .arcs import Arcs, Option
-from .model import PARK, START
-from .timing import time_routes
+from .coordinate import Construction, Steps, route_headings, coordinate
+
+Serpentine = Construction  #: a constructive solution of this module
 
 MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in order)
-PILE_MARGIN_S = 300.0  #: an other rig's pile counts from this long (s) before its earliest drill end
-BLOCK_IMBALANCE = 0.3  #: row blocks with a larger (max - min) / mean hole count are tried late
-LATE_BLOCKS = 2  #: ... after this many allocations of the serpentine order
+BLOCK_IMBALANCE = 0.3  #: row blocks with a larger (max - min) / mean hole count are tried after the balanced runs
 LARGE_HOLES = 150  #: benches with more holes get balanced serpentine runs instead of the search's allocations
 POOL_SHARE = 0.25  #: share of the time to the deadline that gathering candidates may take
-NODE_FACTOR = 30  #: the heading search per rig explores at most this many nodes per hole
-
-
-@dataclass
-class Serpentine:
-    """Per rig: holes in drilling order, the option driven into each, and the park option."""
-
-    sequences: dict[str, list[str]]
-    options: dict[str, list[Option]]
-    park: dict[str, Option | None]
-    complete: bool
-
-    def hint(self, instance: Instance, arcs: Arcs) -> dict[str, int]:
-        """CP-SAT hint values by model variable name (arcs, skips, headings, options)."""
-        hint: dict[str, int] = {}
-        for rig in instance.rigs:
-            r, g = rig.id, arcs.group_of[rig.id]
-            seq = self.sequences.get(r, [])
-            for t in instance.targets:
-                if instance.may_drill(r, t.id):
-                    hint[f"skip_{r}_{t.id}"] = 0 if t.id in seq else 1
-            nodes = [START, *seq, PARK]
-            for a, b in zip(nodes[:-1], nodes[1:]):
-                hint[f"x_{r}_{a}_{b}"] = 1
-            for k, o in enumerate(self.options.get(r, [])):
-                hint[f"o_{r if k == 0 else g}_{o.name}"] = 1
-                hint[f"h_{o.dest.ref}_{o.dest.heading}"] = 1
-            if self.park.get(r) is not None and seq:
-                hint[f"o_{r}_{self.park[r].name}"] = 1
-        return hint
-
-    def routes(self) -> dict[str, tuple[list[str], list[Option], Option | None]]:
-        """Rig -> (holes in order, the option into each, the park option), as
-        :func:`.timing.time_routes` reads them."""
-        return {r: (list(seq), list(self.options.get(r, [])), self.park.get(r)) for r, seq in self.sequences.items()}
-
-    def schedules(self, instance: Instance) -> list[RigSchedule]:
-        """No-wait schedules (every rig starts at 0 s, legs back to back at the options' durations
-        and nominal dwell) for :func:`realise`, which reads the piles off these times."""
-        out = []
-        for r, seq in self.sequences.items():
-            model = instance.model_of(r)
-            visits, t = [], 0.0
-            for o in self.options[r]:
-                level = t + o.transition.duration_s
-                visits.append(Visit(o.dest.ref, o.dest.heading, t, level, transition=o.transition))
-                t = level + model.level_s + instance.drill_time(o.dest.ref, model) + model.delevel_s
-            park = self.park.get(r)
-            out.append(RigSchedule(r, tuple(visits), t, park.transition if park is not None else None))
-        return out
 
 
 def _oriented_rows(instance: Instance) -> tuple[list[list[str]], float] | None:
@@ -185,46 +132,6 @@ def _assign(instance: Instance, blocks: list[list[list[str]]]) -> dict[str, list
     return out
 
 
-class _Steps:
-    """Motions between endpoints that avoid a set of piles: table options first, then the oracle."""
-
-    def __init__(self, arcs: Arcs, oracle: MotionOracle, reuse: bool = False):
-        self.arcs, self.oracle, self.reuse = arcs, oracle, reuse
-        self.asked: dict[tuple, Option | None] = {}
-        self.answers: dict[tuple, list[tuple[frozenset[str], Option | None]]] = {}  # (rig, o, d) -> asked
-
-    def _scope(self, rig: str, o: Endpoint, d: Endpoint) -> str:
-        return self.arcs.group_of[rig] if o.is_hole and d.is_hole else rig
-
-    def options(self, rig: str, o: Endpoint, d: Endpoint, piles: frozenset[str]) -> list[Option]:
-        """Known options from ``o`` to any heading of ``d.ref`` (``d.heading`` ignored for holes)."""
-        lst = self.arcs.arc_list(self._scope(rig, o, d), o, d)
-        return [x for x in lst if x.origin == o and (not d.is_hole or x.dest.ref == d.ref)
-                and not (x.touches & piles)]
-
-    def ask(self, rig: str, o: Endpoint, d: Endpoint, piles: frozenset[str]) -> Option | None:
-        """The oracle's motion from ``o`` to ``d`` around ``piles``, added to the options.
-
-        With ``reuse``, earlier answers for the same motion are reused: a motion found around other
-        piles that touches none of ``piles``, or no motion when an earlier query around a subset of
-        ``piles`` found none (more piles never open a way)."""
-        key = (rig, o, d, piles)
-        if key in self.asked:
-            return self.asked[key]
-        for p, got in self.answers.get(key[:3], ()) if self.reuse else ():
-            if got is not None and not (got.touches & piles):
-                return got
-            if got is None and p <= piles:
-                return None
-        tr: Transition | None = self.oracle.transition(rig, o, d, piles)
-        opt = None
-        if tr is not None and not (frozenset(tr.touches) & piles):
-            opt = self.arcs.add(self._scope(rig, o, d), tr)[0]
-        self.asked[key] = opt
-        self.answers.setdefault(key[:3], []).append((piles, opt))
-        return opt
-
-
 def _preferred(instance: Instance, heads: tuple[int, ...], direction: float, sense: int) -> list[int]:
     """Grid headings ordered: pointing back along the row at the drilled holes, the other along-row
     heading, then by angle to the row axis."""
@@ -235,85 +142,6 @@ def _preferred(instance: Instance, heads: tuple[int, ...], direction: float, sen
         d = abs((grid[k] - back + 180.0) % 360.0 - 180.0)
         return (min(d, 180.0 - d), d)
     return sorted(heads, key=key)
-
-
-def _route(instance: Instance, steps: _Steps, rig: str, seq: list[str], sense: list[int],
-           direction: float, pile_time: Mapping[str, float] | None = None, deadline: float | None = None,
-           ask_preferred: bool = False) -> tuple[list[Option], Option | None] | None:
-    """Options along ``seq`` (start leg first) and the park option, by depth-first search.
-
-    ``pile_time``: the other rigs' holes and when (s) their piles may exist at the earliest; a
-    motion leaving at time t avoids those with a time before t + ``PILE_MARGIN_S`` (and the rig's
-    own piles). The start leg, driven at 0 s, avoids only the piles with a negative time (there
-    before any drilling: :func:`timed_construction`'s re-routing). Gives up (None) past ``deadline``
-    (``time.monotonic()``). ``ask_preferred``: when the tables hold no option into a hole's most
-    preferred heading, ask the oracle for that one before taking the tables' other headings (for
-    pruned tables, which may have dropped the straight reverse along the row)."""
-    heads = steps.arcs.headings
-    model = instance.model_of(rig)
-    budget = [NODE_FACTOR * (len(seq) + 1)]
-    dead: set[tuple[int, Endpoint]] = set()  # (position, endpoint) from which the rest failed once
-    everything = frozenset(t.id for t in instance.targets)
-    pile_time = pile_time or {}
-
-    def park_from(here: Endpoint, t: float) -> Option | None:
-        # every pile, or failing that those that may exist by then (the model keeps the leg
-        # before the drill ends of the piles it touches)
-        piles = everything - {here.ref}
-        opts = steps.options(rig, here, Endpoint.park(rig), piles)
-        if opts or not pile_time:
-            return min(opts, key=lambda o: o.duration_u) if opts else steps.ask(rig, here, Endpoint.park(rig), piles)
-        got = steps.ask(rig, here, Endpoint.park(rig), piles)
-        if got is not None:
-            return got
-        piles = frozenset(seq) | {k for k, tk in pile_time.items() if tk < t + PILE_MARGIN_S}
-        piles = frozenset(piles) - {here.ref}
-        opts = steps.options(rig, here, Endpoint.park(rig), piles)
-        if opts:
-            return min(opts, key=lambda o: o.duration_u)
-        return steps.ask(rig, here, Endpoint.park(rig), piles)
-
-    def dfs(i: int, here: Endpoint, own: frozenset[str], t: float
-            ) -> tuple[list[Option], Option | None] | None:
-        if i == len(seq):
-            p = park_from(here, t)
-            return ([], p) if p is not None else None
-        budget[0] -= 1
-        if deadline is not None and time.monotonic() > deadline:
-            budget[0] = -1
-        if budget[0] < 0:
-            return None
-        h = seq[i]
-        piles = own | {k for k, tk in pile_time.items() if tk < t + PILE_MARGIN_S} if i else \
-            frozenset(k for k, tk in pile_time.items() if tk < 0.0)
-        piles = frozenset(piles) - {h}
-        if (i, here) in dead:
-            return None
-        known = steps.options(rig, here, Endpoint.hole(h, 0), piles)
-        dwell = model.level_s + instance.drill_time(h, model) + model.delevel_s
-        order = _preferred(instance, heads[h], direction, sense[i])
-        # the tables' options for every heading first (free), then the oracle for the headings
-        # without one (each failing query costs a full search)
-        tries = [min(c, key=lambda o: o.duration_u) for b in order
-                 if (c := [o for o in known if o.dest.heading == b])]
-        asks = [b for b in order if not any(o.dest.heading == b for o in known)]
-        lead = asks[:1] if ask_preferred and asks and asks[0] == order[0] else []  # asked before the tables'
-        for o in (*lead, *tries, *asks[len(lead):]):
-            if isinstance(o, int):  # a heading to ask the oracle for
-                o = steps.ask(rig, here, Endpoint.hole(h, o), piles)
-                if o is None:
-                    continue
-            rest = dfs(i + 1, o.dest, own | {h}, t + o.transition.duration_s + dwell)
-            if rest is not None:
-                return [o, *rest[0]], rest[1]
-            if budget[0] < 0:
-                return None
-        dead.add((i, here))
-        return None
-
-    if not seq:
-        return [], None
-    return dfs(0, Endpoint.start(rig), frozenset(), 0.0)
 
 
 def _drill_ends(instance: Instance, rig: str, seq: list[str], options: list[Option] | None) -> dict[str, float]:
@@ -348,13 +176,10 @@ def _sense_of(rows: list[list[str]], seq: list[str]) -> list[int]:
 
 
 def _candidates(instance: Instance, rows: list[list[str]]):
-    """Rig id -> holes in drilling order, best first: the row blocks (when there are at least as
-    many rows as rigs), then the allocations of :func:`dp3_cp.search.allocation.allocations` over
-    the serpentine of the rows (contiguous runs, open run ends first; on benches of more than
-    ``LARGE_HOLES`` holes one balanced split, :func:`_balanced_runs`), each run driven in the
-    direction that ends it nearer the open end."""
-    from ..search.allocation import allocations
-    from ..topology import instance_rows as _rows, open_holes
+    """Rig id -> holes in drilling order, best first: on benches of more than ``LARGE_HOLES`` holes
+    the reverse-out runs, then the row blocks (when there are at least as many rows as rigs), then
+    balanced contiguous runs of the serpentine of the rows (:func:`_balanced_runs`, either way
+    along it), each run driven in the direction that ends it nearer the open end."""
 
     rigs = [r.id for r in instance.rigs]
     late = None
@@ -371,8 +196,6 @@ def _candidates(instance: Instance, rows: list[list[str]]):
     depth = {h: i / max(1, len(row) - 1) for row in rows for i, h in enumerate(row)}
     model = instance.model_of(rigs[0])
     weights = {t.id: instance.drill_time(t.id, model) + model.level_s + model.delevel_s for t in instance.targets}
-    graph, _ = _rows(instance)
-    open_set = open_holes(graph, instance.geofence_polygon(), model.length)
 
     def distance(r: str, first: str, last: str) -> float:
         rg = instance.rig(r)
@@ -382,18 +205,13 @@ def _candidates(instance: Instance, rows: list[list[str]]):
     def driven(runs: dict[str, list[str]]) -> dict[str, list[str]]:
         return {r: (run[::-1] if run and depth[run[0]] < depth[run[-1]] else list(run)) for r, run in runs.items()}
 
-    if len(order) > LARGE_HOLES:  # enumerating every split (the search's allocations) takes minutes
+    if len(order) > LARGE_HOLES:
         for across in (rows[::-1], rows):  # the runs' shared rows either way round
             yield _reverse_out(instance, across, rigs, weights, distance)
-        if late is not None:  # whole rows end at the open end, next to the park poses
-            yield late
-        yield driven(_balanced_runs(instance, order, rigs, weights, distance))
-        return
-    for k, alloc in enumerate(allocations(order, rigs, weights=weights, open_set=open_set, distance=distance,
-                                          may_drill=instance.may_drill)):
-        if k == LATE_BLOCKS and late is not None:
-            yield late
-        yield driven(alloc.runs)
+    for way in (order, order[::-1]):
+        yield driven(_balanced_runs(instance, way, rigs, weights, distance))
+    if late is not None:  # whole rows end at the open end, next to the park poses
+        yield late
 
 
 def _reverse_out(instance: Instance, rows: list[list[str]], rigs: list[str], weights: Mapping[str, float],
@@ -448,7 +266,7 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
     if got is None:
         return
     rows, direction = got
-    steps = _Steps(arcs, oracle)
+    steps = Steps(arcs, oracle)
     everything = {t.id for t in instance.targets}
     from .model import _same_pose
 
@@ -484,10 +302,12 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
                 r = rig.id
                 seq = cand[r]
                 sense = _sense_of(rows, seq)
+                heads = arcs.headings
+                prefer = (lambda i, h, sense=sense: _preferred(instance, heads[h], facing, sense[i]))
                 found = None
                 for pile_time in ({h: 0.0 for q, e in ends.items() if q != r for h in e},
                                   {h: t for q, e in ends.items() if q != r for h, t in e.items()}):
-                    found = _route(instance, steps, r, seq, sense, facing, pile_time, deadline)
+                    found = route_headings(instance, steps, r, seq, prefer, pile_time, deadline)
                     if found is not None:
                         break
                 if found is None:
@@ -510,81 +330,16 @@ def candidates(instance: Instance):
         yield from _candidates(instance, got[0])
 
 
-REPAIRS = 40  #: re-routings at most while breaking the pile cycles of one timed construction
-BATCHES = 4  #: ... of which rounds that route every rig around all the piles its no-wait times break
-
-
 def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand: dict[str, list[str]],
                        deadline: float | None = None, log=None):
-    """Routes for ``cand`` (rig -> holes in order) timed by :func:`.timing.time_routes`, without
-    CP-SAT: the heading search first avoids each rig's own piles only; while the precedences of the
-    routes and piles have a cycle (a motion of one rig touching a hole of another that must be
-    drilled first, both ways round), the most backward motion's rig is routed again around that
-    pile for good. Returns ``(Serpentine, Timed)`` with the schedules, or None (a rig with no route,
-    no repair left, or past ``deadline``, ``time.monotonic()``)."""
+    """:func:`.coordinate.coordinate` for a candidate of this module, headings preferred along the
+    rows pointing back at the drilled holes: ``(Serpentine, Timed)`` or None."""
     got = _oriented_rows(instance)
     if got is None:
         return None
     rows, direction = got
-    steps = _Steps(arcs, oracle, reuse=True)
-    forced: dict[str, set[str]] = {r.id: set() for r in instance.rigs}
-    routes: dict[str, tuple] = {}
-
-    def route(r: str) -> bool:
-        seq = cand.get(r, [])
-        found = _route(instance, steps, r, seq, _sense_of(rows, seq), direction,
-                       {h: -math.inf for h in forced[r]}, deadline, ask_preferred=True)
-        if found is None:
-            return False
-        routes[r] = (list(seq), found[0], found[1])
-        return True
-
-    if not all(route(r.id) for r in instance.rigs):
-        return None
-    tried: set[tuple[str, str]] = set()
-    batches = 0
-    for _ in range(REPAIRS + 1):
-        if deadline is not None and time.monotonic() > deadline:
-            return None
-        tm = time_routes(instance, oracle, arcs, space, routes)
-        if tm.schedules is not None:
-            snake = Serpentine({r: v[0] for r, v in routes.items()}, {r: v[1] for r, v in routes.items()},
-                               {r: v[2] for r, v in routes.items()}, True)
-            return snake, tm
-        if tm.blocking and batches < BATCHES:
-            # every pile the no-wait times break at once, per rig; a rig that cannot route around
-            # all of its own keeps its route (the single repairs below then take over)
-            batches += 1
-            by_rig: dict[str, set[str]] = {}
-            for rig, hole in tm.backward:
-                if (rig, hole) not in tried:
-                    by_rig.setdefault(rig, set()).add(hole)
-            moved = 0
-            for rig, holes in by_rig.items():
-                keep = set(forced[rig])
-                forced[rig] |= holes
-                if route(rig):
-                    moved += 1
-                    tried.update((rig, h) for h in holes)
-                else:
-                    forced[rig] = keep
-            if log:
-                log(f"timed construction: {sum(map(len, by_rig.values()))} piles broken by the no-wait times; "
-                    f"{moved} of {len(by_rig)} rigs routed around theirs")
-            if moved:
-                continue
-        for rig, hole in tm.blocking:
-            if (rig, hole) in tried:
-                continue
-            tried.add((rig, hole))
-            forced[rig].add(hole)
-            if log:
-                log(f"timed construction: {rig} routed around {hole} ({'; '.join(tm.cycle[:2])})")
-            if route(rig):
-                break
-            forced[rig].discard(hole)
-        else:
-            if log:
-                log(f"timed construction: a cycle left ({'; '.join(tm.cycle[:4])})")
-            return None
-    return None
+    heads = arcs.headings
+    prefer = {r: (lambda i, h, sense=_sense_of(rows, seq): _preferred(instance, heads[h], direction, sense[i]))
+              for r, seq in cand.items()}
+    out = coordinate(instance, oracle, arcs, space, cand, prefer, deadline=deadline, log=log)
+    return out if isinstance(out, tuple) else None

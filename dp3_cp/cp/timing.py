@@ -66,6 +66,9 @@ class Timed:
     #: the cycle is one of the rigs' legs and the pile rule alone: no times at all exist for these
     #: routes (every schedule, CP-SAT's too, keeps those precedences)
     fixed_cycle: bool = False
+    #: the pair of items no order of which works, as (rig, hole) of each (the hole it stands on or
+    #: drives to; the start or park pose's rig with hole "")
+    conflict: list[tuple[str, str]] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,7 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
     span: dict[Item, _Span] = {}
     geoms, owner, item_of, win = [], [], [], []
     touches: list[tuple[Item, frozenset[str]]] = []
+    hole_at: dict[Item, str] = {}  # the hole a move drives to, or a stand stands on
     for ri, rig in enumerate(instance.rigs):
         r = rig.id
         seq, opts, park = routes.get(r, ([], [], None))
@@ -114,12 +118,14 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
         for k, o in enumerate(legs):
             scope = arcs.group_of[r] if o.origin.is_hole and o.dest.is_hole else r
             it = Item("move", scope, o.name)
+            hole_at[it] = o.dest.ref if o.dest.is_hole else ""
             span[it] = _Span(r, (r, k), 0.0, (r, k), dur[r][k])
             times = np.asarray(o.transition.sweep_times, dtype=float).reshape(-1, 2)
             add_polygons(geoms, owner, item_of, win, ri, it, list(o.transition.sweeps), [tuple(w) for w in times])
             touches.append((it, o.touches))
             if o.dest.is_hole:
                 d = Item("dwell", o.dest.ref, o.dest.heading)
+                hole_at[d] = o.dest.ref
                 stand(d, (r, k), dur[r][k], (r, k + 1), 0.0, o.dest)
                 touches.append((d, arcs.dwell_touches[arcs.group_of[r]].get((o.dest.ref, o.dest.heading),
                                                                              frozenset())))
@@ -205,7 +211,8 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
                     if d in hole_of and m.kind == "move" and hole_of[d] in dict(touches).get(m, ())]
         return Timed(None, _ttc(nowait, dur), None, len(groups), flips,
                      [f"{a.kind} {a.a} {a.b} ({pcs[0][0].rig}) and {b.kind} {b.a} {b.b} ({pcs[0][1].rig}): "
-                      "either order closes a cycle"], blocking)
+                      "either order closes a cycle"], blocking,
+                     conflict=[(pcs[0][0].rig, hole_at.get(a, "")), (pcs[0][1].rig, hole_at.get(b, ""))])
     t = {v: done.earliest(p) for v, p in point.items()}
     out = []
     nowait_ttc, ttc = 0.0, 0.0

@@ -1,0 +1,101 @@
+"""Why a bench cannot be planned: reasons read off the motion tables, each "no motion" reason
+confirmed by single oracle queries first (what they find becomes an option).
+
+A reason names the hole or rig at fault and what is missing, in words a planner can act on.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+from ..instance import Instance
+from ..motion.api import Endpoint, MotionOracle
+from .arcs import Arcs
+from .model import _same_pose
+from .space import Space
+
+
+CONFIRM_NEIGHBOURS = 3  #: nearest holes asked (every heading pair) before a hole is declared unreachable
+
+
+def _nearest(instance: Instance, x: float, y: float, keep: Callable) -> list:
+    """The ``CONFIRM_NEIGHBOURS`` targets nearest (x, y) (m) among those ``keep`` accepts."""
+    return sorted((t for t in instance.targets if keep(t)),
+                  key=lambda t: (t.x - x) ** 2 + (t.y - y) ** 2)[:CONFIRM_NEIGHBOURS]
+
+
+def _confirm(instance: Instance, oracle: MotionOracle, arcs: Arcs, tid: str, onto: bool) -> bool:
+    """Single oracle queries (never pruned, the planner's full tiers) for a motion onto (``onto``)
+    or away from hole ``tid``: from / to the start or park pose of every rig that may drill it and
+    the nearest holes, every heading; the first one found becomes an option and ends the search."""
+    rigs = [r.id for r in instance.rigs if instance.may_drill(r.id, tid)]
+    me = instance.target(tid)
+    near = _nearest(instance, me.x, me.y, lambda t: t.id != tid)
+    for b in arcs.headings[tid]:
+        here = Endpoint.hole(tid, b)
+        for r in rigs:
+            pose = Endpoint.start(r) if onto else Endpoint.park(r)
+            tr = oracle.transition(r, pose, here) if onto else oracle.transition(r, here, pose)
+            if tr is not None:
+                arcs.add(r, tr)
+                return True
+        for g, members in arcs.groups.items():
+            r = next((q for q in members if q in rigs), None)
+            if r is None:
+                continue
+            for other in near:
+                for a in arcs.headings[other.id]:
+                    there = Endpoint.hole(other.id, a)
+                    tr = oracle.transition(r, there, here) if onto else oracle.transition(r, here, there)
+                    if tr is not None:
+                        arcs.add(g, tr)
+                        return True
+    return False
+
+
+def diagnose(instance: Instance, arcs: Arcs, space: Space, oracle: MotionOracle | None = None) -> list[str]:
+    """Reasons why no plan can exist (empty when none is seen).
+
+    Read off the oracle's tables, which are pruned (neighbour arcs only, table tiers, heading pairs
+    far slower than an arc's best dropped); with ``oracle``, every "no motion" reason is confirmed
+    by single queries first (:func:`_confirm`; what they find becomes options) and kept only when
+    they find nothing either."""
+    reasons: list[str] = []
+    for t in instance.targets:
+        if not arcs.headings[t.id]:
+            reasons.append(f"hole {t.id}: none of its allowed approach headings is on the heading grid (rules.headings)")
+            continue
+        rigs = [r.id for r in instance.rigs if instance.may_drill(r.id, t.id)]
+        into = any(arcs.start[r].get(t.id) for r in rigs) or any(
+            j == t.id and opts for g in arcs.hole.values() for (i, j), opts in g.items())
+        out = any(arcs.park[r].get(t.id) for r in rigs) or any(
+            i == t.id and opts for g in arcs.hole.values() for (i, j), opts in g.items())
+        if not into and (oracle is None or not _confirm(instance, oracle, arcs, t.id, onto=True)):
+            reasons.append(f"hole {t.id}: no rig can drive onto it at any heading (check the geofence, obstacles and rules around it)")
+        if not out and (oracle is None or not _confirm(instance, oracle, arcs, t.id, onto=False)):
+            reasons.append(f"hole {t.id}: no rig can leave it at any heading once drilled (check the room around it)")
+    for rig in instance.rigs:
+        if not any(arcs.park[rig.id].values()) and arcs.direct[rig.id] is None \
+                and not _same_pose(rig.start, rig.park) and not _park_confirmed(instance, oracle, arcs, rig.id):
+            reasons.append(f"rig {rig.id}: it cannot reach its park pose from its start or from any hole near it (check the park pose)")
+        hit = space.pose_piles.get((rig.id, "park"), frozenset())
+        if hit:
+            reasons.append(f"rig {rig.id}: standing on its park pose it would cover the pile of hole(s) {', '.join(sorted(hit))}")
+    return reasons
+
+
+def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs, rig_id: str) -> bool:
+    """Whether single queries find a park leg of ``rig_id`` from one of the holes nearest its park
+    pose (every heading); the first one found becomes an option."""
+    if oracle is None:
+        return False
+    park = instance.rig(rig_id).park
+    near = _nearest(instance, park.x, park.y, lambda t: instance.may_drill(rig_id, t.id))
+    for t in near:
+        for a in arcs.headings[t.id]:
+            tr = oracle.transition(rig_id, Endpoint.hole(t.id, a), Endpoint.park(rig_id))
+            if tr is not None:
+                arcs.add(rig_id, tr)
+                return True
+    return False
+
+

@@ -1,0 +1,144 @@
+"""The first verified plan: routing (:mod:`.route`) and coordination (:mod:`.coordinate`) in a
+lazy loop, the serpentine constructions as extra warm starts.
+
+Solve, check, add, re-solve: the routing's routes go to the coordination; when a
+rig's heading search finds no motion along its route (the oracle has none for
+a hole pair the routing estimated, or none around the rig's own piles), that
+hole pair is forbidden to the routing; when the routes and piles block each
+other (a cycle the coordination cannot break), each blocking hole is given to
+the rig whose motion crosses it; then the routing is solved again from the
+routes it had. When the greedy times of the coordination do not verify, CP-SAT
+re-times the same routes (:mod:`.improve`'s ``times`` step). What is left when
+time runs out is returned as a diagnosis naming the rigs and holes.
+
+Units: seconds.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from ..instance import Instance
+from ..motion.api import MotionOracle
+from .arcs import Arcs
+from .coordinate import Construction, Steps, coordinate, prefer_routed
+from .improve import Incumbent, realise_checked
+from .route import Router
+from .serpentine import candidates, timed_construction
+from .space import Space
+
+ROUNDS = 30  #: routing rounds at most before giving up on a first plan
+FAST_ROUNDS = 12  #: ... of which the first ones route along the tables' motions only (no oracle queries)
+ROUTE_SHARE = 0.15  #: share of the time left that the first routing may take
+COORDINATE_SHARE = 0.15  #: ... and one coordination of a routing's routes
+ROUTING_SHARE = 0.5  #: share of the time left after the tables for the routing rounds (then the serpentines)
+SERPENTINE_HOLES = 150  #: benches with rows up to this size also try the serpentine warm starts
+
+
+def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, router: Router,
+               inc: Incumbent, verify: Callable, deadline: float, *, seed: int = 0,
+               target_s: float | None = None) -> list[str]:
+    """Find a first verified plan into ``inc``; returns what blocked it (empty when found)."""
+    log = inc.log
+    steps = Steps(arcs, oracle, reuse=True)
+    size = len(instance.settings.heading_grid_deg())
+    stuck: list[str] = []
+    initial = None
+    rounds_until = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
+    for rnd in range(ROUNDS):
+        left = deadline - time.monotonic()
+        if left < 1.0 or (rnd and time.monotonic() > rounds_until):
+            break
+        budget = max(1.0, min(ROUTE_SHARE * left, 1.5 + len(instance.targets) / 40)) if rnd == 0 else \
+            max(0.5, min(0.05 * left, 2.0))
+        routes = router.solve(budget, initial=initial, seed=seed + rnd)
+        inc.iterations += 1
+        if routes is None:
+            stuck.append("the routing found no allocation of the holes to the rigs with the motions known "
+                         "(forbid and drill-last rules, holes no rig reaches)")
+            break
+        if log:
+            log(f"{time.monotonic() - inc.t0:6.1f} s  routing round {rnd + 1}: makespan estimate "
+                f"{routes.makespan_s:.0f} s, {len(routes.far)} hole pairs beyond the motion tables")
+        seqs = routes.sequences()
+        prefer = {r: prefer_routed(routes.headings(), size) for r in seqs}
+        steps.failed = None
+        asks = 0.0 if rnd < FAST_ROUNDS else 0.5 + 0.25 * (rnd - FAST_ROUNDS)
+        until = min(deadline - 0.5, time.monotonic() + max(5.0, COORDINATE_SHARE * left))
+        out = coordinate(instance, oracle, arcs, space, seqs, prefer, deadline=until, steps=steps,
+                         asks=asks, dp=True)
+        initial = seqs
+        if isinstance(out, tuple):
+            built, tm = out
+            rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
+            if not problems:
+                inc.offer(rz, "routing", built)
+                return []
+            if log:
+                log(f"routes timed, but the plan has {len(problems)} problems ({problems[0]}); CP-SAT re-times them")
+            if _retimed(instance, oracle, arcs, space, inc, verify, built, deadline):
+                return []
+            stuck = [f"the routes could be timed but not verified: {problems[0]}"]
+            continue
+        if out is None:
+            r = steps.failed
+            if r is None:
+                break  # past the deadline
+            seq = seqs.get(r, [])
+            p = steps.deepest.get(r, 0)
+            g = arcs.group_of[r]
+            if 0 < p < len(seq):
+                router.forbid(g, seq[p - 1], seq[p])
+                stuck = [f"rig {r}: no motion from hole {seq[p - 1]} to hole {seq[p]} around its own piles"]
+            elif p == 0 and seq:
+                stuck = [f"rig {r}: no motion from its start pose to hole {seq[0]}"]
+                router.forbid_leg(r, seq[0], park=False)
+            else:
+                stuck = [f"rig {r}: no motion to its park pose from hole {seq[-1] if seq else '-'} around the piles"]
+                if seq:
+                    router.forbid_leg(r, seq[-1], park=True)
+            if log:
+                log(f"coordination: {stuck[0]}; routing again")
+            continue
+        blocking = out.blocking or out.backward
+        owner = {h: r for r, seq in seqs.items() for h in seq}
+        moved = []
+        for rig, hole in blocking[:3]:
+            if hole in owner and owner[hole] != rig and instance.may_drill(rig, hole):
+                router.ban(owner[hole], hole)
+                moved.append(f"{hole} to {rig}")
+        if not moved and len(out.conflict) == 2:  # two items no order fits: one rig takes both holes
+            (ra, ha), (rb, hb) = out.conflict if rnd % 2 == 0 else out.conflict[::-1]
+            if ha and ra != rb and instance.may_drill(rb, ha) and router.ban(ra, ha):
+                moved.append(f"{ha} to {rb}")
+        stuck = [f"rigs block each other: {'; '.join(out.cycle[:3])}"]
+        if log:
+            log(f"coordination: {stuck[0]}; " + (f"giving {', '.join(moved)}" if moved else "routing again"))
+        if not moved:
+            break
+    if inc.best is None and len(instance.targets) <= SERPENTINE_HOLES:
+        _serpentines(instance, oracle, arcs, space, inc, verify, deadline)
+    return [] if inc.best is not None else stuck
+
+
+def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Construction, deadline: float) -> bool:
+    """CP-SAT re-times ``built`` (the ``times`` step of :mod:`.improve`); whether that verified."""
+    from .improve import _lns_step
+    _lns_step(instance, oracle, arcs, space, inc, verify, built, "times", None,
+              min(10.0, deadline - time.monotonic() - 0.5), [], 2, 0)
+    return inc.best is not None
+
+
+def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float) -> None:
+    """The serpentine constructions of a bench with rows, timed by precedences (warm starts)."""
+    for cand in candidates(instance):
+        if time.monotonic() > deadline - 1.0:
+            return
+        got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
+        if got is None:
+            continue
+        snake, tm = got
+        rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
+        if not problems:
+            inc.offer(rz, "serpentine", snake)
+            return
