@@ -1,6 +1,17 @@
-"""A true lower bound on the TTC of every plan of a bench (whatever solver made it).
+"""A true lower bound on the TTC of every plan of a bench (whatever solver made it): the larger of
+two relaxations, each solved by CP-SAT, whose proven objective bound is reported.
 
-Relaxation (the *assignment relaxation*): drop motion geometry, piles,
+The *routing relaxation* (:func:`routing_bound`, a multi-depot makespan routing
+relaxation): every hole has exactly one predecessor (another hole of the same
+rig, the rig's start pose, or "far") and one successor (a hole of the same rig,
+the rig's park pose, or "far"); a rig's park arrival is at least its dwell plus
+the straight-line time at top speed of every motion into its holes and of its
+park leg. Arcs are kept between each hole and its ``K_NEAREST`` nearest holes
+(both ways); a predecessor beyond them is at least as far as the K-th nearest
+hole, which is what "far" costs, so the relaxation stays valid; subtours are
+allowed (the relaxation of the circuit is the assignment problem's).
+
+The *assignment relaxation*: drop motion geometry, piles,
 coordination and order; keep that every hole is drilled by one rig allowed to
 drill it, at nominal level + drill + de-level time, and that every motion of a
 rig lasts at least the straight-line distance between the bit positions it
@@ -45,6 +56,16 @@ def _speed(instance: Instance, rig_id: str) -> float:
 
 
 def lower_bound(instance: Instance, *, time_limit: float = 2.0, workers: int = 1, seed: int = 0) -> Bound:
+    """The larger of the assignment- and routing-relaxation bounds of ``instance`` (see module
+    docstring), each given half of ``time_limit`` (s)."""
+    first = assignment_bound(instance, time_limit=0.5 * time_limit, workers=workers, seed=seed)
+    if first.infeasible:
+        return first
+    second = routing_bound(instance, time_limit=0.5 * time_limit, workers=workers, seed=seed)
+    return second if second.ttc_s > first.ttc_s or second.infeasible else first
+
+
+def assignment_bound(instance: Instance, *, time_limit: float = 2.0, workers: int = 1, seed: int = 0) -> Bound:
     """The assignment-relaxation bound of ``instance`` (see module docstring)."""
     xy = np.array([[t.x, t.y] for t in instance.targets], dtype=float)
     ids = [t.id for t in instance.targets]
@@ -96,3 +117,105 @@ def lower_bound(instance: Instance, *, time_limit: float = 2.0, workers: int = 1
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         return Bound(scaling.seconds(math.floor(solver.best_objective_bound)), RELAXATION)
     return Bound(scaling.seconds(max(0, math.floor(solver.best_objective_bound))), RELAXATION)
+
+
+K_NEAREST = 6  #: the routing relaxation's hole-to-hole arcs: each hole's nearest holes, both ways
+ROUTING_RELAXATION = ("routing relaxation: every hole one predecessor and one successor of the same rig "
+                      "(its nearest holes, its start or park, or farther), nominal dwell + straight line at "
+                      "top speed, makespan over the rigs (no geometry, piles or coordination)")
+
+
+def routing_bound(instance: Instance, *, time_limit: float = 2.0, workers: int = 1, seed: int = 0) -> Bound:
+    """The routing-relaxation bound of ``instance`` (see module docstring)."""
+    ids = [t.id for t in instance.targets]
+    n = len(ids)
+    rigs = [r.id for r in instance.rigs]
+    if n == 0:
+        return Bound(0.0, ROUTING_RELAXATION)
+    xy = np.array([[t.x, t.y] for t in instance.targets], dtype=float)
+    dmat = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+    np.fill_diagonal(dmat, np.inf)
+    k = min(K_NEAREST, n - 1)
+    near = np.argsort(dmat, axis=1)[:, :k] if k else np.zeros((n, 0), dtype=int)
+    far_in = np.sort(dmat, axis=0)[k - 1] if k else np.full(n, np.inf)  # the k-th nearest predecessor
+    arcs = sorted({(int(i), int(j)) for i in range(n) for j in near[i]} | {(int(j), int(i)) for i in range(n)
+                                                                             for j in near[i]})
+    m = cp_model.CpModel()
+    T = m.new_int_var(0, 10 ** 12, "ttc")
+    a = {}
+    for r in rigs:
+        for j, tid in enumerate(ids):
+            if instance.may_drill(r, tid) and instance.allowed_headings_deg(tid):
+                a[(r, j)] = m.new_bool_var(f"a_{r}_{j}")
+    for j in range(n):
+        lits = [a[(r, j)] for r in rigs if (r, j) in a]
+        if not lits:
+            return Bound(0.0, ROUTING_RELAXATION, infeasible=True)
+        m.add_exactly_one(lits)
+    x = {(i, j): m.new_bool_var(f"x_{i}_{j}") for i, j in arcs}
+    fin = [m.new_bool_var(f"fin_{j}") if np.isfinite(far_in[j]) else None for j in range(n)]
+    fout = [m.new_bool_var(f"fout_{i}") if n > 1 else None for i in range(n)]
+    into: dict[int, list] = {j: [] for j in range(n)}
+    out: dict[int, list] = {i: [] for i in range(n)}
+    for (i, j), v in x.items():
+        into[j].append(v)
+        out[i].append(v)
+    load: dict[str, list] = {r: [] for r in rigs}
+    driven: dict[tuple[int, int], list] = {arc: [] for arc in x}
+    for r in rigs:
+        rg = instance.rig(r)
+        model = instance.model_of(r)
+        v = _speed(instance, r)
+        d_start = np.hypot(xy[:, 0] - rg.start.x, xy[:, 1] - rg.start.y)
+        d_park = np.hypot(xy[:, 0] - rg.park.x, xy[:, 1] - rg.park.y)
+        direct = m.new_bool_var(f"direct_{r}")
+        starts, parks = [direct], [direct]
+        for j in range(n):
+            if (r, j) not in a:
+                continue
+            s_ = m.new_bool_var(f"s_{r}_{j}")
+            p_ = m.new_bool_var(f"p_{r}_{j}")
+            m.add_implication(s_, a[(r, j)])
+            m.add_implication(p_, a[(r, j)])
+            into[j].append(s_)
+            out[j].append(p_)
+            starts.append(s_)
+            parks.append(p_)
+            dwell = instance.dwell_time(ids[j], model)
+            load[r] += [(scaling.down(dwell), a[(r, j)]), (scaling.down(d_start[j] / v), s_),
+                        (scaling.down(d_park[j] / v), p_)]
+            if fin[j] is not None:
+                z = m.new_bool_var(f"zf_{r}_{j}")
+                m.add_bool_and([fin[j], a[(r, j)]]).only_enforce_if(z)
+                m.add_bool_or([fin[j].Not(), a[(r, j)].Not(), z])
+                load[r].append((scaling.down(far_in[j] / v), z))
+        m.add_exactly_one(starts)
+        m.add_exactly_one(parks)
+        dd = math.hypot(rg.start.x - rg.park.x, rg.start.y - rg.park.y) / v
+        load[r].append((scaling.down(dd), direct))
+        for (i, j), xv in x.items():
+            if (r, i) in a and (r, j) in a:
+                z = m.new_bool_var(f"z_{r}_{i}_{j}")
+                m.add_implication(z, xv)
+                m.add_implication(z, a[(r, j)])
+                m.add_implication(z, a[(r, i)])
+                load[r].append((scaling.down(dmat[i, j] / v), z))
+                driven[(i, j)].append(z)
+    for arc, xv in x.items():  # an arc is driven by the rig that drills both its holes
+        m.add(sum(driven[arc]) == xv)
+    for j in range(n):
+        m.add_exactly_one(into[j] + ([fin[j]] if fin[j] is not None else []))
+        m.add_exactly_one(out[j] + ([fout[j]] if fout[j] is not None else []))
+    if n > 1:
+        m.add(sum(f for f in fin if f is not None) == sum(f for f in fout if f is not None))
+    for r in rigs:
+        m.add(T >= sum(c * lit for c, lit in load[r]))
+    m.minimize(T)
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = max(0.1, time_limit)
+    solver.parameters.num_workers = max(1, workers)
+    solver.parameters.random_seed = seed
+    status = solver.solve(m)
+    if status == cp_model.INFEASIBLE:
+        return Bound(0.0, ROUTING_RELAXATION, infeasible=True)
+    return Bound(scaling.seconds(max(0, math.floor(solver.best_objective_bound))), ROUTING_RELAXATION)

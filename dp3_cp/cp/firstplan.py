@@ -1,7 +1,9 @@
 """The first verified plan: routing (:mod:`.route`) and coordination (:mod:`.coordinate`) in a
 lazy loop, the serpentine constructions as extra warm starts.
 
-Solve, check, add, re-solve: the routing's routes go to the coordination; when a
+First the serpentine constructions of a bench with rows, as they are or timed
+by precedences (a fraction of a second where they fit). Then solve, check,
+add, re-solve: the routing's routes go to the coordination; when a
 rig's heading search finds no motion along its route (the oracle has none for
 a hole pair the routing estimated, or none around the rig's own piles), that
 hole pair is forbidden to the routing; when the routes and piles block each
@@ -15,6 +17,7 @@ Units: seconds.
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import Callable
 
@@ -24,15 +27,21 @@ from .arcs import Arcs
 from .coordinate import Construction, Steps, coordinate, prefer_routed
 from .improve import Incumbent, realise_checked
 from .route import Router
-from .serpentine import candidates, timed_construction
+from .serpentine import candidates, serpentines, timed_construction
+from .construct import assign_blocks, row_sweep_hint, sweep_order
+from .lazy import run_lazy
+from .timing import time_routes
 from .space import Space
 
 ROUNDS = 30  #: routing rounds at most before giving up on a first plan
 FAST_ROUNDS = 12  #: ... of which the first ones route along the tables' motions only (no oracle queries)
 ROUTE_SHARE = 0.15  #: share of the time left that the first routing may take
 COORDINATE_SHARE = 0.15  #: ... and one coordination of a routing's routes
-ROUTING_SHARE = 0.5  #: share of the time left after the tables for the routing rounds (then the serpentines)
-SERPENTINE_HOLES = 150  #: benches with rows up to this size also try the serpentine warm starts
+ROUTING_SHARE = 0.3  #: share of the time left after the tables for the first routing rounds (then the
+#: serpentines with ``SERPENTINE_SHARE`` of what is left, then routing rounds again)
+SERPENTINE_SHARE = 0.65
+QUICK_SHARE = 0.15  #: share of the time the serpentines may take first, realised or timed by precedences
+SERPENTINE_HOLES = 150  #: larger benches try the reverse-out serpentines (timed by precedences) only
 
 
 def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, router: Router,
@@ -44,11 +53,22 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     size = len(instance.settings.heading_grid_deg())
     stuck: list[str] = []
     initial = None
-    rounds_until = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
+    _serpentines(instance, oracle, arcs, space, inc, verify,
+                 time.monotonic() + QUICK_SHARE * (deadline - time.monotonic()), quick=True)
+    if inc.best is not None:
+        return []
+    phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
+    warm_done = False
     for rnd in range(ROUNDS):
         left = deadline - time.monotonic()
-        if left < 1.0 or (rnd and time.monotonic() > rounds_until):
+        if left < 1.0:
             break
+        if not warm_done and rnd and time.monotonic() > phase_end:  # the serpentines, then routing again
+            warm_done = True
+            _serpentines(instance, oracle, arcs, space, inc, verify,
+                         time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()))
+            if inc.best is not None:
+                return []
         budget = max(1.0, min(ROUTE_SHARE * left, 1.5 + len(instance.targets) / 40)) if rnd == 0 else \
             max(0.5, min(0.05 * left, 2.0))
         routes = router.solve(budget, initial=initial, seed=seed + rnd)
@@ -115,8 +135,8 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         if log:
             log(f"coordination: {stuck[0]}; " + (f"giving {', '.join(moved)}" if moved else "routing again"))
         if not moved:
-            break
-    if inc.best is None and len(instance.targets) <= SERPENTINE_HOLES:
+            initial = None  # start the routing afresh
+    if inc.best is None and not warm_done:
         _serpentines(instance, oracle, arcs, space, inc, verify, deadline)
     return [] if inc.best is not None else stuck
 
@@ -129,16 +149,49 @@ def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Const
     return inc.best is not None
 
 
-def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float) -> None:
-    """The serpentine constructions of a bench with rows, timed by precedences (warm starts)."""
-    for cand in candidates(instance):
-        if time.monotonic() > deadline - 1.0:
-            return
-        got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
-        if got is None:
-            continue
-        snake, tm = got
-        rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
+def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
+                 quick: bool = False) -> None:
+    """The serpentine constructions of a bench with rows as warm starts: each realised as it is,
+    else timed by precedences, else re-timed by CP-SAT; the large benches' reverse-out runs routed
+    and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT."""
+    if len(instance.targets) > SERPENTINE_HOLES:
+        for cand in candidates(instance):
+            if time.monotonic() > deadline - 1.0:
+                return
+            got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
+            if got is not None:
+                rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)
+                if not problems:
+                    inc.offer(rz, "serpentine", got[0])
+                    return
+        return
+    hint = None
+    for snake in serpentines(instance, oracle, arcs, deadline=deadline - 1.0):
+        hint = hint or snake.hint(instance, arcs)
+        rz, problems = realise_checked(instance, oracle, snake.schedules(instance), verify)
         if not problems:
             inc.offer(rz, "serpentine", snake)
             return
+        if rz.ok and all(getattr(v, "rule", "") == "rig-overlap" for v in problems):
+            tm = time_routes(instance, oracle, arcs, space, snake.routes())
+            if tm.schedules is not None:
+                rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
+                if not problems:
+                    inc.offer(rz, "serpentine", snake)
+                    return
+            if not quick and _retimed(instance, oracle, arcs, space, inc, verify, snake, deadline):
+                return
+        if time.monotonic() > deadline - 1.0:
+            return
+    if quick:
+        return
+    # the CP-SAT lazy loop from the first construction (its routes, then its assignment, then free)
+    if hint is None:
+        hint = row_sweep_hint(instance, arcs, assign_blocks(instance, sweep_order(instance)))
+    out = run_lazy(instance, oracle, arcs, space, lower_bound_s=inc.bound_s,
+                   time_limit=max(0.1, deadline - time.monotonic()), workers=2, seed=0, verify=verify,
+                   log=inc.log, hint=hint, t0=inc.t0, only=("routes pinned", "assignment pinned", "full"),
+                   target_s=math.inf)
+    inc.iterations += len(out.iterations)
+    if out.best is not None:
+        inc.offer(out.best, "serpentine")

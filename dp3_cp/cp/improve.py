@@ -11,8 +11,11 @@ and frees one neighbourhood while everything outside it stays pinned:
   order, headings);
 - ``border``: the holes of two rigs nearest each other's work (allocation
   across their border);
-- ``routing``: the routing stage again from the incumbent's routes, with the
-  motions the realisation really drove as its arc costs, then coordinated.
+Every third neighbourhood is re-optimised by CP-SAT; the others (and all of
+them on benches over ``LNS_MAX_HOLES`` holes, where the model's size costs more
+than it gives) by the routing stage: the neighbourhood's holes are taken out of
+the incumbent's routes and the routing's local search inserts them again, with
+the motions the realisation really drove as arc costs, then coordinated.
 
 A CP-SAT step is one run of the lazy loop (:func:`.lazy.run_lazy`) with the
 neighbourhood's pins: realise, verify, add cuts and detours, solve again; the
@@ -44,7 +47,7 @@ from .space import Space
 STEP_S = 6.0  #: budget of one CP-SAT neighbourhood step (s), scaled with the bench size
 SIZE0 = 8  #: holes freed by a neighbourhood at first
 MAX_SIZE = 30  #: holes freed at most
-ROUTING_EVERY = 4  #: a routing restart every this many neighbourhood steps
+CP_EVERY = 3  #: every this many neighbourhoods is re-optimised by CP-SAT, the others by the routing
 LNS_MAX_HOLES = 160  #: larger benches improve by routing restarts and re-timing only (model build cost)
 
 
@@ -122,7 +125,7 @@ def improve(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, 
     step_s = STEP_S * max(1.0, n / 80)
     size = SIZE0
     cuts: list = []
-    kinds = ["stretch", "region", "border"] if n <= LNS_MAX_HOLES else []
+    kinds = ["stretch", "region", "border"]
     k = 0
     retimed: object = None
     while time.monotonic() < deadline - 1.0 and not _at_bound(inc):
@@ -130,23 +133,23 @@ def improve(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, 
             inc.construction = construction_of(instance, arcs, inc.best.transitions)
         con = inc.construction
         left = deadline - time.monotonic()
-        if retimed is not inc.best:  # a new incumbent: its times first
+        if retimed is not inc.best and n <= LNS_MAX_HOLES:  # a new incumbent: CP-SAT re-times it first
             retimed = inc.best
             cuts = _lns_step(instance, oracle, arcs, space, inc, verify, con, "times", None,
                              min(step_s, left - 0.5), cuts, workers, seed)
             continue
         k += 1
-        if not kinds or k % ROUTING_EVERY == 0:
-            _routing_step(instance, oracle, arcs, space, router, inc, verify, deadline, seed + k)
-            if not kinds and inc.best is retimed and time.monotonic() < deadline - 1.0:
-                continue
-            continue
         kind = kinds[k % len(kinds)]
-        free = _neighbourhood(instance, con, kind, size, rng)
+        by_cp = n <= LNS_MAX_HOLES and k % CP_EVERY == 0
+        free = _neighbourhood(instance, con, kind, size if by_cp else 2 * size, rng)
         if not free:
             continue
         t = time.monotonic()
         before = inc.best
+        if not by_cp:  # the routing's local search re-inserts the neighbourhood
+            _routing_step(instance, oracle, arcs, space, router, inc, verify, deadline, seed + k, free,
+                          "routing " + kind)
+            continue
         cuts = _lns_step(instance, oracle, arcs, space, inc, verify, con, kind, free,
                          min(step_s, left - 0.5), cuts, workers, seed + k)
         took = time.monotonic() - t
@@ -259,9 +262,10 @@ def _neighbourhood(instance: Instance, con: Construction, kind: str, size: int, 
 
 
 def _routing_step(instance, oracle, arcs, space, router: Router, inc: Incumbent, verify, deadline: float,
-                  seed: int) -> None:
-    """The routing stage again from the incumbent's routes (its driven motions as arc costs),
-    coordinated and verified; an improvement goes to ``inc``."""
+                  seed: int, free: set[str] | None = None, kind: str = "routing") -> None:
+    """The routing stage again from the incumbent's routes (its driven motions as arc costs), the
+    holes of ``free`` taken out and inserted again by the routing's local search; coordinated and
+    verified; an improvement goes to ``inc``."""
     con = inc.construction
     for r, opts in con.options.items():
         g = arcs.group_of[r]
@@ -271,7 +275,9 @@ def _routing_step(instance, oracle, arcs, space, router: Router, inc: Incumbent,
     left = deadline - time.monotonic()
     if left < 2.0:
         return
-    routes = router.solve(min(left * 0.4, 5.0 + len(instance.targets) / 20), initial=con.sequences, seed=seed)
+    t = time.monotonic()
+    budget = min(left * 0.3, 1.0 + len(instance.targets) / 60)
+    routes = router.solve(budget, initial=con.sequences, seed=seed, drop=free or frozenset())
     inc.iterations += 1
     if routes is None or time.monotonic() > deadline - 1.0:
         return
@@ -279,12 +285,17 @@ def _routing_step(instance, oracle, arcs, space, router: Router, inc: Incumbent,
         return
     size = len(instance.settings.heading_grid_deg())
     prefer = {r: prefer_routed(routes.headings(), size) for r in routes.visits}
-    out = coordinate(instance, oracle, arcs, space, routes.sequences(), prefer, deadline=deadline - 0.5,
+    out = coordinate(instance, oracle, arcs, space, routes.sequences(), prefer,
+                     deadline=min(deadline - 0.5, time.monotonic() + max(3.0, 0.2 * left)),
                      steps=Steps(arcs, oracle, reuse=True), asks=0.25, dp=True)
+    got = "-"
     if isinstance(out, tuple):
         built, tm = out
         rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
         if not problems:
-            inc.offer(rz, "routing", built)
-            return
+            got = f"{rz.plan.ttc_s:.1f} s"
+            inc.offer(rz, kind, built)
+    if inc.log:
+        inc.log(f"{time.monotonic() - inc.t0:6.1f} s  routing {kind} ({len(free) if free else 0} holes out): "
+                f"{got} in {time.monotonic() - t:.1f} s")
     inc.tick()

@@ -86,9 +86,10 @@ class _Progress(cp_model.CpSolverSolutionCallback):
 
 
 def add_detours(instance: Instance, oracle: MotionOracle, arcs: Arcs, sol: Solution | None,
-                limit: int, *, all_options: bool = False) -> int:
+                limit: int, *, all_options: bool = False, deadline: float | None = None) -> int:
     """Ask the oracle for detours around the piles of the options a solution uses (or, with
-    ``all_options``, of every option with a hit-set); add the ones found as new options."""
+    ``all_options``, of every option with a hit-set); add the ones found as new options. No new
+    query once ``time.monotonic()`` passes ``deadline``."""
     wanted = []
     if all_options:
         for g, table in arcs.hole.items():
@@ -108,7 +109,7 @@ def add_detours(instance: Instance, oracle: MotionOracle, arcs: Arcs, sol: Solut
         key = (scope, opt.origin, opt.dest, opt.touches)
         if key in arcs.replanned:
             continue
-        if asked >= limit:
+        if asked >= limit or (deadline is not None and time.monotonic() > deadline):
             break
         asked += 1
         rig = arcs.groups[scope][0] if scope in arcs.groups else scope
@@ -209,7 +210,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
             added = 0
             if status == cp_model.INFEASIBLE and full and not cuts and not retried_infeasible:
                 retried_infeasible = True
-                added = add_detours(instance, oracle, arcs, None, 10 ** 6, all_options=True)
+                added = add_detours(instance, oracle, arcs, None, 10 ** 6, all_options=True, deadline=deadline - 0.5)
             out.iterations.append(Iteration(it, f"{name} ({label})", None, None, 0, len(cuts), added, False, 0,
                                             wall))
             if log:
@@ -248,7 +249,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
                 new_cuts += [c for c in cuts_from_violations(pm, sol, violations, _leg_items(pm, sol))
                              if c not in cuts and c not in new_cuts]
             cuts += new_cuts
-        options_added += add_detours(instance, oracle, arcs, sol, DETOURS_PER_ITERATION)
+        options_added += add_detours(instance, oracle, arcs, sol, DETOURS_PER_ITERATION, deadline=deadline - 0.5)
         out.iterations.append(Iteration(it, f"{name} ({label})", scaling.seconds(sol.ttc_u), None,
                                         len(new_cuts), len(cuts), options_added, verified, len(violations), wall))
         if log:

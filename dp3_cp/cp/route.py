@@ -46,12 +46,13 @@ from .arcs import Arcs
 TOUCH_PENALTY_S = 20.0  #: added per pile a table motion would touch (s)
 PARK_TOUCH_S = 900.0  #: ... per pile a park leg would touch (every pile exists by then but the other
 #: rigs' late ones)
-FAR_EXTRA_S = 60.0  #: added to the straight-line estimate of a hole pair beyond the tables (s)
+FAR_EXTRA_S = 180.0  #: added to the straight-line estimate of a hole pair beyond the tables (s)
 FAR_FACTOR = 1.5  #: ... whose straight line at reverse speed is stretched by this factor
 FAR_PARK_S = 900.0  #: added to the estimate of a park leg from a hole the tables hold none from (s):
 #: a rig ending amid its own piles may find no way out
 SPAN_WEIGHT = 20  #: weight of the makespan against the total transit in the routing objective
 BALANCE_WEIGHT = 50  #: weight of a rig's time past the balanced target (soft upper bound of its end time)
+DROP_PENALTY = 10 ** 12  #: the cost of leaving a hole out (units; only while re-inserting a neighbourhood)
 MAX_NODES = 2600  #: heading nodes at most (the transit matrix is dense); fewer headings per hole beyond
 
 
@@ -230,9 +231,12 @@ class Router:
 
     # -- solving ------------------------------------------------------------------------------
     def solve(self, time_limit: float, initial: dict[str, list[str]] | None = None,
-              seed: int = 0, first: str = "") -> Routes | None:
-        """The best routing found within ``time_limit`` (s), from ``initial`` (rig -> holes in order,
-        headings chosen by the matrix) when given; None when the routing finds none."""
+              seed: int = 0, first: str = "", drop: set[str] | frozenset[str] = frozenset()) -> Routes | None:
+        """The best routing found within ``time_limit`` (s), from ``initial`` (rig -> holes in order)
+        when given, less the holes of ``drop`` (a neighbourhood the search inserts again: every
+        hole's disjunction then has a prohibitive penalty instead of being mandatory); None when
+        the routing finds none. ``first``: a first-solution strategy of OR-Tools by name, or
+        "strips" (:meth:`initial`); default PATH_CHEAPEST_ARC."""
         inst, arcs = self.instance, self.arcs
         rigs = [r.id for r in inst.rigs]
         manager = pywrapcp.RoutingIndexManager(self.size, len(rigs), [self.start_node[r] for r in rigs],
@@ -257,7 +261,10 @@ class Router:
         last_idx = [manager.NodeToIndex(k) for h in last for k in self.of_hole.get(h, [])]
         for tid, ks in self.of_hole.items():
             idx = [manager.NodeToIndex(k) for k in ks]
-            routing.AddDisjunction(idx)
+            if drop:
+                routing.AddDisjunction(idx, DROP_PENALTY)
+            else:
+                routing.AddDisjunction(idx)
             banned = [v for v, r in enumerate(rigs) if not inst.may_drill(r, tid) or (r, tid) in self.banned]
             for i in idx:
                 if banned:
@@ -277,7 +284,7 @@ class Router:
         if initial:
             routes = []
             for r in rigs:
-                seq = initial.get(r, [])
+                seq = [h for h in initial.get(r, []) if h not in drop]
                 ks = self._choose_nodes(arcs.group_of[r], r, seq) if self.heading_nodes else \
                     [self.of_hole[h][0] for h in seq]
                 routes.append([manager.NodeToIndex(k) for k in ks])
@@ -308,7 +315,7 @@ class Router:
                     far.add((g, a, b))
             visits[r] = seq
             span = max(span, sol.Value(dim.CumulVar(routing.End(v))))
-        if span > cap:
+        if span > cap or sum(len(v) for v in visits.values()) < len(self.of_hole):
             return None
         return Routes(visits, scaling.seconds(span), far)
 

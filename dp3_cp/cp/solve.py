@@ -79,6 +79,10 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     t_tables = time.monotonic() - t0
     if log:
         log(f"motion tables: {arcs.count()} motions in {t_tables:.1f} s")
+    if time.monotonic() > deadline and initial is None:
+        return Result(SOLVER_NAME, NO_PLAN, None, None, None, time.monotonic() - t0, stats={"tables_s": t_tables},
+                      diagnosis=[f"the motion tables alone took {t_tables:.0f} s of the {time_limit:g} s time limit; "
+                                 "give a longer time limit, or keep the tables with --cache-dir and solve again"])
     reasons = diagnose(instance, arcs, space, oracle)
     if reasons:
         return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0, diagnosis=reasons)
@@ -95,9 +99,6 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     inc = Incumbent(t0=t0, bound_s=bound.ttc_s, keep=max(1, pool), progress=progress, log=log)
     if initial is not None:
         inc.offer(initial, "given warm start")
-    if time.monotonic() - t0 > time_limit:
-        if log:
-            log(f"the motion tables alone took {t_tables:.0f} s of the {time_limit:.0f} s time limit")
     router = Router(instance, arcs)
     stuck = first_plan(instance, oracle, arcs, space, router, inc, verify, deadline, seed=seed,
                        target_s=target_ttc_s)

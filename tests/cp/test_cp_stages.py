@@ -1,0 +1,140 @@
+"""The planner's stages one by one: routing (rules kept, every hole once), the pile-aware heading
+DP of the coordination, the bounds, and a whole solve on a bench drawn unlike the bundled ones
+(rigs starting on both sides); every plan through the verifier."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from dp3_cp import load_instance, verify
+from dp3_cp.cp import solve_cp
+from dp3_cp.cp.arcs import build_arcs
+from dp3_cp.cp.bounds import assignment_bound, lower_bound, routing_bound
+from dp3_cp.cp.coordinate import Steps, prefer_routed, route_dp
+from dp3_cp.cp.route import Router
+
+from .conftest import ROOT, oracle_for
+
+
+def _routes_ok(inst, routes) -> None:
+    seen = [h for seq in routes.sequences().values() for h in seq]
+    assert sorted(seen) == sorted(t.id for t in inst.targets)  # every hole exactly once
+    for r, seq in routes.sequences().items():
+        assert all(inst.may_drill(r, h) for h in seq)
+        last = set(inst.rules.drill_last)
+        tail = [h in last for h in seq]
+        assert tail == sorted(tail)  # drill-last holes only at the end of a route
+    for r, visits in routes.visits.items():
+        for h, b in visits:
+            assert b in build_arcs(inst, oracle_for(inst)).headings[h]
+
+
+def test_routing_keeps_the_rules(bench):
+    inst = bench("tiny_rules")
+    arcs = build_arcs(inst, oracle_for(inst))
+    router = Router(inst, arcs)
+    routes = router.solve(2.0)
+    assert routes is not None
+    _routes_ok(inst, routes)
+    assert "T001" not in routes.sequences()["R2"]  # forbid
+    # a ban moves the hole to the other rig, the routes stay complete
+    owner = next(r for r, seq in routes.sequences().items() if "T003" in seq)
+    assert router.ban(owner, "T003")
+    again = router.solve(2.0, initial=routes.sequences())
+    assert again is not None
+    _routes_ok(inst, again)
+    assert "T003" not in again.sequences()[owner]
+
+
+def test_routing_reinserts_a_dropped_neighbourhood(bench):
+    inst = bench("tiny8")
+    arcs = build_arcs(inst, oracle_for(inst))
+    router = Router(inst, arcs)
+    routes = router.solve(2.0)
+    drop = set(list(routes.sequences().values())[0][:2])
+    again = router.solve(2.0, initial=routes.sequences(), drop=drop)
+    assert again is not None
+    _routes_ok(inst, again)
+
+
+def test_heading_dp_never_drives_over_its_own_piles(bench):
+    inst = bench("tiny8")
+    o = oracle_for(inst)
+    arcs = build_arcs(inst, o)
+    routes = Router(inst, arcs).solve(2.0)
+    steps = Steps(arcs, o, reuse=True)
+    size = len(inst.settings.heading_grid_deg())
+    for r, seq in routes.sequences().items():
+        got = route_dp(inst, steps, r, seq, prefer_routed(routes.headings(), size), asks=4)
+        assert got is not None, steps.deepest
+        chain, park = got
+        assert [opt.dest.ref for opt in chain] == seq
+        for p, opt in enumerate(chain):
+            assert not (opt.touches & set(seq[:p])), (r, p, opt.name)
+        if seq:
+            assert park is not None and not (park.touches & set(seq[:-1]))
+
+
+def test_heading_dp_names_where_it_is_stuck(bench):
+    inst = bench("tiny8")
+    o = oracle_for(inst)
+    arcs = build_arcs(inst, o)
+    routes = Router(inst, arcs).solve(2.0)
+    r, seq = next((r, s) for r, s in routes.sequences().items() if len(s) >= 2)
+    # every hole's every pile counts as another rig's hole to keep clear of: no chain at all
+    steps = Steps(arcs, o, reuse=True)
+    got = route_dp(inst, steps, r, seq, prefer_routed(routes.headings(), 8),
+                   avoid=frozenset(t.id for t in inst.targets) - set(seq[:1]), asks=0)
+    if got is None:
+        assert 0 <= steps.deepest[r] <= len(seq)
+
+
+def test_bounds_are_below_a_verified_plan(bench):
+    inst = bench("tiny8")
+    res = solve_cp(inst, time_limit=30, oracle=oracle_for(inst))
+    assert res.plan is not None
+    assert verify(inst, res.plan) == []
+    a = assignment_bound(inst, time_limit=2.0).ttc_s
+    r = routing_bound(inst, time_limit=2.0).ttc_s
+    both = lower_bound(inst, time_limit=4.0).ttc_s
+    assert 0 < a <= res.ttc_s + 1e-6 and 0 < r <= res.ttc_s + 1e-6
+    assert both >= max(a, r) - 0.2  # the larger of the two (each solved again within its own time)
+    assert res.lower_bound_s <= res.ttc_s + 1e-6
+
+
+def test_rules_make_the_routing_bound_infeasible_when_no_rig_may_drill(bench, tmp_path):
+    data = json.loads((ROOT / "instances" / "tiny_rules.json").read_text())
+    data["rules"]["forbid"] = {"R1": ["T001"], "R2": ["T001"]}
+    path = tmp_path / "nobody.json"
+    path.write_text(json.dumps(data))
+    inst = load_instance(path)
+    assert routing_bound(inst, time_limit=1.0).infeasible
+
+
+@pytest.mark.slow
+def test_rigs_starting_on_both_sides_get_a_verified_plan(tmp_path):
+    data = json.loads((ROOT / "instances" / "tiny8.json").read_text())
+    xs = [t["x"] for t in data["targets"]]
+    lo, hi = min(xs), max(xs)
+    fence = data["geofence"]
+    width = max(p[0] for p in fence) - hi  # the open strip beyond the row ends
+    for p in fence:  # the same open strip before the row starts
+        if p[0] < lo:
+            p[0] = lo - width
+    rig = data["rigs"][1]
+    for key in ("start", "park"):
+        pose = rig[key]
+        pose["x"] = lo - (pose["x"] - hi)
+        pose["heading_deg"] = (180.0 - pose["heading_deg"]) % 360.0
+    data["name"] = "tiny8_both_sides"
+    path = tmp_path / "both.json"
+    path.write_text(json.dumps(data))
+    inst = load_instance(path)
+    res = solve_cp(inst, time_limit=40, oracle=oracle_for(inst), pool=3)
+    assert res.plan is not None, res.diagnosis
+    assert verify(inst, res.plan) == []
+    assert res.pool and res.pool[0].ttc_s == pytest.approx(res.ttc_s)
+    for plan in res.pool:
+        assert verify(inst, plan) == []
+    assert [p.ttc_s for p in res.pool] == sorted(p.ttc_s for p in res.pool)
