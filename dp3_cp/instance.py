@@ -15,6 +15,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
+import numpy as np
 import shapely
 from shapely.geometry import Polygon
 from shapely.validation import explain_validity
@@ -24,6 +25,20 @@ from .validate import Reader, describe, key_path, read_json, write_json
 RIG_FORMAT = "dp3-rig/1"
 INSTANCE_FORMAT = "dp3-instance/1"
 HEADING_TOL_DEG = 1e-6  #: tolerance when matching a heading to the grid (degrees)
+
+#: the keys each object of the two formats may carry (anything else is reported, with the nearest of these)
+RIG_KEYS = ("format", "name", "length", "width", "bit_to_front", "min_turn_radius", "max_speed", "reverse_speed",
+            "gear_change_s", "level_s", "delevel_s", "drill_rate", "pile_radius", "source", "drill_rates")
+DRILL_RATE_KEYS = ("diameter_mm", "drill_rate")
+INSTANCE_KEYS = ("format", "name", "description", "origin", "geofence", "obstacles", "targets", "rigs", "models",
+                 "settings", "rules")
+TARGET_KEYS = ("id", "x", "y", "depth", "drill_s", "diameter_mm", "type", "status", "elevation", "dip_deg",
+               "bearing_deg")
+RIG_ENTRY_KEYS = ("id", "model", "start", "park")
+POSE_KEYS = ("x", "y", "heading_deg")
+ORIGIN_KEYS = ("x", "y")
+SETTINGS_KEYS = ("headings", "heading_offset_deg", "default_depth")
+RULES_KEYS = ("drill_last", "forbid", "headings")
 
 
 def wrap_deg(angle: float) -> float:
@@ -75,6 +90,8 @@ class RigModel:
     drill_rate: float
     pile_radius: float
     source: str = ""
+    #: optional penetration rates per bit diameter: ((diameter mm, m/min), ...) by increasing diameter
+    drill_rates: tuple[tuple[float, float], ...] = ()
 
     @property
     def bit_to_rear(self) -> float:
@@ -86,9 +103,18 @@ class RigModel:
         """Curvature bound 1 / min_turn_radius (1/m)."""
         return 1.0 / self.min_turn_radius
 
-    def drill_time(self, depth: float) -> float:
-        """Nominal drilling time (s) of a hole ``depth`` metres deep."""
-        return depth / self.drill_rate * 60.0
+    def rate_for(self, diameter_mm: float | None = None) -> float:
+        """Penetration rate (m/min) with a bit of ``diameter_mm``: ``drill_rate`` when the diameter or
+        the model's ``drill_rates`` are not given, else interpolated linearly between the listed
+        diameters (the first / last rate outside them)."""
+        if diameter_mm is None or not self.drill_rates:
+            return self.drill_rate
+        d, r = zip(*self.drill_rates)
+        return float(np.interp(diameter_mm, d, r))
+
+    def drill_time(self, depth: float, diameter_mm: float | None = None) -> float:
+        """Nominal drilling time (s) of a hole ``depth`` metres deep (bit ``diameter_mm``, see :meth:`rate_for`)."""
+        return depth / self.rate_for(diameter_mm) * 60.0
 
     def to_json(self) -> dict:
         return {
@@ -106,23 +132,39 @@ class RigModel:
             "drill_rate": self.drill_rate,
             "pile_radius": self.pile_radius,
             "source": self.source,
+            **({"drill_rates": [{"diameter_mm": d, "drill_rate": r} for d, r in self.drill_rates]}
+               if self.drill_rates else {}),
         }
 
 
 @dataclass(frozen=True)
 class Target:
-    """A drill target: collar position (m), depth (m), optional drilling time override (s)."""
+    """A drill target: collar position (m), depth (m), optional drilling time override (s).
+
+    Optional facts from the mine's drill plan, carried through to exports: bit ``diameter_mm``,
+    hole ``type`` and ``status`` (free text as the file gives them), collar ``elevation`` (m),
+    ``dip_deg`` (below horizontal, 90 = vertical) and ``bearing_deg`` (compass bearing of the toe
+    from the collar, clockwise from grid north) of an inclined hole.
+    """
 
     id: str
     x: float
     y: float
     depth: float
     drill_s: float | None = None
+    diameter_mm: float | None = None
+    type: str | None = None
+    status: str | None = None
+    elevation: float | None = None
+    dip_deg: float | None = None
+    bearing_deg: float | None = None
 
     def to_json(self) -> dict:
         out: dict[str, Any] = {"id": self.id, "x": self.x, "y": self.y, "depth": self.depth}
-        if self.drill_s is not None:
-            out["drill_s"] = self.drill_s
+        for key in TARGET_KEYS[4:]:
+            v = getattr(self, key)
+            if v is not None:
+                out[key] = v
         return out
 
 
@@ -215,6 +257,9 @@ class Instance:
     obstacles: tuple[tuple[tuple[float, float], ...], ...] = ()
     description: str = ""
     source: str = ""  #: the file it was loaded from ("" when built in code)
+    #: mine-grid coordinates (m) of the local point (0, 0): mine x = x + origin[0]; None when the
+    #: instance is in the mine grid itself (or the origin is not known)
+    origin: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "models", _frozen_map(self.models))
@@ -238,7 +283,7 @@ class Instance:
     def drill_time(self, target_id: str, model: RigModel) -> float:
         """Nominal drilling time (s) of a hole for a rig model (``drill_s`` wins)."""
         t = self.target(target_id)
-        return t.drill_s if t.drill_s is not None else model.drill_time(t.depth)
+        return t.drill_s if t.drill_s is not None else model.drill_time(t.depth, t.diameter_mm)
 
     def dwell_time(self, target_id: str, model: RigModel) -> float:
         """Nominal level + drill + de-level time (s) at a hole."""
@@ -267,8 +312,10 @@ class Instance:
             "format": INSTANCE_FORMAT,
             "name": self.name,
             "description": self.description,
-            "geofence": [list(p) for p in self.geofence],
         }
+        if self.origin is not None:
+            out["origin"] = {"x": self.origin[0], "y": self.origin[1]}
+        out["geofence"] = [list(p) for p in self.geofence]
         if self.obstacles:
             out["obstacles"] = [[list(p) for p in o] for o in self.obstacles]
         out["targets"] = [t.to_json() for t in self.targets]
@@ -313,6 +360,7 @@ def parse_rig_model(doc: Any, reader: Reader, path: str = "", *, name_hint: str 
     obj = reader.object(doc, path or "(top level)")
     if obj is None:
         return None
+    reader.known(obj, path, RIG_KEYS)
     tag = reader.get(obj, "format", path)
     if reader.present(tag) and tag != RIG_FORMAT:
         reader.problem(key_path(path, "format"), f"expected {json.dumps(RIG_FORMAT)}, got {describe(tag)}")
@@ -337,13 +385,33 @@ def parse_rig_model(doc: Any, reader: Reader, path: str = "", *, name_hint: str 
     drill_rate = num("drill_rate")
     pile_radius = num("pile_radius", positive=False)
     source = reader.string(reader.get(obj, "source", path, required=False), key_path(path, "source"), "")
+    rates = _parse_drill_rates(reader, reader.get(obj, "drill_rates", path, required=False),
+                               key_path(path, "drill_rates"))
     if length is not None and bit_to_front is not None and bit_to_front > length:
         reader.problem(key_path(path, "bit_to_front"), f"expected at most length ({length:g}), got {bit_to_front:g}")
     values = (name, length, width, bit_to_front, min_turn_radius, max_speed, reverse_speed,
               gear_change_s, level_s, delevel_s, drill_rate, pile_radius)
     if any(v is None for v in values):
         return None
-    return RigModel(*values, source=source or "")  # type: ignore[arg-type]
+    return RigModel(*values, source=source or "", drill_rates=rates)  # type: ignore[arg-type]
+
+
+def _parse_drill_rates(reader: Reader, value: Any, path: str) -> tuple[tuple[float, float], ...]:
+    """``[{"diameter_mm": d, "drill_rate": r}, ...]`` -> ((d, r), ...) sorted by diameter."""
+    out: dict[float, float] = {}
+    for k, item in enumerate(reader.list(value, path) or []):
+        p = key_path(path, k)
+        o = reader.object(item, p)
+        if o is None:
+            continue
+        reader.known(o, p, DRILL_RATE_KEYS)
+        d = reader.number(reader.get(o, "diameter_mm", p), key_path(p, "diameter_mm"), positive=True)
+        r = reader.number(reader.get(o, "drill_rate", p), key_path(p, "drill_rate"), positive=True)
+        if d is not None and d in out:
+            reader.problem(key_path(p, "diameter_mm"), f"duplicate diameter {d:g} mm")
+        elif d is not None and r is not None:
+            out[d] = r
+    return tuple(sorted(out.items()))
 
 
 def load_rig_model(path: str | Path) -> RigModel:
@@ -359,6 +427,7 @@ def _parse_pose(reader: Reader, obj: Any, path: str) -> Pose | None:
     o = reader.object(obj, path)
     if o is None:
         return None
+    reader.known(o, path, POSE_KEYS)
     x = reader.number(reader.get(o, "x", path), key_path(path, "x"))
     y = reader.number(reader.get(o, "y", path), key_path(path, "y"))
     h = reader.number(reader.get(o, "heading_deg", path), key_path(path, "heading_deg"))
@@ -401,9 +470,11 @@ def parse_instance(doc: Any, file: str, *, instance_file: str | Path | None = No
     if top is None:
         r.raise_if_problems()
     assert top is not None
+    r.known(top, "", INSTANCE_KEYS)
     r.format_tag(top, INSTANCE_FORMAT)
     name = r.string(r.get(top, "name", ""), "name", "")
     description = r.string(r.get(top, "description", "", required=False), "description", "")
+    origin = _parse_origin(r, r.get(top, "origin", "", required=False))
 
     geofence = _parse_ring(r, r.get(top, "geofence", ""), "geofence", "geofence polygon")
     obstacles: list[tuple[tuple[float, float], ...]] = []
@@ -415,6 +486,7 @@ def parse_instance(doc: Any, file: str, *, instance_file: str | Path | None = No
 
     # settings first: default depth and heading grid
     s_raw = r.object(r.get(top, "settings", "", required=False), "settings") or {}
+    r.known(s_raw, "settings", SETTINGS_KEYS)
     n_head = r.integer(r.get(s_raw, "headings", "settings", required=False), "settings.headings", 8, minimum=1)
     offset = r.number(r.get(s_raw, "heading_offset_deg", "settings", required=False),
                       "settings.heading_offset_deg", 0.0)
@@ -429,19 +501,21 @@ def parse_instance(doc: Any, file: str, *, instance_file: str | Path | None = No
         o = r.object(t, p)
         if o is None:
             continue
+        r.known(o, p, TARGET_KEYS)
         tid = r.string(r.get(o, "id", p), key_path(p, "id"))
         x = r.number(r.get(o, "x", p), key_path(p, "x"))
         y = r.number(r.get(o, "y", p), key_path(p, "y"))
         depth = r.number(r.get(o, "depth", p, required=False), key_path(p, "depth"), settings.default_depth,
                          minimum=0.0)
         drill_s = r.number(r.get(o, "drill_s", p, required=False), key_path(p, "drill_s"), None, minimum=0.0)
+        extra = _parse_target_facts(r, o, p)
         if tid is not None and tid in seen_t:
             r.problem(key_path(p, "id"), f"duplicate target id {json.dumps(tid)} (also targets[{seen_t[tid]}])")
             continue
         if tid is not None:
             seen_t[tid] = k
         if None not in (tid, x, y, depth):
-            targets.append(Target(tid, x, y, depth, drill_s))  # type: ignore[arg-type]
+            targets.append(Target(tid, x, y, depth, drill_s, **extra))  # type: ignore[arg-type]
     if not r.problems and not targets:
         r.problem("targets", "expected at least one target")
 
@@ -461,6 +535,7 @@ def parse_instance(doc: Any, file: str, *, instance_file: str | Path | None = No
         o = r.object(rg, p)
         if o is None:
             continue
+        r.known(o, p, RIG_ENTRY_KEYS)
         rid = r.string(r.get(o, "id", p), key_path(p, "id"))
         model = r.string(r.get(o, "model", p), key_path(p, "model"))
         start = _parse_pose(r, r.get(o, "start", p), key_path(p, "start"))
@@ -492,7 +567,40 @@ def parse_instance(doc: Any, file: str, *, instance_file: str | Path | None = No
     assert geofence is not None
     return Instance(name=name or "", geofence=geofence, targets=tuple(targets), rigs=tuple(rigs),
                     models=models, settings=settings, rules=rules, obstacles=tuple(obstacles),
-                    description=description or "", source=file)
+                    description=description or "", source=file, origin=origin)
+
+
+def _parse_origin(r: Reader, value: Any) -> tuple[float, float] | None:
+    """The optional ``origin`` object ``{"x": m, "y": m}`` (mine grid of the local (0, 0))."""
+    o = r.object(value, "origin")
+    if o is None:
+        return None
+    r.known(o, "origin", ORIGIN_KEYS)
+    x = r.number(r.get(o, "x", "origin"), "origin.x")
+    y = r.number(r.get(o, "y", "origin"), "origin.y")
+    return None if x is None or y is None else (x, y)
+
+
+def _parse_target_facts(r: Reader, o: dict, p: str) -> dict[str, Any]:
+    """The optional drill-plan facts of a target (diameter, type, status, elevation, dip, bearing)."""
+    def opt(key: str) -> Any:
+        return r.get(o, key, p, required=False)
+
+    out: dict[str, Any] = {
+        "diameter_mm": r.number(opt("diameter_mm"), key_path(p, "diameter_mm"), None, positive=True),
+        "type": r.string(opt("type"), key_path(p, "type")),
+        "status": r.string(opt("status"), key_path(p, "status")),
+        "elevation": r.number(opt("elevation"), key_path(p, "elevation"), None),
+        "dip_deg": r.number(opt("dip_deg"), key_path(p, "dip_deg"), None, minimum=0.0),
+        "bearing_deg": r.number(opt("bearing_deg"), key_path(p, "bearing_deg"), None, minimum=0.0),
+    }
+    if out["dip_deg"] is not None and out["dip_deg"] > 90.0:
+        r.problem(key_path(p, "dip_deg"), f"expected a dip in [0, 90] degrees below horizontal, got {out['dip_deg']:g}")
+        out["dip_deg"] = None
+    if out["bearing_deg"] is not None and out["bearing_deg"] >= 360.0:
+        r.problem(key_path(p, "bearing_deg"), f"expected a bearing in [0, 360) degrees, got {out['bearing_deg']:g}")
+        out["bearing_deg"] = None
+    return out
 
 
 def _find_model_file(name: str, instance_file: str | Path | None) -> Path | None:
@@ -507,6 +615,7 @@ def _parse_rules(r: Reader, value: Any, settings: Settings, target_ids: set[str]
     o = r.object(value, "rules")
     if o is None:
         return Rules()
+    r.known(o, "rules", RULES_KEYS)
     drill_last: list[str] = []
     for k, tid in enumerate(r.list(r.get(o, "drill_last", "rules", required=False), "rules.drill_last") or []):
         s = r.string(tid, f"rules.drill_last[{k}]")

@@ -12,16 +12,24 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Union
+from typing import TYPE_CHECKING, Any, Mapping, Union
 
 import numpy as np
 
 from .validate import Reader, describe, key_path, read_json, write_json
 
+if TYPE_CHECKING:
+    from .instance import Instance
+
 PLAN_FORMAT = "dp3-plan/1"
 ACTIVITY_KINDS = ("level", "drill", "delevel")
 START, PARK = "start", "park"  #: the pseudo-targets at both ends of a rig's route
 T, X, Y, H, G = range(5)  #: columns of a path array
+#: the keys each object of the format may carry (``solver`` is free-form); others are reported
+PLAN_KEYS = ("format", "instance", "ttc_s", "executed", "solver", "rigs")
+RIG_PLAN_KEYS = ("id", "legs", "removed_at_s")
+MOVE_KEYS = ("kind", "from", "to", "path")
+ACTIVITY_KEYS = ("kind", "target", "t_start", "t_end")
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,6 +150,7 @@ def parse_plan(doc: Any, file: str) -> Plan:
     top = r.object(doc, "(top level)")
     r.raise_if_problems()
     assert top is not None
+    r.known(top, "", PLAN_KEYS)
     r.format_tag(top, PLAN_FORMAT)
     instance = r.string(r.get(top, "instance", ""), "instance", "")
     ttc = r.number(r.get(top, "ttc_s", ""), "ttc_s", 0.0)
@@ -154,6 +163,7 @@ def parse_plan(doc: Any, file: str) -> Plan:
         o = r.object(rg, p)
         if o is None:
             continue
+        r.known(o, p, RIG_PLAN_KEYS)
         rid = r.string(r.get(o, "id", p), key_path(p, "id"))
         if rid is not None and rid in seen:
             r.problem(key_path(p, "id"), f"duplicate rig id {json.dumps(rid)}")
@@ -176,6 +186,8 @@ def _parse_leg(r: Reader, value: Any, p: str) -> Leg | None:
     kind = r.string(r.get(o, "kind", p), key_path(p, "kind"))
     if kind is None:
         return None
+    if kind in ACTIVITY_KINDS or kind == "move":
+        r.known(o, p, MOVE_KEYS if kind == "move" else ACTIVITY_KEYS)
     if kind == "move":
         origin = r.string(r.get(o, "from", p), key_path(p, "from"))
         dest = r.string(r.get(o, "to", p), key_path(p, "to"))
@@ -217,6 +229,53 @@ def _parse_leg(r: Reader, value: Any, p: str) -> Leg | None:
 def load_plan(path: str | Path) -> Plan:
     """Load and validate a ``dp3-plan/1`` file."""
     return parse_plan(read_json(path), str(path))
+
+
+def plan_mismatch(instance: "Instance", plan: Plan) -> str | None:
+    """Why ``plan`` is not a plan for ``instance`` (another bench), in one sentence; None when it fits.
+
+    A plan fits when it names the instance and every rig and hole it mentions is in the instance
+    (holes it leaves out are the verifier's business, not a mismatch).
+    """
+    rig_ids = {r.id for r in instance.rigs}
+    target_ids = {t.id for t in instance.targets} | {START, PARK}
+    rigs = sorted({rp.id for rp in plan.rigs} - rig_ids)
+    holes: list[str] = []
+    for rp in plan.rigs:
+        for leg in rp.legs:
+            for tid in ((leg.origin, leg.dest) if isinstance(leg, Move) else (leg.target,)):
+                if tid not in target_ids and tid not in holes:
+                    holes.append(tid)
+    if plan.instance == instance.name and not rigs and not holes:
+        return None
+    parts = []
+    if holes:
+        parts.append(f"{len(holes)} of its holes ({_few(holes)}) are not in the instance")
+    if rigs:
+        parts.append(f"its rigs {_few(rigs)} are not in the instance")
+    name = (f"the plan is for bench {plan.instance!r}, not {instance.name!r}" if plan.instance != instance.name
+            else f"the plan names bench {instance.name!r} but does not fit it")
+    return f"{name}" + (f": {'; '.join(parts)}" if parts else "") + "; give the plan made for this instance"
+
+
+def _few(ids: list[str], n: int = 5) -> str:
+    return ", ".join(ids[:n]) + (f", ... ({len(ids)} in all)" if len(ids) > n else "")
+
+
+def check_plan_for(instance: "Instance", plan: Plan, file: str = "") -> None:
+    """One InputError (exit 2) when ``plan`` is for another bench (see :func:`plan_mismatch`)."""
+    why = plan_mismatch(instance, plan)
+    if why is not None:
+        from .errors import InputError, Problem
+
+        raise InputError(Problem(file, "", why))
+
+
+def load_plan_for(instance: "Instance", path: str | Path) -> Plan:
+    """Load a plan file and check it is for ``instance``: what every command that takes a plan calls."""
+    plan = load_plan(path)
+    check_plan_for(instance, plan, str(path))
+    return plan
 
 
 def save_plan(plan: Plan, path: str | Path, *, overwrite: bool = False) -> None:

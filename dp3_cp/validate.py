@@ -10,10 +10,11 @@ one :class:`InputError` listing them all.
 """
 from __future__ import annotations
 
+import difflib
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable
 
 from .errors import InputError, OutputExistsError, Problem
 
@@ -36,6 +37,25 @@ def describe(value: Any) -> str:
     if isinstance(value, dict):
         return "an object"
     return type(value).__name__
+
+
+def nearest(word: str, choices: Iterable[str]) -> str | None:
+    """The choice closest to ``word`` (difflib similarity, case ignored), or None when none is close."""
+    options = list(choices)
+    lowered = {c.lower(): c for c in options}
+    if word.lower() in lowered:
+        return lowered[word.lower()]
+    hits = difflib.get_close_matches(word.lower(), list(lowered), n=1, cutoff=0.6)
+    return lowered[hits[0]] if hits else None
+
+
+def unknown_key_message(key: str, valid: Iterable[str]) -> str:
+    """``unknown key; did you mean "depth"?`` or ``unknown key; expected one of a, b``."""
+    options = list(valid)
+    near = nearest(key, options)
+    if near is not None:
+        return f"unknown key; did you mean {json.dumps(near)}?"
+    return f"unknown key; expected one of {', '.join(options)}"
 
 
 def key_path(base: str, key: str | int) -> str:
@@ -91,6 +111,15 @@ class Reader:
         """Raise one :class:`InputError` listing every problem recorded so far."""
         if self.problems:
             raise InputError(list(self.problems))
+
+    def known(self, obj: Any, path: str, keys: Iterable[str]) -> None:
+        """Record a problem for every key of ``obj`` not in ``keys``, naming the nearest valid key."""
+        if not isinstance(obj, dict):
+            return
+        valid = tuple(keys)
+        for key in obj:
+            if key not in valid:
+                self.problem(key_path(path, str(key)), unknown_key_message(str(key), valid))
 
     # -- typed accessors -------------------------------------------------------------
     def get(self, obj: Any, key: str, path: str, *, required: bool = True) -> Any:

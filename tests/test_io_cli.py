@@ -141,6 +141,6 @@ def test_export_usage_errors_exit_2(capsys, tmp_path):
     other = tmp_path / "other.json"
     save_plan(Plan("bench27", 0.0, ()), other)
     code, _, err = run(capsys, "export", inst, other, "--schedule", tmp_path / "s.csv")
-    assert code == 2 and "other.json: instance: expected 'plan_ns'" in err
+    assert code == 2 and "other.json: the plan is for bench 'bench27', not 'plan_ns'" in err
     code, _, err = run(capsys, "export", tmp_path / "missing.json", "--csv", tmp_path / "c.csv")
     assert code == 2 and "file not found" in err

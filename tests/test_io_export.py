@@ -158,13 +158,13 @@ def test_plan_for_another_instance_is_rejected(instance, plan):
     with pytest.raises(InputError) as exc:
         check_plan_matches(instance, other, "p.json")
     assert [str(p) for p in exc.value.problems] == [
-        "p.json: instance: expected 'plan_ns' (the instance's name), got 'bench27'"]
+        "p.json: the plan is for bench 'bench27', not 'plan_ns'; give the plan made for this instance"]
     bad = Plan("plan_ns", 0.0, (RigPlan("R9", (Activity("drill", "X1", 0.0, 1.0),)),))
     with pytest.raises(InputError) as exc:
         check_plan_matches(instance, bad, "p.json")
     assert [str(p) for p in exc.value.problems] == [
-        "p.json: rigs[0].id: unknown rig 'R9' (not in the instance)",
-        "p.json: rigs[0].legs[0].target: unknown target 'X1' (not in the instance)"]
+        "p.json: the plan names bench 'plan_ns' but does not fit it: 1 of its holes (X1) are not in the instance; "
+        "its rigs R9 are not in the instance; give the plan made for this instance"]
     check_plan_matches(instance, plan, "p.json")
 
 

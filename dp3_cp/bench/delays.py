@@ -23,7 +23,7 @@ import time
 from ..cli.common import help_text
 from ..errors import InputError, Problem
 from ..instance import load_instance
-from ..plan import load_plan
+from ..plan import load_plan_for
 from .tables import markdown, resolve, write_csv
 
 
@@ -35,10 +35,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(Problem("--delay", str(args.delay), "expected a positive number of seconds"))
     inst_file = resolve(args.instance)
     instance = load_instance(inst_file)
-    plan = load_plan(args.plan)
-    if plan.instance != instance.name:
-        raise InputError(Problem(args.plan, "instance", f"the plan is for {plan.instance!r}, the instance file "
-                                                        f"is {instance.name!r}"))
+    plan = load_plan_for(instance, args.plan)
     outs = [output_path(p, args.force) if p else None for p in (args.plot, args.csv)]
     t0 = time.perf_counter()
     runs = delay_experiments(instance, plan, args.delay)

@@ -130,13 +130,13 @@ def synthetic_network(points: int, rigs: int, model: RigModel, seed: int) -> Ben
 
 def plan_network(plan_file: str, instance_file: str) -> BenchNetwork:
     """The network of a real plan, from :func:`dp3_cp.execute.plan_stn.build_plan_stn`."""
-    from ..plan import load_plan
+    from ..plan import load_plan_for
     try:
         from ..execute.plan_stn import build_plan_stn
     except ImportError as exc:  # the executive's module is not there
         raise InputError(f"--plan needs dp3_cp.execute.plan_stn ({exc})") from None
     instance = load_instance(instance_file)
-    plan = load_plan(plan_file)
+    plan = load_plan_for(instance, plan_file)
     pstn = build_plan_stn(instance, plan)
     chains = {r: tl.points[1:] for r, tl in pstn.rigs.items()}
     min_s = {tl.points[k + 1]: tl.intervals[k].min_s for tl in pstn.rigs.values()

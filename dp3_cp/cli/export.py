@@ -19,7 +19,7 @@ from pathlib import Path
 from .. import io as dio
 from ..errors import ExitCode, InputError, Problem
 from ..instance import load_instance
-from ..plan import load_plan
+from ..plan import load_plan_for
 from .common import add_force, output_path
 
 
@@ -57,8 +57,7 @@ def run(args: argparse.Namespace) -> int:
     instance = load_instance(args.instance)
     plan = None
     if args.plan:
-        plan = load_plan(args.plan)
-        dio.check_plan_matches(instance, plan, Path(args.plan).name)
+        plan = load_plan_for(instance, args.plan)
     written: list[str] = []
     if "schedule" in paths:
         assert plan is not None

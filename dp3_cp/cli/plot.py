@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 
 from ..instance import load_instance
-from ..plan import load_plan
+from ..plan import load_plan_for
 from .common import add_force, output_path, help_text
 
 
@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     out = output_path(args.output, args.force)
     inst = load_instance(args.instance)
-    plan = load_plan(args.plan) if args.plan else None
+    plan = load_plan_for(inst, args.plan) if args.plan else None
     import matplotlib
 
     matplotlib.use("Agg")

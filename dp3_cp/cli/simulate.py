@@ -17,7 +17,7 @@ from ..execute.contingency import parse_all
 from ..execute.records import write_ttc_csv
 from ..execute.run import RunSettings, simulate
 from ..instance import load_instance
-from ..plan import load_plan, save_plan
+from ..plan import load_plan_for, save_plan
 from ..verify import verify
 from .common import add_force, output_path, help_text
 
@@ -62,10 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     instance = load_instance(args.instance)
-    plan = load_plan(args.plan)
-    if plan.instance != instance.name:
-        raise InputError(Problem(args.plan, "instance", f"the plan is for {plan.instance!r}, the instance file "
-                                                        f"is {instance.name!r}"))
+    plan = load_plan_for(instance, args.plan)
     if args.noise < 0:
         raise InputError(Problem("--noise", "", f"expected a non-negative number, got {args.noise:g}"))
     contingencies = parse_all(args.delay, args.stop, args.breakdown, instance)

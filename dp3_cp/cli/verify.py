@@ -10,7 +10,7 @@ import argparse
 
 from ..errors import ExitCode
 from ..instance import load_instance
-from ..plan import load_plan
+from ..plan import load_plan_for
 from ..verify import verify
 
 
@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     instance = load_instance(args.instance)
-    plan = load_plan(args.plan)
+    plan = load_plan_for(instance, args.plan)
     violations = verify(instance, plan)
     if violations:
         for v in violations:

@@ -18,9 +18,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError, Problem
 from ..instance import Instance, wrap_deg
-from ..plan import ACTIVITY_KINDS, H, Move, Plan
+from ..plan import ACTIVITY_KINDS, H, Move, Plan, check_plan_for
 from .holes import write_text
 
 SCHEDULE_COLUMNS: tuple[str, ...] = ("hole", "rig", "order", "heading_deg", "level_start", "level_end",
@@ -28,24 +27,8 @@ SCHEDULE_COLUMNS: tuple[str, ...] = ("hole", "rig", "order", "heading_deg", "lev
 
 
 def check_plan_matches(instance: Instance, plan: Plan, file: str = "") -> None:
-    """InputError unless ``plan`` is for ``instance``: same name, known rigs, known targets."""
-    problems: list[Problem] = []
-    if plan.instance != instance.name:
-        problems.append(Problem(file, "instance", f"expected {instance.name!r} (the instance's name), "
-                                                  f"got {plan.instance!r}"))
-    rig_ids = {r.id for r in instance.rigs}
-    target_ids = {t.id for t in instance.targets}
-    for k, rp in enumerate(plan.rigs):
-        if rp.id not in rig_ids:
-            problems.append(Problem(file, f"rigs[{k}].id", f"unknown rig {rp.id!r} (not in the instance)"))
-        for j, leg in enumerate(rp.legs):
-            names = (("from", leg.origin), ("to", leg.dest)) if isinstance(leg, Move) else (("target", leg.target),)
-            for key, tid in names:
-                if tid not in target_ids and not (isinstance(leg, Move) and tid in ("start", "park")):
-                    problems.append(Problem(file, f"rigs[{k}].legs[{j}].{key}",
-                                            f"unknown target {tid!r} (not in the instance)"))
-    if problems:
-        raise InputError(problems)
+    """InputError unless ``plan`` is for ``instance`` (one message; :func:`dp3_cp.plan.check_plan_for`)."""
+    check_plan_for(instance, plan, file)
 
 
 def schedule_rows(instance: Instance, plan: Plan) -> list[dict[str, Any]]:

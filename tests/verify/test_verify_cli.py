@@ -29,11 +29,11 @@ def test_valid_plan_exits_0(files, capsys, plan1):
 def test_violations_exit_1_one_line_each(files, capsys, plan1, tmp_path):
     inst, _ = files
     bad = tmp_path / "bad.json"
-    save_plan(replace(plan1, ttc_s=plan1.ttc_s + 10.0, instance="elsewhere"), bad)
+    save_plan(replace(plan1, ttc_s=plan1.ttc_s + 10.0), bad)
     assert main(["verify", str(inst), str(bad)]) == 1
     lines = capsys.readouterr().out.strip().splitlines()
-    assert lines[0].startswith("instance: ") and lines[1].startswith("ttc: ")
-    assert lines[-1] == "invalid: 2 violations (2 listed)"
+    assert lines[0].startswith("ttc: ")
+    assert lines[-1] == "invalid: 1 violation (1 listed)"
 
 
 def test_file_round_trip_keeps_the_plan_valid(files, capsys):
