@@ -65,7 +65,7 @@ def test_import_csv_with_columns_and_missing_column(capsys, tmp_path):
     out = tmp_path / "c.json"
     base = ["--geofence", DATA / "fence.geojson", "--fleet", DATA / "fleet.json", "-o", out]
     code, _, err = run(capsys, "import", "csv", DATA / "collars_missing_column.csv", *base)
-    assert code == 2 and "missing column Depth; columns found: 'HoleID', 'Easting', 'Northing', 'Elevation'" in err
+    assert code == 2 and "missing column Northing" in err and "columns found: 'HoleID', 'Easting', 'Elevation'" in err
     code, _, err = run(capsys, "import", "csv", DATA / "collars_named.csv", *base, "--columns", "HoleID")
     assert code == 2 and "--columns" in err
     code, _, _ = run(capsys, "import", "csv", DATA / "collars_named.csv", *base,

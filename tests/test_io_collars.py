@@ -44,15 +44,16 @@ def test_column_map_reads_other_names_and_ignores_extra_columns():
 def test_bad_column_map_is_an_input_error():
     with pytest.raises(InputError, match="NAME=HEADER"):
         parse_column_map("HoleID")
-    with pytest.raises(InputError, match="expected one of HoleID"):
+    with pytest.raises(InputError, match="did you mean HoleID"):
         parse_column_map("Hole=Name")
 
 
 def test_missing_column_names_the_file_the_column_and_the_columns_found():
     with pytest.raises(InputError) as exc:
         read_collars(DATA / "collars_missing_column.csv")
-    assert messages(exc) == ["collars_missing_column.csv: line 1: missing column Depth; columns found: "
-                             "'HoleID', 'Easting', 'Northing', 'Elevation'"]
+    assert messages(exc) == ["collars_missing_column.csv: line 1: missing column Northing (a header such as "
+                             "'northing', 'collarnorthing', 'collarnorth'); columns found: 'HoleID', 'Easting', "
+                             "'Elevation', 'Depth'; map it with --columns Northing=NAME"]
 
 
 def test_missing_mapped_column_names_the_header_looked_for():

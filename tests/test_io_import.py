@@ -73,7 +73,7 @@ def test_problems_of_holes_and_site_go_to_their_files():
 def test_origin_auto_shifts_everything_and_is_recorded():
     inst = import_iredes(REAL / "p7_b12.xml", REAL / "p7_b12_fence.geojson", REAL / "fleet.json", origin="auto")
     assert "x = easting - 512300, y = northing - 7012400" in inst.description
-    assert "dp3 export --origin 512300,7012400" in inst.description
+    assert "kept as the instance's origin" in inst.description and inst.origin == (512300.0, 7012400.0)
     t = inst.target("12-001")
     assert (t.x, t.y) == (50.0, 20.0)
     assert (inst.rig("R1").start.x, inst.rig("R1").start.y) == (138.2, 26.0)

@@ -17,6 +17,7 @@ from typing import Mapping
 from ..instance import Instance, Settings
 from .build import axis_order_hint, build_instance, holes_outside, instance_holes, parse_origin, resolve_origin
 from .collars import COLUMNS, parse_collars, parse_column_map, read_collars, write_collars
+from .fence import auto_geofence, boundary_str, fence_margin, read_boundary
 from .fleet import FleetDoc, parse_fleet, read_fleet
 from .geojson import Site, parse_site, plan_geojson, read_site, site_geojson, write_plan_geojson
 from .holes import Hole
@@ -24,31 +25,45 @@ from .iredes import AXIS_ORDERS, DEFAULT_AXIS_ORDER, parse_iredes, read_iredes, 
 from .schedule import SCHEDULE_COLUMNS, check_plan_matches, schedule_csv, schedule_rows, write_schedule_csv
 
 
+def _site(geofence: str | Path, notes: list[str] | None) -> Site | None:
+    """None for ``"auto"`` (the geofence is made from the collars), else the boundary file read."""
+    return None if str(geofence).lower() == "auto" else read_boundary(geofence, notes)
+
+
 def import_iredes(plan: str | Path, geofence: str | Path, fleet: str | Path, *, name: str | None = None,
                   axis_order: str = DEFAULT_AXIS_ORDER, id_field: str = "HoleId",
-                  origin: str | tuple[float, float] = "none", settings: Settings | None = None) -> Instance:
-    """An instance from an IREDES drill plan, a GeoJSON site and a fleet file (see :mod:`dp3_cp.io.iredes`)."""
+                  origin: str | tuple[float, float] = "none", settings: Settings | None = None,
+                  fence_margin: float | None = None, fence_hull: str = "concave",
+                  heading_offset: float | str | None = "auto", notes: list[str] | None = None) -> Instance:
+    """An instance from an IREDES drill plan, a boundary (GeoJSON, DXF, Surpac .str, or ``"auto"``) and a
+    fleet file (see :mod:`dp3_cp.io.iredes` and :func:`build_instance`)."""
     holes = read_iredes(plan, axis_order=axis_order, id_field=id_field)
-    site = read_site(geofence)
+    site = _site(geofence, notes)
     fleet_doc = read_fleet(fleet)
-    axis_order_hint(holes, site, axis_order, Path(plan).name)
+    if site is not None:
+        axis_order_hint(holes, site, axis_order, Path(plan).name)
     return build_instance(holes, Path(plan).name, site, fleet_doc, name=name or Path(plan).stem, origin=origin,
-                          source_note=f"IREDES, axis order {axis_order}", settings=settings)
+                          source_note=f"IREDES, axis order {axis_order}", settings=settings,
+                          fence_margin=fence_margin, fence_hull=fence_hull, heading_offset=heading_offset,
+                          notes=notes)
 
 
 def import_collars(collars: str | Path, geofence: str | Path, fleet: str | Path, *, name: str | None = None,
                    columns: Mapping[str, str] | None = None, origin: str | tuple[float, float] = "none",
-                   settings: Settings | None = None) -> Instance:
-    """An instance from a collar CSV, a GeoJSON site and a fleet file (see :mod:`dp3_cp.io.collars`)."""
-    holes = read_collars(collars, columns=columns)
-    site = read_site(geofence)
+                   settings: Settings | None = None, fence_margin: float | None = None,
+                   fence_hull: str = "concave", heading_offset: float | str | None = "auto",
+                   notes: list[str] | None = None) -> Instance:
+    """An instance from a collar CSV, a boundary (or ``"auto"``) and a fleet file (see :mod:`dp3_cp.io.collars`)."""
+    holes = read_collars(collars, columns=columns, notes=notes)
+    site = _site(geofence, notes)
     fleet_doc = read_fleet(fleet)
     return build_instance(holes, Path(collars).name, site, fleet_doc, name=name or Path(collars).stem,
-                          origin=origin, source_note="collar CSV", settings=settings)
+                          origin=origin, source_note="collar CSV", settings=settings, fence_margin=fence_margin,
+                          fence_hull=fence_hull, heading_offset=heading_offset, notes=notes)
 
 
 __all__ = [
-    "AXIS_ORDERS", "COLUMNS", "DEFAULT_AXIS_ORDER", "SCHEDULE_COLUMNS", "FleetDoc", "Hole", "Site",
+    "AXIS_ORDERS", "COLUMNS", "auto_geofence", "boundary_str", "fence_margin", "read_boundary", "DEFAULT_AXIS_ORDER", "SCHEDULE_COLUMNS", "FleetDoc", "Hole", "Site",
     "axis_order_hint", "build_instance", "check_plan_matches", "holes_outside", "import_collars",
     "import_iredes", "instance_holes", "parse_collars", "parse_column_map", "parse_fleet", "parse_iredes",
     "parse_origin", "parse_site", "plan_geojson", "read_collars", "read_fleet", "read_iredes", "read_site",
