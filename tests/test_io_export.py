@@ -73,7 +73,8 @@ def test_schedule_rows(instance, plan):
     assert (h1["level_start"], h1["level_end"], h1["drill_start"], h1["drill_end"]) == (80.0, 140.0, 140.0, 740.0)
     assert (h1["delevel_start"], h1["delevel_end"]) == (740.0, 785.0)
     assert h2["drill_end"] - h2["drill_start"] == 640.0
-    assert all(h4[c] is None for c in SCHEDULE_COLUMNS if c != "hole")
+    assert all(h4[c] is None for c in SCHEDULE_COLUMNS if c not in ("hole", "easting", "northing", "elevation"))
+    assert (h4["easting"], h4["northing"], h4["elevation"]) == (46.0, 56.0, 249.0)
 
 
 def test_schedule_csv_columns_and_rows(instance, plan, tmp_path):
@@ -85,7 +86,7 @@ def test_schedule_csv_columns_and_rows(instance, plan, tmp_path):
     assert len(rows) == len(instance.targets)
     assert rows[0] == {"hole": "H1", "rig": "R1", "order": "1", "heading_deg": "0", "level_start": "80",
                        "level_end": "140", "drill_start": "140", "drill_end": "740", "delevel_start": "740",
-                       "delevel_end": "785"}
+                       "delevel_end": "785", "easting": "30.0", "northing": "40.0", "elevation": "250.0"}
     assert rows[3]["hole"] == "H4" and rows[3]["rig"] == "" and rows[3]["drill_start"] == ""
     with pytest.raises(OutputExistsError):
         write_schedule_csv(instance, plan, out)

@@ -21,8 +21,9 @@ from .fence import auto_geofence, boundary_str, fence_margin, read_boundary
 from .fleet import FleetDoc, parse_fleet, read_fleet
 from .geojson import Site, parse_site, plan_geojson, read_site, site_geojson, write_plan_geojson
 from .holes import Hole
-from .iredes import AXIS_ORDERS, DEFAULT_AXIS_ORDER, parse_iredes, read_iredes, write_iredes
-from .schedule import SCHEDULE_COLUMNS, check_plan_matches, schedule_csv, schedule_rows, write_schedule_csv
+from .iredes import AXIS_ORDERS, DEFAULT_AXIS_ORDER, checksum_ok, iredes_checksum, parse_iredes, read_iredes, write_iredes
+from .schedule import (SCHEDULE_COLUMNS, check_plan_matches, drill_orders, schedule_csv, schedule_rows,
+                       write_schedule_csv)
 
 
 def _site(geofence: str | Path, notes: list[str] | None) -> Site | None:
@@ -63,8 +64,8 @@ def import_collars(collars: str | Path, geofence: str | Path, fleet: str | Path,
 
 
 __all__ = [
-    "AXIS_ORDERS", "COLUMNS", "auto_geofence", "boundary_str", "fence_margin", "read_boundary", "DEFAULT_AXIS_ORDER", "SCHEDULE_COLUMNS", "FleetDoc", "Hole", "Site",
-    "axis_order_hint", "build_instance", "check_plan_matches", "holes_outside", "import_collars",
+    "AXIS_ORDERS", "COLUMNS", "checksum_ok", "iredes_checksum", "auto_geofence", "boundary_str", "fence_margin", "read_boundary", "DEFAULT_AXIS_ORDER", "SCHEDULE_COLUMNS", "FleetDoc", "Hole", "Site",
+    "axis_order_hint", "build_instance", "check_plan_matches", "drill_orders", "holes_outside", "import_collars",
     "import_iredes", "instance_holes", "parse_collars", "parse_column_map", "parse_fleet", "parse_iredes",
     "parse_origin", "parse_site", "plan_geojson", "read_collars", "read_fleet", "read_iredes", "read_site",
     "resolve_origin", "schedule_csv", "schedule_rows", "site_geojson", "write_collars", "write_iredes",

@@ -243,10 +243,11 @@ def gear_runs(path: np.ndarray) -> list[tuple[int, int, int]]:
     return [(int(a), int(b), int(gears[a])) for a, b in zip(starts, ends)]
 
 
-def plan_geojson(instance: Instance, plan: Plan, *, origin: tuple[float, float] = (0.0, 0.0),
+def plan_geojson(instance: Instance, plan: Plan, *, origin: tuple[float, float] | None = None,
                  include_site: bool = True) -> dict:
-    """A GeoJSON FeatureCollection of a plan (see the module docstring); ``origin`` is added to every coordinate."""
-    dx, dy = origin
+    """A GeoJSON FeatureCollection of a plan (see the module docstring); ``origin`` (default: the
+    instance's own, else none) is added to every coordinate."""
+    dx, dy = origin if origin is not None else (instance.origin or (0.0, 0.0))
     features: list[dict] = []
     if include_site:
         features.append(_polygon_feature(instance.geofence, "geofence", None, dx, dy))
@@ -270,17 +271,17 @@ def plan_geojson(instance: Instance, plan: Plan, *, origin: tuple[float, float] 
                                    "t_end": round(float(leg.path[b, T]), 6)},
                     "geometry": {"type": "LineString", "coordinates": coords},
                 })
-    for row in schedule_rows(instance, plan):
+    for row in schedule_rows(instance, plan, (dx, dy)):
         t = instance.target(row["hole"])
         props: dict[str, Any] = {"kind": "hole", "depth": t.depth}
         props.update(row)
         features.append({"type": "Feature", "properties": props,
-                         "geometry": {"type": "Point", "coordinates": [round(t.x + dx, 6), round(t.y + dy, 6)]}})
+                         "geometry": {"type": "Point", "coordinates": [t.x + dx, t.y + dy]}})
     return {"type": "FeatureCollection", "features": features}
 
 
 def write_plan_geojson(instance: Instance, plan: Plan, path: str | Path, *, overwrite: bool = False,
-                       origin: tuple[float, float] = (0.0, 0.0), include_site: bool = True) -> Path:
+                       origin: tuple[float, float] | None = None, include_site: bool = True) -> Path:
     """Write :func:`plan_geojson` to ``path``; refuses to replace a file unless ``overwrite``."""
     write_json(plan_geojson(instance, plan, origin=origin, include_site=include_site), path, overwrite=overwrite,
                indent=None)

@@ -29,13 +29,18 @@ got "abc"`` (element indices are 1-based, as in XPath).
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
+import zlib
+from dataclasses import replace
+from datetime import datetime, timezone
 from pathlib import Path
+from xml.sax.saxutils import escape
 from typing import Iterable, Literal, Sequence
 
 from ..errors import InputError, Problem
 from ..validate import describe
-from .holes import Hole, write_text
+from .holes import Hole, dip_bearing, write_text
 
 DRILLRIG_NS = "http://www.iredes.org/xml/DrillRig"  #: namespace of DRPPlan and its own elements
 IR_NS = "http://www.iredes.org/xml"  #: general IREDES namespace (PointX, PlanId, GenHead, ...)
@@ -167,10 +172,31 @@ def parse_iredes(data: bytes | str, file: str, *, axis_order: str = DEFAULT_AXIS
         if hid is None or start is None or end is None:
             continue
         depth = math.dist(start, end)
-        holes.append(Hole(hid, start[0], start[1], start[2], depth, path))
+        dip, bearing = dip_bearing(start, end)
+        holes.append(Hole(hid, start[0], start[1], start[2], depth, path, diameter_mm=_diameter(h),
+                          type=_text(h, "TypeOfHole"), status=_text(h, "ExtendedHoleStatus", "HoleStatus"),
+                          dip_deg=dip, bearing_deg=bearing))
     if w.problems:
         raise InputError(w.problems)
     return holes
+
+
+def _text(hole: ET.Element, *names: str) -> str | None:
+    """The text of the first element below ``hole`` with one of these local names (None when absent or empty)."""
+    for e in hole.iter():
+        if _local(e.tag) in names and (e.text or "").strip():
+            return (e.text or "").strip()
+    return None
+
+
+def _diameter(hole: ET.Element) -> float | None:
+    """``DrillBitDia`` (mm) when it is a positive number (files write 0 for unknown)."""
+    raw = _text(hole, "DrillBitDia")
+    try:
+        v = float(raw) if raw is not None else 0.0
+    except ValueError:
+        return None
+    return v if math.isfinite(v) and v > 0 else None
 
 
 def read_iredes(path: str | Path, *, axis_order: str = DEFAULT_AXIS_ORDER, id_field: str = "HoleId") -> list[Hole]:
@@ -192,49 +218,83 @@ def _num(v: float) -> str:
     return repr(float(v))
 
 
-def iredes_document(holes: Iterable[Hole], *, plan_id: str = "dp3", axis_order: str = DEFAULT_AXIS_ORDER,
-                    elevation: float = 0.0, comment: str = "") -> str:
-    """An IREDES DRPPlan document (text) for ``holes``: vertical holes from the collar down by ``depth``.
+def iredes_checksum(text: str) -> int:
+    """The IREDES ``ChkSum`` of a document whose ``<IR:ChkSum>`` holds ``0``, as Kirra and Surface
+    Manager compute it: CRC-32 (polynomial 0xEDB88320, start 0xFFFFFFFF) over the low byte of each
+    UTF-16 code unit of the text, *without* the final inversion of the usual CRC-32 (so it is
+    ``zlib.crc32(...) ^ 0xFFFFFFFF``); written in decimal."""
+    return zlib.crc32(text.encode("utf-16-le")[::2]) ^ 0xFFFFFFFF
 
-    A hole without elevation (``z`` None) gets ``elevation`` (m). Coordinates are written
-    as given, PointX/PointY in ``axis_order``.
+
+_CHKSUM = re.compile(r"<IR:ChkSum>([^<]*)</IR:ChkSum>")
+
+
+def checksum_ok(text: str) -> bool | None:
+    """Whether a document's ``IR:ChkSum`` matches its text (decimal or hex); None when it carries none."""
+    m = _CHKSUM.search(text)
+    if m is None or m.group(1).strip() in ("", "NONE"):
+        return None
+    want = iredes_checksum(_CHKSUM.sub("<IR:ChkSum>0</IR:ChkSum>", text, count=1))
+    got = m.group(1).strip()
+    return got == str(want) or got.upper() == f"{want:X}"
+
+
+def iredes_document(holes: Iterable[Hole], *, plan_id: str = "dp3", axis_order: str = DEFAULT_AXIS_ORDER,
+                    elevation: float = 0.0, comment: str = "", site: str = "dp3",
+                    created: datetime | None = None) -> str:
+    """An IREDES DRPPlan document (text) for ``holes``, in the order given (a rig's drilling order).
+
+    The structure is the one Epiroc Surface Manager and Kirra write: ``GenHead``, plan ids,
+    a ``DrillPosPlan`` with a local coordinate system, the ``DrillPlan`` with ``NumberOfHoles``
+    and per hole ``HoleId``, ``HoleName``, ``StartPoint`` (the collar), ``EndPoint`` (the toe, from
+    depth, dip and bearing), ``TypeOfHole``, ``DrillBitDia`` (mm), ``MwdOn`` and the hole status,
+    then ``GenTrailer`` with a valid ``ChkSum`` (:func:`iredes_checksum`); CRLF line ends.
+    Coordinates are written in full double precision, PointX/PointY in ``axis_order``; a hole
+    without elevation (``z`` None) gets ``elevation`` (m).
     """
     if axis_order not in AXIS_ORDERS:
         raise ValueError(f"axis_order: expected one of {AXIS_ORDERS}, got {axis_order!r}")
-
-    # tags are written with their prefixes and the namespaces declared on the root, as IREDES
-    # files do (DrillRig as the default namespace, IR for the general one); this leaves
-    # ElementTree's process-wide prefix registry alone
-    def dr(tag: str) -> str:
-        return tag
-
-    def ir(tag: str) -> str:
-        return f"IR:{tag}"
-
     holes = list(holes)
-    root = ET.Element(dr("DRPPlan"), {"xmlns": DRILLRIG_NS, "xmlns:IR": IR_NS,
-                                      "IRVersion": "V 1.0", "IRDownwCompat": "V 1.0",
-                                      "DRPPlanVersion": "V 1.0", "DRPPlanDownwCompat": "V 1.0"})
-    ET.SubElement(root, ir("PlanId")).text = plan_id
-    ET.SubElement(root, ir("PlanName")).text = plan_id
-    if comment:
-        ET.SubElement(root, ir("Comment")).text = comment
-    plan = ET.SubElement(root, dr("DrillPlan"))
-    ET.SubElement(plan, dr("NumberOfHoles")).text = str(len(holes))
+    when = (created or datetime.now(timezone.utc)).strftime("%Y-%m-%dT%H:%M:%S")
+    e = escape
+    ident = ["    <IR:PlanId>" + e(plan_id) + "</IR:PlanId>", "    <IR:PlanName>" + e(plan_id) + "</IR:PlanName>",
+             "    <IR:Comment>" + e(comment.replace("\r", " ").replace("\n", " ")[:200]) + "</IR:Comment>",
+             "    <IR:Project>" + e(site) + "</IR:Project>", "    <IR:WorkOrder>" + e(plan_id) + "</IR:WorkOrder>"]
+    head = ["    <IR:GenHead>", f"      <IR:FileCreateDate>{when}</IR:FileCreateDate>",
+            '      <IR:IRversion DownwCompat="V 1.0">V 1.0</IR:IRversion>', "    </IR:GenHead>"]
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           f'<DRPPlan xmlns:IR="{IR_NS}" IRVersion="V 1.0" IRDownwCompat="V 1.0" DRPPlanDownwCompat="V 1.0" '
+           f'DRPPlanVersion="V 1.0" xmlns="{DRILLRIG_NS}">']
+    out += [ln[2:] for ln in head] + [ln[2:] for ln in ident]
+    out += ['  <DrillPosPlan IRVersion="V 1.0" IRDownwCompat="V 1.0">'] + head + ident
+    out += ["    <PositionData>", "      <Coordsystem>", "        <IR:CoordSysName>local</IR:CoordSysName>",
+            "        <IR:TMatrix>"]
+    for col in range(4):
+        out += ["          <IR:Col>"] + [f"            <IR:{a}>{1.0 if k == col else 0.0:.3f}</IR:{a}>"
+                                         for k, a in enumerate("xyzw")] + ["          </IR:Col>"]
+    out += ["        </IR:TMatrix>", "        <IR:CsysType>L</IR:CsysType>", "      </Coordsystem>",
+            "      <PlanIdRef />", "      <Bearing>0.000</Bearing>", "    </PositionData>", "  </DrillPosPlan>",
+            "  <DrillPlan>", f"    <NumberOfHoles>{len(holes)}</NumberOfHoles>"]
     for h in holes:
         z0 = elevation if h.z is None else h.z
-        e = ET.SubElement(plan, dr("Hole"))
-        ET.SubElement(e, dr("HoleId")).text = h.id
-        ET.SubElement(e, dr("HoleName")).text = h.id
-        for name, z in (("StartPoint", z0), ("EndPoint", z0 - h.depth)):
-            pt = ET.SubElement(e, dr(name))
-            first, second = (h.x, h.y) if axis_order == "en" else (h.y, h.x)
-            ET.SubElement(pt, ir("PointX")).text = _num(first)
-            ET.SubElement(pt, ir("PointY")).text = _num(second)
-            ET.SubElement(pt, ir("PointZ")).text = _num(z)
-    ET.indent(root, space=" ")
-    body = ET.tostring(root, encoding="unicode")
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + body + "\n"
+        toe = replace(h, z=z0).toe()
+        out += ["    <Hole>", f"      <HoleId>{e(h.id)}</HoleId>", f"      <HoleName>{e(h.id)}</HoleName>"]
+        for name, (px, py, pz) in (("StartPoint", (h.x, h.y, z0)), ("EndPoint", toe)):
+            first, second = (px, py) if axis_order == "en" else (py, px)
+            out += [f"      <{name}>", f"        <IR:PointX>{_num(first)}</IR:PointX>",
+                    f"        <IR:PointY>{_num(second)}</IR:PointY>", f"        <IR:PointZ>{_num(pz)}</IR:PointZ>",
+                    f"      </{name}>"]
+        status = "Drilled" if h.drilled else "Undrilled"
+        out += [f"      <TypeOfHole>{e(h.type or 'Undefined')}</TypeOfHole>",
+                f"      <DrillBitDia>{_num(h.diameter_mm) if h.diameter_mm else 0}</DrillBitDia>",
+                "      <MwdOn>1</MwdOn>", '      <HoleOptions xmlns:opt="opt">', "        <opt:HoleData>",
+                f"          <ExtendedHoleStatus>{status}</ExtendedHoleStatus>", "        </opt:HoleData>",
+                "      </HoleOptions>", "    </Hole>"]
+    out += ['    <EquipmentData xmlns="">', "      <IR:OptionData />", "    </EquipmentData>", "  </DrillPlan>",
+            "  <IR:GenTrailer>", f"    <IR:FileCloseDate>{when}</IR:FileCloseDate>", "    <IR:ChkSum>0</IR:ChkSum>",
+            "  </IR:GenTrailer>", "</DRPPlan>"]
+    text = "\r\n".join(out)
+    return text.replace("<IR:ChkSum>0</IR:ChkSum>", f"<IR:ChkSum>{iredes_checksum(text)}</IR:ChkSum>", 1)
 
 
 def write_iredes(holes: Sequence[Hole], path: str | Path, *, overwrite: bool = False, plan_id: str | None = None,
