@@ -113,6 +113,6 @@ def run(args: argparse.Namespace) -> int:
         dio.write_collars(holes, paths["csv"], overwrite=args.force, elevation=args.elevation)
         written.append(f"{paths['csv']} (collar CSV)")
     if offset != (0.0, 0.0):
-        written.append(f"mine grid: origin {offset[0]:g},{offset[1]:g} added")
+        written.append(f"mine grid: origin {dio.fmt_m(offset[0])},{dio.fmt_m(offset[1])} added")
     print("wrote " + ", ".join(written))
     return int(ExitCode.OK)

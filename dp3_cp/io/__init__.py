@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Mapping
 
 from ..instance import Instance, Settings
-from .build import axis_order_hint, build_instance, holes_outside, instance_holes, parse_origin, resolve_origin
+from .build import axis_order_hint, build_instance, fmt_m, holes_outside, instance_holes, parse_origin, resolve_origin
 from .collars import COLUMNS, parse_collars, parse_column_map, read_collars, write_collars
 from .fence import auto_geofence, boundary_str, fence_margin, read_boundary
 from .fleet import FleetDoc, parse_fleet, read_fleet

@@ -24,7 +24,12 @@ when that puts holes outside the geofence and says which order fits.
 Parsing uses the standard library's ``xml.etree`` (no dependency): what is
 written by hand here is only the walk over the elements that reports every
 problem as ``file: DrillPlan/Hole[3]/StartPoint/PointX: expected a number,
-got "abc"`` (element indices are 1-based, as in XPath).
+got "abc"`` (element indices are 1-based, as in XPath). Besides the points the
+reader keeps ``TypeOfHole``, ``DrillBitDia`` (mm, 0 = unknown), the hole status
+(``ExtendedHoleStatus``; ``Drilled`` holes are left out by the importers) and
+the dip and bearing of the collar -> toe line. The writer follows Surface
+Manager's / Kirra's layout and checksum (:func:`iredes_document`,
+:func:`iredes_checksum`); :func:`checksum_ok` checks a file's.
 """
 from __future__ import annotations
 
@@ -298,9 +303,10 @@ def iredes_document(holes: Iterable[Hole], *, plan_id: str = "dp3", axis_order: 
 
 
 def write_iredes(holes: Sequence[Hole], path: str | Path, *, overwrite: bool = False, plan_id: str | None = None,
-                 axis_order: str = DEFAULT_AXIS_ORDER, elevation: float = 0.0, comment: str = "") -> Path:
+                 axis_order: str = DEFAULT_AXIS_ORDER, elevation: float = 0.0, comment: str = "",
+                 created: datetime | None = None) -> Path:
     """Write ``holes`` as an IREDES drill plan; refuses to replace a file unless ``overwrite``."""
     p = Path(path)
     text = iredes_document(holes, plan_id=plan_id or p.stem, axis_order=axis_order, elevation=elevation,
-                           comment=comment)
+                           comment=comment, created=created)
     return write_text(text, p, overwrite=overwrite)
