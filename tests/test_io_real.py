@@ -123,6 +123,7 @@ def test_import_iredes_with_dxf_boundary_leaves_out_drilled_holes(capsys, tmp_pa
                           "--origin", "auto")
     assert code == 0
     assert "left out 2 holes marked drilled in real_sm.xml: PA4, PB6" in stdout
+    assert "real_sm.xml: IREDES checksum ok" in stdout
     assert "geofence LWPOLYLINE" in stdout and "(layer TOE) (open)" in stdout
     inst = load_instance(out)
     assert len(inst.targets) == 22 and len(inst.obstacles) == 1 and inst.origin == (511900.0, 7011900.0)

@@ -39,6 +39,11 @@ def import_iredes(plan: str | Path, geofence: str | Path, fleet: str | Path, *, 
     """An instance from an IREDES drill plan, a boundary (GeoJSON, DXF, Surpac .str, or ``"auto"``) and a
     fleet file (see :mod:`dp3_cp.io.iredes` and :func:`build_instance`)."""
     holes = read_iredes(plan, axis_order=axis_order, id_field=id_field)
+    if notes is not None:
+        ok = checksum_ok(Path(plan).read_bytes().decode("utf-8", errors="replace"))
+        if ok is not None:
+            notes.append(f"{Path(plan).name}: IREDES checksum " + ("ok" if ok else
+                         "does not match the file (edited after it was written?); the holes are read anyway"))
     site = _site(geofence, notes)
     fleet_doc = read_fleet(fleet)
     if site is not None:
