@@ -70,7 +70,7 @@ def import_collars(collars: str | Path, geofence: str | Path, fleet: str | Path,
 
 __all__ = [
     "AXIS_ORDERS", "COLUMNS", "checksum_ok", "iredes_checksum", "auto_geofence", "boundary_str", "fence_margin", "read_boundary", "DEFAULT_AXIS_ORDER", "SCHEDULE_COLUMNS", "FleetDoc", "Hole", "Site",
-    "axis_order_hint", "build_instance", "check_plan_matches", "drill_orders", "holes_outside", "import_collars",
+    "axis_order_hint", "build_instance", "check_plan_matches", "drill_orders", "fmt_m", "holes_outside", "import_collars",
     "import_iredes", "instance_holes", "parse_collars", "parse_column_map", "parse_fleet", "parse_iredes",
     "parse_origin", "parse_site", "plan_geojson", "read_collars", "read_fleet", "read_iredes", "read_site",
     "resolve_origin", "schedule_csv", "schedule_rows", "site_geojson", "write_collars", "write_iredes",
