@@ -65,7 +65,7 @@ def test_import_csv_with_columns_and_missing_column(capsys, tmp_path):
     out = tmp_path / "c.json"
     base = ["--geofence", DATA / "fence.geojson", "--fleet", DATA / "fleet.json", "-o", out]
     code, _, err = run(capsys, "import", "csv", DATA / "collars_missing_column.csv", *base)
-    assert code == 2 and "missing column Depth; columns found: 'HoleID', 'Easting', 'Northing', 'Elevation'" in err
+    assert code == 2 and "missing column Northing" in err and "columns found: 'HoleID', 'Easting', 'Elevation'" in err
     code, _, err = run(capsys, "import", "csv", DATA / "collars_named.csv", *base, "--columns", "HoleID")
     assert code == 2 and "--columns" in err
     code, _, _ = run(capsys, "import", "csv", DATA / "collars_named.csv", *base,
@@ -141,6 +141,6 @@ def test_export_usage_errors_exit_2(capsys, tmp_path):
     other = tmp_path / "other.json"
     save_plan(Plan("bench27", 0.0, ()), other)
     code, _, err = run(capsys, "export", inst, other, "--schedule", tmp_path / "s.csv")
-    assert code == 2 and "other.json: instance: expected 'plan_ns'" in err
+    assert code == 2 and "other.json: the plan is for bench 'bench27', not 'plan_ns'" in err
     code, _, err = run(capsys, "export", tmp_path / "missing.json", "--csv", tmp_path / "c.csv")
     assert code == 2 and "file not found" in err

@@ -73,7 +73,8 @@ def test_schedule_rows(instance, plan):
     assert (h1["level_start"], h1["level_end"], h1["drill_start"], h1["drill_end"]) == (80.0, 140.0, 140.0, 740.0)
     assert (h1["delevel_start"], h1["delevel_end"]) == (740.0, 785.0)
     assert h2["drill_end"] - h2["drill_start"] == 640.0
-    assert all(h4[c] is None for c in SCHEDULE_COLUMNS if c != "hole")
+    assert all(h4[c] is None for c in SCHEDULE_COLUMNS if c not in ("hole", "easting", "northing", "elevation"))
+    assert (h4["easting"], h4["northing"], h4["elevation"]) == (46.0, 56.0, 249.0)
 
 
 def test_schedule_csv_columns_and_rows(instance, plan, tmp_path):
@@ -85,7 +86,7 @@ def test_schedule_csv_columns_and_rows(instance, plan, tmp_path):
     assert len(rows) == len(instance.targets)
     assert rows[0] == {"hole": "H1", "rig": "R1", "order": "1", "heading_deg": "0", "level_start": "80",
                        "level_end": "140", "drill_start": "140", "drill_end": "740", "delevel_start": "740",
-                       "delevel_end": "785"}
+                       "delevel_end": "785", "easting": "30.0", "northing": "40.0", "elevation": "250.0"}
     assert rows[3]["hole"] == "H4" and rows[3]["rig"] == "" and rows[3]["drill_start"] == ""
     with pytest.raises(OutputExistsError):
         write_schedule_csv(instance, plan, out)
@@ -158,13 +159,13 @@ def test_plan_for_another_instance_is_rejected(instance, plan):
     with pytest.raises(InputError) as exc:
         check_plan_matches(instance, other, "p.json")
     assert [str(p) for p in exc.value.problems] == [
-        "p.json: instance: expected 'plan_ns' (the instance's name), got 'bench27'"]
+        "p.json: the plan is for bench 'bench27', not 'plan_ns'; give the plan made for this instance"]
     bad = Plan("plan_ns", 0.0, (RigPlan("R9", (Activity("drill", "X1", 0.0, 1.0),)),))
     with pytest.raises(InputError) as exc:
         check_plan_matches(instance, bad, "p.json")
     assert [str(p) for p in exc.value.problems] == [
-        "p.json: rigs[0].id: unknown rig 'R9' (not in the instance)",
-        "p.json: rigs[0].legs[0].target: unknown target 'X1' (not in the instance)"]
+        "p.json: the plan names bench 'plan_ns' but does not fit it: 1 of its holes (X1) are not in the instance; "
+        "its rigs R9 are not in the instance; give the plan made for this instance"]
     check_plan_matches(instance, plan, "p.json")
 
 
