@@ -1,5 +1,6 @@
 """CP-SAT on bundled Table 1 benches, stopped at the first verified plan (``target_ttc_s=inf``):
-the plan passes the verifier, drills every hole and respects the lower bound."""
+the plan passes the verifier, drills every hole and respects the lower bound. The motion tables
+are built (or read from the test cache) before the solver's clock starts."""
 from __future__ import annotations
 
 import math
@@ -11,6 +12,8 @@ from dp3_cp.instance import load_instance
 from dp3_cp.result import FEASIBLE, OPTIMAL
 from dp3_cp.verify import verify
 
+from .conftest import oracle_for
+
 LIMIT_S = 240.0  #: generous: the run stops at its first verified plan, long before
 
 
@@ -18,7 +21,7 @@ LIMIT_S = 240.0  #: generous: the run stops at its first verified plan, long bef
 @pytest.mark.parametrize("name", ["bench27", "bench53", "bench76", "bench91"])
 def test_first_verified_plan_of_a_bundled_bench(instances_dir, name):
     inst = load_instance(instances_dir / f"{name}.json")
-    res = solve_cp(inst, time_limit=LIMIT_S, target_ttc_s=math.inf)
+    res = solve_cp(inst, time_limit=LIMIT_S, target_ttc_s=math.inf, oracle=oracle_for(inst))
     assert res.status in (FEASIBLE, OPTIMAL), res.diagnosis
     assert verify(inst, res.plan) == []
     drilled = sorted(h for r in res.plan.rigs for h in r.drilled())
