@@ -1,9 +1,10 @@
 """Stage 1, routing: allocation, order and approach heading of every hole as one
 multi-rig makespan routing problem, solved by OR-Tools' routing library.
 
-Nodes: one per (hole, allowed grid heading), a mandatory disjunction per hole
-(exactly one of its heading nodes is visited), and a start and an end node per
-rig (its start and park poses). The transit of an arc is the fastest motion the
+Nodes: one per hole (``heading_nodes=True``: one per (hole, allowed grid
+heading), with a mandatory disjunction per hole so that exactly one of its
+heading nodes is visited), and a start and an end node per rig (its start and
+park poses). The transit of an arc is the fastest motion the
 oracle's tables hold between the two endpoints (plus ``TOUCH_PENALTY_S`` per
 pile it would touch, since such a motion may have to wait or detour) plus the
 dwell at the destination (level + drill + de-level for the rig's model). A hole
@@ -20,12 +21,16 @@ removing the rig from the hole's vehicle variables, heading limits by the
 nodes themselves, ``drill_last`` by letting a drill-last node be followed only
 by another one or the rig's end.
 
-Why the routing library and not CP-SAT's multiple circuit: measured on the
-bundled benches and generated ones, the routing solver gives a complete
-makespan routing of 300 holes x 8 headings (2 400 nodes) in a few seconds and
-keeps improving it, where a CP-SAT circuit model of the same arcs spent its
-whole budget in presolve; CP-SAT keeps the jobs it is good at (bounds, the
-interval coordination and the neighbourhood re-optimisation of :mod:`.improve`).
+Why the routing library and not CP-SAT's circuits: on bench76 with the same
+arc costs the routing library's makespan was 19 294 s after 10 s, where one
+CP-SAT circuit per rig found no solution in 10 s (docs/PLANNER.md). CP-SAT keeps
+the jobs it is good at: the bounds, the interval coordination and the
+neighbourhood re-optimisation of :mod:`.improve`. Why one node per hole by
+default: with a node per (hole, heading) and a disjunction per hole, guided
+local search barely moves (22 247 s after 10 s on bench76), since most
+relocations break heading consistency; the headings are chosen afterwards by
+:meth:`Router.headings_along` and, exactly for the rig's own piles, by the
+coordination's :func:`~.coordinate.route_dp`.
 
 Units: model units (deciseconds, :mod:`.scaling`) inside, seconds outside.
 """
