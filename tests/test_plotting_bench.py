@@ -12,7 +12,6 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Polygon as MplPolygon  # noqa: E402
-from matplotlib.text import Annotation  # noqa: E402
 
 from dp3_cp.cli.main import main  # noqa: E402
 from dp3_cp.instance import load_instance  # noqa: E402
@@ -120,8 +119,14 @@ def test_plot_plan_artists(tiny4, plan4):
     assert [ln.get_linestyle() for ln in r2].count("--") == 2
     assert all(ln.get_linestyle() == "--" for ln in lines_with(ax, "path:R2:reverse"))
     assert len({ln.get_color() for ln in r1}) == 1 and r1[0].get_color() != r2[0].get_color()
-    arrows = [t for t in ax.texts if isinstance(t, Annotation) and (t.get_gid() or "").startswith("heading:")]
-    assert len(arrows) == 3  # one per hole reached
+    rigs_at_holes = [p for p in ax.patches if (p.get_gid() or "").startswith("heading:")]
+    assert len(rigs_at_holes) == 3  # one per hole reached
+    order = {(t.get_gid(), t.get_text()): t.xy for t in ax.texts if (t.get_gid() or "").startswith("order:")}
+    t3, t4 = tiny4.target("T003"), tiny4.target("T004")
+    assert order == {("order:R1", "1"): (16.0, 0.0), ("order:R2", "1"): (t4.x, t4.y), ("order:R2", "2"): (t3.x, t3.y)}
+    assert not [t for t in plot_plan(tiny4, plan4, order=False).texts if (t.get_gid() or "").startswith("order:")]
+    cusps = lines_with(ax, "cusp:R2")
+    assert sum(len(c.get_xdata()) for c in cusps) == 2  # T004 -> T003 and T003 -> park change gear once
     piles = [c for c in ax.collections if isinstance(c, PatchCollection) and c.get_gid() == "piles"]
     assert len(piles) == 1 and len(piles[0].get_paths()) == 3
     assert f"TTC {plan4.ttc_s:,.0f} s" in ax.get_title()
@@ -135,13 +140,18 @@ def test_plot_plan_footprints_at_holes(tiny4, plan4):
     assert not any((p.get_gid() or "").startswith("footprint:") for p in plot_plan(tiny4, plan4).patches)
 
 
-def test_plot_plan_arrow_points_along_the_arrival_heading(tiny4, plan4):
+def test_plot_plan_rig_shape_points_where_the_rig_faces(tiny4, plan4):
+    """The shape at a hole is the rig: its nose on the hole, its body behind along the rig's heading
+    (not the travel direction: R2 reverses from T004 to T003 and faces away from it)."""
     ax = plot_plan(tiny4, plan4, arrow_length=5.0)
-    arrow = next(t for t in ax.texts if t.get_gid() == "heading:R1")
-    end = plan4.rig("R1").moves()[0].path[-1]
-    tip = np.array(arrow.xy) - np.array(arrow.xyann)
-    assert np.allclose(arrow.xyann, end[1:3])
-    assert np.allclose(tip, 5.0 * np.array([math.cos(end[3]), math.sin(end[3])]))
+    for rig, k in (("R1", 0), ("R2", 1)):
+        shapes = [p for p in ax.patches if p.get_gid() == f"heading:{rig}"]
+        end = plan4.rig(rig).moves()[k].path[-1]
+        xy = shapes[k].get_xy()
+        nose = xy[2]
+        assert np.allclose(nose, end[1:3])
+        rear = (xy[0] + xy[4]) / 2
+        assert np.allclose(nose - rear, 5.0 * np.array([math.cos(end[3]), math.sin(end[3])]))
 
 
 # -- the command ------------------------------------------------------------------------

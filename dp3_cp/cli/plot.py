@@ -21,6 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dpi", type=int, default=150, help="resolution of raster images (default 150)")
     p.add_argument("--no-ids", action="store_true", help="leave out the hole ids")
     p.add_argument("--footprints", action="store_true", help="with a plan: outline the rig at every hole it drills")
+    p.add_argument("--order", action=argparse.BooleanOptionalAction, default=None,
+                   help="with a plan: number each rig's holes in drilling order (default: on up to 120 holes)")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -38,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
 
     hole_ids = False if args.no_ids else None
     if plan is not None:
-        ax = plot_plan(inst, plan, hole_ids=hole_ids, footprints=args.footprints)
+        ax = plot_plan(inst, plan, hole_ids=hole_ids, footprints=args.footprints, order=args.order)
     else:
         ax = plot_instance(inst, hole_ids=hole_ids)
     fig = ax.figure

@@ -4,7 +4,9 @@ Prints the planned TTC (the earliest-time solution of the plan's STN) and the
 final TTC of the run, then checks the executed plan with the verifier (exit 1
 when it breaks a rule). Contingencies: ``--delay RIG:HOLE:KIND:SECONDS``
 (KIND move, level, drill or delevel), ``--stop RIG:T:SECONDS``,
-``--breakdown RIG:T``; malformed ones exit with code 2.
+``--breakdown RIG:T``; malformed ones exit with code 2. While it runs, stderr
+shows the simulated time against the TTC estimate (redrawn in place on a
+terminal; elsewhere a line every few seconds; -q for none).
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from ..execute.records import write_ttc_csv
 from ..execute.run import RunSettings, simulate
 from ..instance import load_instance
 from ..plan import load_plan, save_plan
+from ..progress import RunStatus
 from ..verify import verify
 from .common import add_force, output_path, help_text
 
@@ -56,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--gantt", metavar="FILE.png", help="draw the Gantt chart, planned against executed")
     p.add_argument("--plot-ttc", metavar="FILE.png", help="draw the TTC estimate over time")
     p.add_argument("--animate", metavar="FILE.gif", help="write an animation of the run (GIF)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line while the run goes")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -88,7 +92,12 @@ def run(args: argparse.Namespace) -> int:
     settings = RunSettings(args.seed, args.noise, tuple(contingencies), not args.no_replan, args.replan_time_limit,
                            args.replan_threshold, args.replan_solver,
                            "append" if args.replan_append else "joint")
-    res = simulate(instance, plan, settings, log_path=args.log, resume=args.resume)
+    status = None if args.quiet else RunStatus(planned_ttc_s=plan.ttc_s)
+    try:
+        res = simulate(instance, plan, settings, log_path=args.log, resume=args.resume, progress=status)
+    finally:
+        if status is not None:
+            status.close()
     save_plan(res.executed, out, overwrite=args.force)
     if args.ttc:
         write_ttc_csv(res.history, args.ttc)

@@ -14,6 +14,7 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from ..errors import InputError, Problem, SimulationStalled
 from ..instance import Instance
@@ -76,12 +77,14 @@ class RunResult:
 def simulate(instance: Instance, plan: Plan, settings: RunSettings = RunSettings(), *,
              log_path: str | Path | None = None, resume: str | Path | None = None,
              stop_after_ticks: int | None = None, planner: Planner | None = None,
-             park_path: ParkPath | None = None) -> RunResult:
+             park_path: ParkPath | None = None,
+             progress: Callable[[float, float], None] | None = None) -> RunResult:
     """Simulate ``plan`` on ``instance``; see the module docstring.
 
     ``stop_after_ticks`` ends the run early (as if killed; the log keeps what was written).
     ``planner`` plans the orphaned holes after a breakdown or a re-balancing (default: CP-SAT, when
     ``settings.replan``); ``park_path`` gives a re-balanced rig its motion to park (default: the oracle).
+    ``progress(t_s, ttc_s)`` is called after every tick (simulated time and TTC estimate, s).
     """
     t_wall = time.monotonic()
     sim = Simulator(instance, plan, DurationModel(settings.seed, settings.noise), settings.contingencies)
@@ -113,6 +116,8 @@ def simulate(instance: Instance, plan: Plan, settings: RunSettings = RunSettings
             n += 1
             if log is not None:
                 log.write({"t": rec.t, "events": rec.events, "ttc": rec.ttc})
+            if progress is not None:
+                progress(rec.t, rec.ttc)
     finally:
         if log is not None:
             log.close()

@@ -2,9 +2,12 @@
 
 :func:`plot_instance` draws the geofence, obstacles, holes with their ids and
 the rigs' start and park footprints; :func:`plot_plan` adds, per rig, the
-paths of its moves (forward solid, reverse dashed), its arrival headings at
-the holes as arrows, and the piles as discs of the drilling rig's
-``pile_radius``. Every function takes ``ax=None`` (a new figure) and returns
+paths of its moves (forward solid, reverse dashed, gear changes as small
+rings), the rig's heading at each hole as a small rig shape whose nose (the
+drill end) sits on the hole and points where the rig faces (so a rig that
+reverses along a row shows noses pointing back along its path), the
+number of each hole in the rig's drilling order, and the piles as discs of
+the drilling rig's ``pile_radius`` (to scale). Every function takes ``ax=None`` (a new figure) and returns
 the Axes. Footprints come from :func:`dp3_cp.geometry.footprint_corners`.
 Artists carry a ``gid`` (``"hole"``, ``"geofence"``, ``"path:R1"``, ...) so
 tests and callers can find them.
@@ -16,6 +19,7 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.colors import to_rgba
 from matplotlib.collections import PatchCollection
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon as MplPolygon
@@ -116,7 +120,7 @@ def _plot_rules(ax: Axes, instance: Instance) -> None:
                     gid="heading_rule", zorder=4)
 
 
-def _legend(ax: Axes, instance: Instance, *, rigs: bool, plan: bool = False) -> None:
+def _legend(ax: Axes, instance: Instance, *, rigs: bool, plan: bool = False, order: bool = False) -> None:
     handles = [Line2D([], [], color=FENCE_COLOUR, lw=2, label="geofence"),
                Line2D([], [], marker="o", ls="", color=HOLE_COLOUR, ms=4, label="hole")]
     if instance.obstacles:
@@ -138,8 +142,13 @@ def _legend(ax: Axes, instance: Instance, *, rigs: bool, plan: bool = False) -> 
     if plan:
         handles += [Line2D([], [], color="grey", lw=1.5, label="forward"),
                     Line2D([], [], color="grey", lw=1.5, ls="--", label="reverse"),
-                    Line2D([], [], color="grey", lw=1.5, marker=">", markevery=[1], label="arrival heading"),
-                    Patch(facecolor="grey", alpha=0.35, label="pile")]
+                    Line2D([], [], ls="", marker="o", ms=3.5, mfc="white", mec="grey", label="change of gear"),
+                    Line2D([], [], ls="", marker=_RIG_MARKER, ms=9, color="grey",
+                           label="rig at the hole (nose: drill end)"),
+                    Line2D([], [], ls="", marker="o", ms=7, mfc=(0.5, 0.5, 0.5, 0.45), mec="grey",
+                           label="pile (to scale)")]
+        if order:
+            handles.append(Line2D([], [], ls="", marker="$1$", ms=6, color="grey", label="drilling order of the rig"))
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
 
 
@@ -154,22 +163,40 @@ def _gear_runs(path: np.ndarray) -> list[tuple[int, int, int]]:
     return [(int(s), int(e), int(gears[s])) for s, e in zip(starts, ends)]
 
 
+#: legend marker of the rig shape drawn at each hole: a house-shaped pentagon, nose to the right
+_RIG_MARKER = [(-1.0, -0.45), (0.45, -0.45), (1.0, 0.0), (0.45, 0.45), (-1.0, 0.45), (-1.0, -0.45)]
+
+
+def _rig_glyph(x: float, y: float, heading: float, length: float, width: float) -> np.ndarray:
+    """Corners of the rig shape at a hole: nose on (x, y) (m), body ``length`` m behind it along ``heading`` (rad)."""
+    c, s = math.cos(heading), math.sin(heading)
+    local = np.array([(-length, -width / 2), (-0.3 * length, -width / 2), (0.0, 0.0),
+                      (-0.3 * length, width / 2), (-length, width / 2)])
+    return np.column_stack([x + local[:, 0] * c - local[:, 1] * s, y + local[:, 0] * s + local[:, 1] * c])
+
+
 def plot_plan(instance: Instance, plan: Plan, ax: Axes | None = None, *, hole_ids: bool | None = None,
               arrow_length: float | None = None, footprints: bool = False, title: str | None = None,
-              legend: bool = True) -> Axes:
-    """A plan over its bench: paths coloured by rig (reverse dashed), arrival headings, piles.
+              legend: bool = True, order: bool | None = None) -> Axes:
+    """A plan over its bench: paths coloured by rig (reverse dashed), the rig's heading at each hole,
+    drilling order, piles.
 
-    ``arrow_length`` (m) defaults to 0.4 rig lengths; ``footprints`` outlines the rig
-    at every hole it drills (to see how it fits near the fence).
+    ``arrow_length`` (m, default 0.4 rig lengths) is the length of the rig shape drawn at each hole
+    (nose on the hole, pointing where the rig faces); ``footprints`` outlines the whole rig at every
+    hole it drills (to see how it fits near the fence); ``order`` numbers each rig's holes 1, 2, ...
+    in drilling order, in the rig's colour (default: up to 120 holes, as the hole ids).
     """
     ax = _new_ax(ax, instance)
     if title is None:
         title = (f"{instance.name}: {len(instance.targets)} holes, {len(instance.rigs)} rigs, "
                  f"TTC {plan.ttc_s:,.0f} s ({plan.ttc_s / 60:.1f} min)")
+    if order is None:
+        order = len(instance.targets) <= 120
     plot_instance(instance, ax, hole_ids=hole_ids, title=title, legend=False)
     colours = rig_colours(instance)
     if arrow_length is None:
         arrow_length = 0.4 * min((instance.models[r.model].length for r in instance.rigs), default=10.0)
+    width = 0.4 * arrow_length
     piles = []
     target_ids = {t.id for t in instance.targets}
     rig_ids = {r.id for r in instance.rigs}
@@ -178,24 +205,31 @@ def plot_plan(instance: Instance, plan: Plan, ax: Axes | None = None, *, hole_id
         for mv in rp.moves():
             for s, e, gear in _gear_runs(mv.path):
                 seg = mv.path[s:e + 1]
-                ax.plot(seg[:, X], seg[:, Y], color=col, lw=1.4, ls="--" if gear < 0 else "-",
+                ax.plot(seg[:, X], seg[:, Y], color=col, lw=1.2, ls="--" if gear < 0 else "-",
                         gid=f"path:{rp.id}:{'reverse' if gear < 0 else 'forward'}", zorder=2)
+            cusps = [s for s, _, _ in _gear_runs(mv.path)[1:]]
+            if cusps:
+                ax.plot(mv.path[cusps, X], mv.path[cusps, Y], ls="", marker="o", ms=3, mfc="white", mec=col,
+                        mew=0.8, gid=f"cusp:{rp.id}", zorder=3)
             if mv.dest != "park":
                 end = mv.path[-1]
-                dx, dy = arrow_length * math.cos(end[H]), arrow_length * math.sin(end[H])
-                ax.annotate("", xy=(end[X] + dx, end[Y] + dy), xytext=(end[X], end[Y]), gid=f"heading:{rp.id}",
-                            arrowprops=dict(arrowstyle="-|>", color=col, lw=1.5), zorder=5)
+                ax.add_patch(MplPolygon(_rig_glyph(end[X], end[Y], end[H], arrow_length, width), closed=True,
+                                        facecolor=col, edgecolor="black", lw=0.4, alpha=0.85,
+                                        gid=f"heading:{rp.id}", zorder=5))
                 if footprints and rp.id in rig_ids:
                     ax.add_patch(_footprint_patch(Pose(end[X], end[Y], end[H]), instance, rp.id, fill=False,
                                                   edgecolor=col, lw=0.6, alpha=0.6, gid=f"footprint:{rp.id}",
                                                   zorder=2))
         radius = instance.model_of(rp.id).pile_radius if rp.id in rig_ids else 1.0
-        for a in rp.activities():
-            if a.kind == "drill" and a.target in target_ids:
-                t = instance.target(a.target)
-                piles.append(Circle((t.x, t.y), radius, facecolor=col, alpha=0.35, edgecolor="none"))
+        drilled = [a.target for a in rp.activities() if a.kind == "drill" and a.target in target_ids]
+        for n, tid in enumerate(drilled, start=1):
+            t = instance.target(tid)
+            piles.append(Circle((t.x, t.y), radius, facecolor=to_rgba(col, 0.45), edgecolor=col, lw=1.0))
+            if order:
+                ax.annotate(str(n), (t.x, t.y), xytext=(0, -5), textcoords="offset points", fontsize=6.5,
+                            fontweight="bold", color=col, va="top", ha="center", gid=f"order:{rp.id}", zorder=6)
     if piles:
-        ax.add_collection(PatchCollection(piles, match_original=True, gid="piles", zorder=2))
+        ax.add_collection(PatchCollection(piles, match_original=True, gid="piles", zorder=4.5))  # over the hole dots
     if legend:
-        _legend(ax, instance, rigs=True, plan=True)
+        _legend(ax, instance, rigs=True, plan=True, order=order)
     return ax

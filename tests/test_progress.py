@@ -1,0 +1,165 @@
+"""Progress displays: the compact text form off a terminal, the live form on one, and their CLI wiring."""
+from __future__ import annotations
+
+import io
+import os
+import subprocess
+import sys
+
+import pytest
+
+from dp3_cp.cli import solve as cli_solve
+from dp3_cp.cli.main import main
+from dp3_cp.progress import RunStatus, SolveStatus, Steps, TableBar, clock, hmin, is_terminal
+
+
+class FakeClock:
+    """A wall clock the test moves by hand (s)."""
+
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def fake_solve_events(clock: FakeClock, status: SolveStatus) -> None:
+    """What solve_cp emits (the lead's contract): table counts, then a search event about once a second."""
+    for done in range(0, 1001, 50):
+        status({"stage": "tables", "done": done, "total": 1000})
+        clock.t += 1.0
+    ttc = None
+    for s in range(1, 41):
+        clock.t += 1.0
+        if s == 5:
+            ttc = 20000.0
+        if s == 30:
+            ttc = 19494.0
+        status({"stage": "search", "elapsed_s": float(s), "ttc_s": ttc,
+                "bound_s": 18860.1 if s >= 3 else None, "improved_at_s": None if ttc is None else
+                (5.0 if s < 30 else 30.0)})
+    status.close()
+
+
+def test_formats() -> None:
+    assert hmin(19494.0) == "5:25" and hmin(59.0) == "0:01" and hmin(None) == "-"
+    assert clock(42.4) == "42 s" and clock(185) == "3 min 05 s" and clock(3720) == "1 h 02 min"
+    assert not is_terminal(io.StringIO())
+
+
+def test_solve_status_compact_form() -> None:
+    clk, out = FakeClock(), io.StringIO()
+    status = SolveStatus(time_limit_s=60.0, stream=out, every_s=10.0, now=clk)
+    fake_solve_events(clk, status)
+    lines = out.getvalue().splitlines()
+    table = [ln for ln in lines if ln.startswith("motion tables")]
+    # a line when the build starts, one every 10 s of it (20 s in all), one when it ends: no flood
+    assert table[0] == "motion tables: 0/1000 (0 %)"
+    assert any("/s, about" in ln and "left)" in ln for ln in table[1:-1])
+    assert table[-1] == "motion tables: 1000 built in 20 s"
+    assert len(table) <= 4
+    search = [ln for ln in lines if ln.startswith("searching")]
+    # each improvement has its line, at once
+    assert any("best TTC 5:33 h:min (20000 s)" in ln and "last improved at 5 s" in ln for ln in search)
+    improved = [ln for ln in search if "best TTC 5:25 h:min (19494 s)" in ln]
+    assert improved and improved[0].startswith("searching 30 s of 1 min 00 s")
+    # it ends on the final state, with the gap
+    assert search[-1].startswith("searching 40 s of 1 min 00 s")
+    assert "lower bound 5:14 h:min" in search[-1] and "gap 3.3 %" in search[-1]
+    # 40 events, but about one line per 10 s plus the improvements
+    assert len(search) <= 8
+    assert "\r" not in out.getvalue()
+
+
+def test_solve_status_live_form_redraws_one_line() -> None:
+    clk, out = FakeClock(), io.StringIO()
+    status = SolveStatus(time_limit_s=60.0, stream=out, live=True, now=clk)
+    fake_solve_events(clk, status)
+    text = out.getvalue()
+    assert "\r" in text  # tqdm redraws in place
+    assert "motion tables: 1000 built in 20 s" in text
+    assert "best TTC 5:25 h:min (19494 s)" in text.rsplit("\r", 1)[-1] or "best TTC 5:25" in text
+    status.write("a log line")
+    assert "a log line" in out.getvalue()
+
+
+def test_table_bar_repeated_end_and_a_second_build() -> None:
+    clk, out = FakeClock(), io.StringIO()
+    bar = TableBar(stream=out, now=clk)
+    bar(10, 10)
+    bar(10, 10)  # the oracle and solve_cp both reporting the same count
+    assert out.getvalue().count("built in") == 1
+    bar(0, 5)  # the tables of a re-planning
+    clk.t += 3
+    bar(5, 5)
+    assert out.getvalue().splitlines()[-1] == "motion tables: 5 built in 3 s"
+
+
+def test_run_status_and_steps_compact() -> None:
+    clk, out = FakeClock(), io.StringIO()
+    run = RunStatus(planned_ttc_s=7200.0, stream=out, every_s=5.0, now=clk)
+    for t in range(1, 7201):
+        if t % 100 == 0:
+            clk.t += 1.0  # 100 ticks a second of wall time
+        run(float(t), 7200.0 + t / 10)
+    run.close()
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("simulated 0:00 h:min of TTC estimate 2:00 h:min, 0 %")
+    assert 10 <= len(lines) <= 16  # one line per 5 s of wall time, not one per tick
+    assert lines[-1].startswith("simulated 1:5") and "(planned 2:00, +" in lines[-1]
+    out2 = io.StringIO()
+    steps = Steps(3, stream=out2)
+    for name in ("a", "b", "c"):
+        steps.advance(name)
+    steps.close()
+    assert out2.getvalue().splitlines() == ["benches 1/3 done (a)", "benches 2/3 done (b)", "benches 3/3 done (c)"]
+
+
+def test_cli_solve_passes_progress_when_the_solver_takes_it(monkeypatch, capsys, instances_dir) -> None:
+    """dp3 solve hands its status to a solver that accepts ``progress`` and prints its compact form off a terminal."""
+    real = cli_solve.SOLVERS["cp"]
+    seen = {}
+
+    def solver(instance, *, progress=None, **kw):
+        seen["progress"] = progress
+        progress({"stage": "tables", "done": 0, "total": 4})
+        progress({"stage": "tables", "done": 4, "total": 4})
+        res = real(instance, **kw)
+        progress({"stage": "search", "elapsed_s": 1.0, "ttc_s": res.ttc_s, "bound_s": res.lower_bound_s,
+                  "improved_at_s": 1.0})
+        return res
+
+    monkeypatch.setitem(cli_solve.SOLVERS, "cp", solver)
+    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30"]) == 0
+    cap = capsys.readouterr()
+    assert isinstance(seen["progress"], SolveStatus)
+    assert "motion tables: 4 built in" in cap.err
+    assert "searching 1 s of 30 s | best TTC" in cap.err
+    assert "status      " in cap.out and "searching" not in cap.out  # the summary on stdout, progress on stderr
+
+
+def test_cli_solve_without_the_hook_and_quiet(monkeypatch, capsys, instances_dir) -> None:
+    real = cli_solve.SOLVERS["cp"]
+    monkeypatch.setitem(cli_solve.SOLVERS, "cp", lambda instance, **kw: real(instance, **kw))
+    assert not cli_solve.accepts(cli_solve.SOLVERS["cp"], "progress")
+    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30"]) == 0
+    assert capsys.readouterr().err.startswith("solving tiny1 (1 hole, 1 rig) for at most 30 s")
+    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30", "-q"]) == 0
+    cap = capsys.readouterr()
+    assert cap.err == "" and "status      " in cap.out
+
+
+@pytest.mark.slow
+def test_simulate_progress_through_a_pipe(tmp_path, instances_dir) -> None:
+    """``dp3 simulate`` with stdout and stderr pipes: compact lines, no carriage returns."""
+    plan = tmp_path / "p.json"
+    env = dict(os.environ, PYTHONPATH=str(instances_dir.parent))
+    run = [sys.executable, "-m", "dp3_cp"]
+    subprocess.run(run + ["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30", "-q", "-o", str(plan)],
+                   check=True, capture_output=True, env=env, timeout=300)
+    got = subprocess.run(run + ["simulate", str(instances_dir / "tiny1.json"), str(plan), "-o",
+                                str(tmp_path / "ex.json")], capture_output=True, text=True, env=env, timeout=300)
+    assert got.returncode == 0, got.stderr
+    assert "\r" not in got.stderr
+    assert got.stderr.splitlines()[0].startswith("simulated 0:00 h:min of TTC estimate")
+    assert "executed plan verified" in got.stdout
