@@ -127,10 +127,12 @@ def _pictures(args: argparse.Namespace, instance, plan, res) -> None:
     import matplotlib.pyplot as plt
 
     from ..plotting.animate import animate_run
-    from ..plotting.gantt import plot_gantt
+    from ..execute.contingency import Stop
+    from ..plotting.gantt import applied_stops, plot_gantt
     from ..plotting.ttc import plot_ttc
     if args.gantt:
-        ax = plot_gantt(instance, plan, res.executed)
+        stops = applied_stops(res.executed, [c for c in res.simulator.contingencies if isinstance(c, Stop)])
+        ax = plot_gantt(instance, plan, res.executed, stops=stops)
         ax.figure.savefig(args.gantt, dpi=120, bbox_inches="tight")
         plt.close(ax.figure)
     if args.plot_ttc:

@@ -5,6 +5,10 @@ What counts as waiting is read off the legs: a gap between two legs, and a
 stand-still inside a move that is not a gear change (at a gear change, the
 time beyond the rig model's ``gear_change_s``). Bars carry a ``gid``
 (``"gantt:R1:plan:drill"``, ...) so callers and tests can find them.
+
+An unplanned stop (``dp3 simulate --stop``) lengthens whatever the rig was doing
+in the executed plan (a drilling, a stand-still in a move); given as ``stops``
+it is drawn over the executed lane in its own colour.
 """
 from __future__ import annotations
 
@@ -13,13 +17,15 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Patch
 import numpy as np
 
+from typing import Iterable
+
 from ..instance import Instance
 from ..plan import G, T, X, Y, Activity, Move, Plan, RigPlan
 
 KIND_COLOURS = {"move": "#4c72b0", "level": "#dd8452", "drill": "#c44e52", "delevel": "#8172b3",
-                "wait": "#d0d0d0"}
+                "wait": "#d0d0d0", "stop": "#f2c14e"}
 KIND_LABELS = {"move": "tramming", "level": "levelling", "drill": "drilling", "delevel": "de-levelling",
-               "wait": "waiting"}
+               "wait": "waiting", "stop": "unplanned stop"}
 
 
 def _move_segments(path: np.ndarray, gear_change_s: float) -> list[tuple[str, float, float]]:
@@ -70,9 +76,29 @@ def rig_segments(instance: Instance, rp: RigPlan) -> list[tuple[str, float, floa
     return out
 
 
+def applied_stops(executed: Plan, stops: Iterable) -> list[tuple[str, float, float]]:
+    """(rig, t_s, seconds) of the stops (objects with ``rig``, ``t``, ``seconds``, e.g.
+    :class:`dp3_cp.execute.contingency.Stop`) that took effect: those before the rig parked or left."""
+    out = []
+    for c in stops:
+        try:
+            r = executed.rig(c.rig)
+        except KeyError:
+            continue
+        end = r.removed_at_s if r.removed_at_s is not None else (r.legs[-1].t_end if r.legs else 0.0)
+        if c.t < end:
+            out.append((c.rig, float(c.t), float(c.seconds)))
+    return out
+
+
 def plot_gantt(instance: Instance, plan: Plan, executed: Plan | None = None, ax: Axes | None = None, *,
-               title: str | None = None, minutes: bool = True) -> Axes:
-    """Per rig, the planned bars (upper lane) and, if given, the executed ones (lower lane)."""
+               title: str | None = None, minutes: bool = True,
+               stops: Iterable[tuple[str, float, float]] = ()) -> Axes:
+    """Per rig, the planned bars (upper lane) and, if given, the executed ones (lower lane).
+
+    ``stops``: (rig, t_s, seconds) of unplanned stops (:func:`applied_stops`), drawn over the executed
+    lane (the plan's lane without one) in their own colour."""
+    stops = list(stops)
     if ax is None:
         n = len(plan.rigs) * (2 if executed is not None else 1)
         _, ax = plt.subplots(figsize=(12, 1.0 + 0.55 * n))
@@ -89,6 +115,11 @@ def plot_gantt(instance: Instance, plan: Plan, executed: Plan | None = None, ax:
             for kind, t0, t1 in rig_segments(instance, r):
                 ax.broken_barh([(t0 / scale, (t1 - t0) / scale)], (y - 0.35, 0.7), facecolors=KIND_COLOURS[kind],
                                edgecolor="none", gid=f"gantt:{rp.id}:{name}:{kind}")
+            if name == runs[-1][0]:
+                for rig, t0, sec in stops:
+                    if rig == rp.id:
+                        ax.broken_barh([(t0 / scale, sec / scale)], (y - 0.35, 0.7), facecolors=KIND_COLOURS["stop"],
+                                       edgecolor="black", linewidth=0.5, gid=f"gantt:{rp.id}:{name}:stop", zorder=3)
             if r.removed_at_s is not None:
                 ax.plot([r.removed_at_s / scale], [y], marker="X", color="black", ms=9, gid=f"removed:{rp.id}")
             yticks.append(y)
@@ -97,7 +128,8 @@ def plot_gantt(instance: Instance, plan: Plan, executed: Plan | None = None, ax:
         y += 0.4
     ax.set_yticks(yticks, ylabels)
     ax.set_xlabel("time (min)" if minutes else "time (s)")
-    handles = [Patch(facecolor=KIND_COLOURS[k], label=KIND_LABELS[k]) for k in KIND_COLOURS]
+    handles = [Patch(facecolor=KIND_COLOURS[k], label=KIND_LABELS[k]) for k in KIND_COLOURS
+               if k != "stop" or stops]
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.18 if executed is None else -0.12),
               ncol=len(handles), fontsize=8, frameon=False)
     if title is None:

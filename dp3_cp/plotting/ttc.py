@@ -1,7 +1,9 @@
 """The TTC estimate of a run over time, with the contingencies marked.
 
 Input: the history ``[(t, ttc), ...]`` (s) a run records every tick (or reads
-back from its CSV) and the contingencies ``[(t, text), ...]``.
+back from its CSV) and the contingencies ``[(t, text), ...]``. Their labels sit
+in a band above the curve, each in the first row where it overlaps no other
+label (measured on the figure's renderer), so none covers another or the curve.
 """
 from __future__ import annotations
 
@@ -23,11 +25,7 @@ def plot_ttc(history: Sequence[tuple[float, float]], ax: Axes | None = None, *,
     ax.plot(h[:, 0] / scale, h[:, 1] / scale, lw=1.5, label=label, gid="ttc")
     if planned_ttc is not None:
         ax.axhline(planned_ttc / scale, ls="--", color="grey", lw=1, label="planned TTC", gid="planned")
-    ymax = max(h[:, 1].max() if len(h) else 0.0, planned_ttc or 0.0) / scale
-    for k, (t, text) in enumerate(contingencies):
-        ax.axvline(t / scale, color="tab:red", lw=0.8, alpha=0.7, gid="contingency")
-        ax.annotate(text, (t / scale, ymax), xytext=(2, -10 - 10 * (k % 3)), textcoords="offset points",
-                    fontsize=7, color="tab:red", rotation=0)
+    _label_contingencies(ax, sorted(contingencies), scale)
     ax.set_xlabel("plan time (min)" if minutes else "plan time (s)")
     ax.set_ylabel("TTC (min)" if minutes else "TTC (s)")
     if title:
@@ -35,6 +33,38 @@ def plot_ttc(history: Sequence[tuple[float, float]], ax: Axes | None = None, *,
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     return ax
+
+
+ROW_PT = 10.0  #: height of one row of contingency labels (points)
+
+
+def _label_contingencies(ax: Axes, contingencies: list[tuple[float, str]], scale: float) -> None:
+    """Vertical lines at the contingencies and their labels in non-overlapping rows above the data."""
+    if not contingencies:
+        return
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    trans = ax.get_xaxis_transform()  # x in data, y in axes fraction
+    rows: list[list] = []  # per row, the display extents of its labels
+    for t, text in contingencies:
+        ax.axvline(t / scale, color="tab:red", lw=0.8, alpha=0.7, gid="contingency")
+        for row, placed in enumerate(rows + [[]]):
+            ann = ax.annotate(text, (t / scale, 1.0), xycoords=trans, xytext=(2, -3 - ROW_PT * row),
+                              textcoords="offset points", fontsize=7, color="tab:red", va="top",
+                              gid="contingency_label")
+            box = ann.get_window_extent(renderer).expanded(1.02, 1.0)
+            if not any(box.overlaps(b) for b in placed):
+                if row == len(rows):
+                    rows.append([])
+                rows[row].append(box)
+                break
+            ann.remove()
+    # room for the rows above the data: the top of the y range raised by the band's height
+    band_px = (len(rows) * ROW_PT + 5.0) * fig.dpi / 72.0
+    height_px = ax.get_window_extent(renderer).height
+    lo, hi = ax.get_ylim()
+    if band_px < 0.6 * height_px:
+        ax.set_ylim(lo, lo + (hi - lo) / (1.0 - band_px / height_px))
 
 
 def plot_delay_experiments(runs: Sequence, axes: Sequence[Axes] | None = None, *, delay_s: float | None = None,
