@@ -2,7 +2,8 @@
 
 Each notebook is executed with nbclient (kernel ``python3`` of ipykernel, started with this
 interpreter) in a temporary working folder, with ``DP3_NOTEBOOK_QUICK=1`` so that it picks small
-benches and short time limits, ``DP3_NOTEBOOK_CACHE`` pointing at one motion-table cache shared
+benches and short time limits (the default of notebooks 01-03, whose first cell has
+``FULL_STUDY = False``; the env var keeps a notebook quick even when someone set it to True), ``DP3_NOTEBOOK_CACHE`` pointing at one motion-table cache shared
 by the four notebooks of this session (a bench's tables are built once), and ``TMPDIR`` in the
 test's folder (the notebooks export to temporary folders). Cells tagged ``picture``
 must output a PNG image, cells tagged ``animation`` an HTML animation with embedded frames.
@@ -17,6 +18,8 @@ from nbclient import NotebookClient
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 NAMES = ("01_quickstart", "02_cp_vs_search", "03_online_execution", "04_real_drill_plan")
+#: notebooks whose default run is the short one (FULL_STUDY = False) and that leave no temporary folder
+SHORT_BY_DEFAULT = ("01_quickstart", "02_cp_vs_search", "03_online_execution")
 TIMEOUT_S = 900  #: per cell; quick mode cells take seconds to a minute on a loaded 2-core box
 
 
@@ -36,6 +39,8 @@ def test_the_four_notebooks_are_there_and_committed_without_outputs():
             assert c.execution_count is None, f"{name}: code cell {k} has an execution count"
         # the first code cell reads quick mode, and every notebook shows at least one picture
         assert "DP3_NOTEBOOK_QUICK" in code[0].source, name
+        if name in SHORT_BY_DEFAULT:  # the long study behind one switch, off
+            assert "\nFULL_STUDY = False\n" in code[0].source, name
         assert any("picture" in c.metadata.get("tags", []) for c in code), name
 
 
@@ -71,3 +76,6 @@ def test_notebook_runs_and_shows_its_pictures(name, tmp_path, oracle_cache, monk
             html = "".join(d.get("text/html", "") for d in data)
             assert "data:image/png;base64" in html, f"{name}: code cell {k} should show an animation"
     assert pictures >= 1
+    if name in SHORT_BY_DEFAULT:  # nothing left in the temporary folder but what this test wrote
+        left = sorted(p.name for p in tmp_path.iterdir() if p.name != f"{name}.executed.ipynb")
+        assert left == [], f"{name} left {left} behind"

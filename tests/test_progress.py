@@ -163,3 +163,13 @@ def test_simulate_progress_through_a_pipe(tmp_path, instances_dir) -> None:
     assert "\r" not in got.stderr
     assert got.stderr.splitlines()[0].startswith("simulated 0:00 h:min of TTC estimate")
     assert "executed plan verified" in got.stdout
+
+
+def test_bench_solve_shows_benches_done(tmp_path, capsys, instances_dir) -> None:
+    """``dp3 bench solve``: a row per bench on stdout, benches done / total on stderr (off a terminal: lines)."""
+    assert main(["bench", "solve", str(instances_dir / "tiny1.json"), "--time-limit", "20",
+                 "--out", str(tmp_path)]) == 0
+    cap = capsys.readouterr()
+    assert "benches 1/1 done (tiny1: " in cap.err
+    assert cap.out.startswith("bench=tiny1 | ")
+    assert (tmp_path / "solve.md").exists()

@@ -7,16 +7,20 @@ building included (column ``tables_s``). Columns: time to the first verified pla
 verified plan found by 10 s and by 60 s of wall time (from the run's history),
 the final TTC, the lower bound (assignment relaxation, a bound on every plan),
 the gap, lazy iterations and cuts, peak memory. Writes ``solve.md`` and
-``solve.csv`` to ``--out`` (never replacing files without ``--force``).
+``solve.csv`` to ``--out`` (never replacing files without ``--force``). While it
+runs, stderr shows the benches done / total (a bar on a terminal, a line per
+bench elsewhere); each bench's row goes to stdout as it ends.
 """
 from __future__ import annotations
 
 import argparse
 import resource
+import sys
 import time
 from pathlib import Path
 
 from ..cli.common import add_force, output_path, help_text
+from ..progress import Steps
 from . import tables
 
 DEFAULT_BENCHES = ("tiny4", "tiny8", "tiny_rules", "bench27", "bench53", "bench76", "bench91", "bench300")
@@ -70,13 +74,16 @@ def run(args: argparse.Namespace) -> int:
     md_path = output_path(Path(args.out) / "solve.md", args.force)
     csv_path = output_path(Path(args.out) / "solve.csv", args.force)
     rows = []
-    for b in args.benches or DEFAULT_BENCHES:
-        path = Path(tables.resolve(b))
+    benches = [Path(tables.resolve(b)) for b in args.benches or DEFAULT_BENCHES]
+    steps = Steps(len(benches))
+    for path in benches:
         limit = args.time_limit_300 if path.stem == "bench300" else args.time_limit
         row = tables.run_isolated(_run_one, (str(path), limit, args.workers, args.seed, args.cache_dir),
                                   {"bench": path.stem})
         rows.append(row)
-        print(" | ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS), flush=True)
+        steps.write(" | ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS), file=sys.stdout)
+        steps.advance(f"{path.stem}: {row.get('status', '?')}")
+    steps.close()
     note = (f"time limit {args.time_limit:g} s per bench ({args.time_limit_300:g} s for bench300), counted "
             f"from the start of solve_cp, motion-oracle tables included (tables_s; "
             f"{'cache ' + args.cache_dir if args.cache_dir else 'no table cache'}); "

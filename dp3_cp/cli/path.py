@@ -1,6 +1,7 @@
 """``dp3 path INSTANCE --from HOLE:HEADING --to HOLE:HEADING``: one motion of the oracle.
 
-Prints duration, length, cusps, the family that found it and the piles it
+Prints duration, length, cusps, the manoeuvre (backing out of the hole, turns,
+then a spiral-line-spiral drive forwards or in reverse) and the piles it
 touches, or why no path exists; ``-o FILE.png`` draws it with its sweeps
 (``--fan`` draws every transition out of ``--from`` instead). An endpoint is
 ``HOLE:K`` (K the index on the heading grid, or ``HOLE:DEGd`` in degrees),
@@ -89,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         trs = oracle.fan(rig_id, origin)
         print(f"{len(trs)} transitions out of {args.origin} for {rig_id} ({instance.model_of(rig_id).name})")
         for tr in sorted(trs, key=lambda t: (t.dest, t.duration_s)):
-            print(f"  -> {_fmt(tr.dest)}: {tr.duration_s:.1f} s, {tr.cusps} cusps, {tr.family}")
+            print(f"  -> {_fmt(tr.dest)}: {tr.duration_s:.1f} s, {tr.cusps} cusps, {manoeuvre(tr.family)}")
         if out:
             _save(out, lambda ax: _plot_fan(instance, origin, trs, rig_id, ax))
         return int(ExitCode.OK)
@@ -98,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"no path from {args.origin} to {args.dest} for {rig_id}: {_why(oracle, rig_id, origin, dest, piles)}")
         return int(ExitCode.INFEASIBLE)
     print(f"{args.origin} -> {args.dest} ({rig_id}, {instance.model_of(rig_id).name})")
-    print(f"duration {tr.duration_s:.1f} s, length {tr.length_m:.1f} m, cusps {tr.cusps}, family {tr.family}")
+    print(f"duration {tr.duration_s:.1f} s, length {tr.length_m:.1f} m, cusps {tr.cusps}")
+    print(f"manoeuvre: {manoeuvre(tr.family)}")
     print(f"samples {len(tr.path)}, sweep polygons {len(tr.sweeps)}")
     print(f"touches piles of: {', '.join(sorted(tr.touches)) or 'none'}")
     if piles:
@@ -119,8 +121,20 @@ def _why(oracle, rig_id: str, origin: Endpoint, dest: Endpoint, piles: frozenset
         return "origin and destination are the same"
     if piles and oracle.transition(rig_id, origin, dest) is not None:
         return f"every candidate found touches one of the piles {', '.join(sorted(piles))}"
-    return (f"none of the candidate families (up to tier {oracle.params.max_tier}, "
-            f"{oracle.params.max_checks} candidates a tier) keeps clear of the geofence, obstacles and piles")
+    return (f"none of the manoeuvres tried (up to {oracle.params.max_tier} turns before the final curve, "
+            f"{oracle.params.max_checks} candidates each) keeps clear of the geofence, obstacles and piles")
+
+
+_STEPS = {"back": "back out of the hole", "turn": "one turn", "turn2": "two turns", "turn3": "three turns",
+          "sls-F": "drive forwards on a spiral-line-spiral curve",
+          "sls-R": "drive in reverse on a spiral-line-spiral curve"}
+
+
+def manoeuvre(family: str) -> str:
+    """The motion planner's family name (e.g. ``back+turn+sls-F``) in words."""
+    if not family:
+        return "-"
+    return ", then ".join(_STEPS.get(step, step) for step in family.split("+"))
 
 
 def _fmt(e: Endpoint) -> str:

@@ -22,6 +22,7 @@ def test_path_prints_the_motion(capsys):
     assert main(["path", TINY, "--from", "T002:0", "--to", "T001:0"]) == 0
     out = capsys.readouterr().out
     assert "duration 32.0 s" in out and "cusps 0" in out and "touches piles of: none" in out
+    assert "manoeuvre: back out of the hole, then " in out and "sls" not in out
 
 
 def test_path_with_degrees_piles_and_picture(capsys, tmp_path):
@@ -50,7 +51,7 @@ def test_path_bad_input_is_a_clear_error(capsys):
 def test_fan_lists_transitions(capsys):
     assert main(["path", TINY, "--from", "T002:0", "--fan"]) == 0
     out = capsys.readouterr().out
-    assert "-> T001:0: 32.0 s, 0 cusps, back+sls-R" in out
+    assert "-> T001:0: 32.0 s, 0 cusps, back out of the hole, then drive in reverse on a spiral-line-spiral curve" in out
 
 
 def test_pictures_carry_their_artists():
