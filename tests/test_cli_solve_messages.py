@@ -39,3 +39,12 @@ def test_no_plan_says_why_and_what_to_try(monkeypatch, capsys, instances_dir):
     assert f"check the holes named above (T003): dp3 path {path} --from T003:0 --fan" in text
     assert "the rigs named above (R1, R2)" in text
     assert f"dp3 check {path}" in text
+
+
+def test_no_plan_reasons_are_not_repeated_in_the_summary(monkeypatch, capsys, instances_dir):
+    reason = "time limit of 30 s reached (3/4 holes sequenced, 2 with a heading)"
+    monkeypatch.setitem(cli_solve.SOLVERS, "cp", lambda instance, **kw: Result(
+        "search", NO_PLAN, None, None, None, 30.0, diagnosis=[reason]))
+    assert main(["solve", str(instances_dir / "tiny4.json"), "--time-limit", "30", "-q"]) == 4
+    cap = capsys.readouterr()
+    assert reason not in cap.out and cap.err.count(reason) == 1

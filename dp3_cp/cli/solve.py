@@ -123,10 +123,10 @@ def _run(args: argparse.Namespace, out, pic, log_file: IO[str] | None) -> int:
     finally:
         if status is not None:
             status.close()
-    if res.status == INFEASIBLE:  # the reasons are printed once, by the error
-        print(dataclasses.replace(res, diagnosis=[]).summary())
+    # without a plan the reasons are printed once, by the error (infeasible) or with the advice (no plan)
+    print((res if res.plan is not None else dataclasses.replace(res, diagnosis=[])).summary())
+    if res.status == INFEASIBLE:
         raise InfeasibleError([f"{args.instance}: {d}" for d in res.diagnosis])
-    print(res.summary())
     if res.plan is None:
         for line in no_plan_advice(args, inst, res):
             print(line, file=sys.stderr)
