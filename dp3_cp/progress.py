@@ -21,6 +21,7 @@ other text is written (:meth:`write`).
 """
 from __future__ import annotations
 
+import os
 import sys
 import time
 from typing import Any, Callable, TextIO
@@ -52,6 +53,20 @@ def is_terminal(stream: TextIO) -> bool:
         return bool(stream.isatty())
     except (AttributeError, ValueError):
         return False
+
+
+def _tqdm(stream: TextIO, **kw: Any) -> tqdm:
+    """A tqdm bar on ``stream`` that follows the terminal's size; 80 x 24 when it reports none (a pty
+    without a window size, where tqdm would otherwise cut every line to nothing)."""
+    try:
+        size = os.get_terminal_size(stream.fileno())
+    except (AttributeError, ValueError, OSError):
+        size = os.terminal_size((0, 0))
+    if size.columns > 0 and size.lines > 0:
+        kw["dynamic_ncols"] = True
+    else:
+        kw.update(ncols=80, nrows=24)
+    return tqdm(file=stream, **kw)
 
 
 class _Display:
@@ -109,8 +124,7 @@ class TableBar(_Display):
         self.done, self.total = done, total
         if self.live:
             if self._bar is None:
-                self._bar = tqdm(total=self.total, desc=self.label, unit=" options", file=self.stream,
-                                 dynamic_ncols=True, leave=False)
+                self._bar = _tqdm(self.stream, total=self.total, desc=self.label, unit=" options", leave=False)
             self._bar.total = self.total
             self._bar.n = self.done
             self._bar.refresh()
@@ -181,7 +195,7 @@ class SolveStatus(_Display):
         text = self.line()
         if self.live:
             if self._bar is None:
-                self._bar = tqdm(total=None, bar_format="{desc}", file=self.stream, dynamic_ncols=True, leave=True)
+                self._bar = _tqdm(self.stream, total=None, bar_format="{desc}", leave=True)
             self._bar.set_description_str(text, refresh=True)
             return
         ttc = (self.last or {}).get("ttc_s")
@@ -215,10 +229,12 @@ class RunStatus(_Display):
             self.ttc_s = float(ttc_s)
         if self.live:
             if self._bar is None:
-                self._bar = tqdm(total=None, bar_format="{desc}", file=self.stream, dynamic_ncols=True,
-                                 leave=False, mininterval=0.2)
-            self._bar.set_description_str(self.line(), refresh=False)
-            self._bar.update(0)  # redraws at most every mininterval
+                self._bar = _tqdm(self.stream, total=None, bar_format="{desc}", leave=False)
+                self._drawn_at = None
+            now = self.now()
+            if self._drawn_at is None or now - self._drawn_at >= 0.2:  # redrawn 5 times a second at most
+                self._bar.set_description_str(self.line(), refresh=True)
+                self._drawn_at = now
         elif self._due():
             self._print(self.line())
 
@@ -229,7 +245,8 @@ class RunStatus(_Display):
             pct = f", {100.0 * min(1.0, self.t_s / self.ttc_s):.0f} %" if self.ttc_s > 0 else ""
             text += f" of TTC estimate {hmin(self.ttc_s)} h:min{pct}"
         if self.planned_ttc_s is not None and self.ttc_s is not None:
-            text += f" (planned {hmin(self.planned_ttc_s)}, {self.ttc_s - self.planned_ttc_s:+.0f} s)"
+            change = round(self.ttc_s - self.planned_ttc_s) or 0  # no "-0"
+            text += f" (planned {hmin(self.planned_ttc_s)}, {change:+d} s)"
         return text
 
     def close(self) -> None:
@@ -244,8 +261,7 @@ class Steps(_Display):
         super().__init__(**kw)
         self.total, self.label, self.done = int(total), label, 0
         if self.live:
-            self._bar = tqdm(total=self.total, desc=label, unit=" " + label, file=self.stream, dynamic_ncols=True,
-                             leave=False)
+            self._bar = _tqdm(self.stream, total=self.total, desc=label, unit=" " + label, leave=False)
 
     def advance(self, what: str = "") -> None:
         """One more step done (``what``: its name, shown in the compact form)."""

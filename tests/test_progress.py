@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import io
 import os
+import select
 import subprocess
 import sys
 
@@ -107,6 +108,13 @@ def test_run_status_and_steps_compact() -> None:
     assert lines[0].startswith("simulated 0:00 h:min of TTC estimate 2:00 h:min, 0 %")
     assert 10 <= len(lines) <= 16  # one line per 5 s of wall time, not one per tick
     assert lines[-1].startswith("simulated 1:5") and "(planned 2:00, +" in lines[-1]
+    live, clk2 = io.StringIO(), FakeClock()
+    run = RunStatus(planned_ttc_s=7200.0, stream=live, live=True, now=clk2)
+    for t in range(1, 1001):
+        clk2.t += 0.01
+        run(float(t), 7200.0)
+    run.close()
+    assert 45 <= live.getvalue().count("\rsimulated 0:") <= 55  # redrawn in place, every 0.2 s of the 10 s
     out2 = io.StringIO()
     steps = Steps(3, stream=out2)
     for name in ("a", "b", "c"):
@@ -173,3 +181,23 @@ def test_bench_solve_shows_benches_done(tmp_path, capsys, instances_dir) -> None
     assert "benches 1/1 done (tiny1: " in cap.err
     assert cap.out.startswith("bench=tiny1 | ")
     assert (tmp_path / "solve.md").exists()
+
+
+def test_live_display_on_a_pseudo_terminal_without_a_size() -> None:
+    """On a terminal that reports no size (a pty of CI or ``script``), the live line is still drawn."""
+    pty = pytest.importorskip("pty")
+    master, slave = pty.openpty()
+    try:
+        stream = os.fdopen(slave, "w", encoding="utf-8", closefd=False)
+        run = RunStatus(planned_ttc_s=600.0, stream=stream)
+        assert run.live
+        run(60.0, 600.0)
+        run.close()
+        stream.close()
+        got = b""
+        while select.select([master], [], [], 0.5)[0]:
+            got += os.read(master, 4096)
+        assert "simulated 0:01 h:min of TTC estimate 0:10 h:min, 10 % (planned 0:10, +0 s)" in got.decode()
+    finally:
+        os.close(slave)
+        os.close(master)
