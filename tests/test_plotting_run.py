@@ -35,7 +35,7 @@ def test_gantt_draws_a_stop_in_its_own_colour_with_a_legend_entry(instances_dir)
     assert stops == [("R1", 200.0, 300.0)]  # after the rig's end or of another rig: not drawn
     ax = plot_gantt(inst, plan, executed, stops=stops, minutes=False)
     (bar,) = [c for c in ax.collections if c.get_gid() == "gantt:R1:executed:stop"]
-    (x0, y0), (x1, _) = bar.get_paths()[0].vertices.min(axis=0), bar.get_paths()[0].vertices.max(axis=0)
+    (x0, _), (x1, _) = bar.get_paths()[0].vertices.min(axis=0), bar.get_paths()[0].vertices.max(axis=0)
     assert (x0, x1) == pytest.approx((200.0, 500.0))
     assert np.allclose(bar.get_facecolor()[0], matplotlib.colors.to_rgba(KIND_COLOURS["stop"]))
     assert KIND_COLOURS["stop"] not in {v for k, v in KIND_COLOURS.items() if k != "stop"}
