@@ -160,11 +160,15 @@ def test_cli_solve_without_the_hook_and_quiet(monkeypatch, capsys, instances_dir
 @pytest.mark.slow
 def test_simulate_progress_through_a_pipe(tmp_path, instances_dir) -> None:
     """``dp3 simulate`` with stdout and stderr pipes: compact lines, no carriage returns."""
+    from dp3_cp import load_instance, save_plan, solve_cp, verify
+
+    inst = load_instance(instances_dir / "tiny1.json")
+    res = solve_cp(inst, time_limit=30)
+    assert res.plan is not None and verify(inst, res.plan) == []
     plan = tmp_path / "p.json"
+    save_plan(res.plan, plan)
     env = dict(os.environ, PYTHONPATH=str(instances_dir.parent))
     run = [sys.executable, "-m", "dp3_cp"]
-    subprocess.run(run + ["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30", "-q", "-o", str(plan)],
-                   check=True, capture_output=True, env=env, timeout=300)
     got = subprocess.run(run + ["simulate", str(instances_dir / "tiny1.json"), str(plan), "-o",
                                 str(tmp_path / "ex.json")], capture_output=True, text=True, env=env, timeout=300)
     assert got.returncode == 0, got.stderr
