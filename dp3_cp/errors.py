@@ -72,7 +72,7 @@ class OutputExistsError(Dp3Error):
 
     def __init__(self, path: str):
         self.path = path
-        super().__init__(f"{path}: file exists; pass --force (overwrite=True) to replace it")
+        super().__init__(f"{path}: file exists; pass --force to replace it (or overwrite=True from Python)")
 
 
 class SimulationStalled(Dp3Error):

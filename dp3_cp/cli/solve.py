@@ -57,6 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="cp: stop as soon as a verified plan with a TTC of at most S seconds is found")
     p.add_argument("--first", action="store_true",
                    help="cp: stop at the first verified plan (the search always does)")
+    p.add_argument("--pool", type=int, default=1, metavar="K",
+                   help="cp: keep the K best distinct verified plans and write them beside -o as "
+                        "PLAN.pool1.json ... (best first), e.g. for dp3 robust --pick p90")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -79,6 +82,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"error: --workers: expected at least 1, got {args.workers}", file=sys.stderr)
         return int(ExitCode.INVALID_INPUT)
     out = output_path(args.output, args.force) if args.output else None
+    if args.pool > 1 and out is None:
+        print("error: --pool: give -o PLAN.json too (the pool is written beside it)", file=sys.stderr)
+        return int(ExitCode.INVALID_INPUT)
+    for k in range(1, args.pool + 1 if args.pool > 1 else 1):  # refuse before solving, not after
+        output_path(str(pool_path(out, k)), args.force)
     pic = output_path(args.plot, args.force) if args.plot else None
     log_file = output_path(args.log, args.force).open("w", encoding="utf-8") if args.log else None
     try:
@@ -105,6 +113,8 @@ def _run(args: argparse.Namespace, out, pic, log_file: IO[str] | None) -> int:
     extra: dict = {"patterns": not args.no_patterns} if args.solver == "search" else {}
     if args.solver == "cp" and (args.first or args.target_ttc is not None):
         extra["target_ttc_s"] = math.inf if args.first else args.target_ttc
+    if args.solver == "cp" and args.pool > 1:
+        extra["pool"] = args.pool
     from ..motion.oracle import Oracle
 
     if status is not None and accepts(Oracle, "progress"):
@@ -134,6 +144,10 @@ def _run(args: argparse.Namespace, out, pic, log_file: IO[str] | None) -> int:
     if out is not None:
         save_plan(res.plan, out, overwrite=True)
         print(f"{out}: plan of {inst.name}, TTC {res.ttc_s:.1f} s")
+        for k, plan in enumerate(res.pool if args.pool > 1 else [], start=1):
+            path = pool_path(out, k)
+            save_plan(plan, path, overwrite=True)
+            print(f"{path}: plan {k} of the pool, TTC {plan.ttc_s:.1f} s")
     if pic is not None:
         import matplotlib
 
@@ -148,6 +162,13 @@ def _run(args: argparse.Namespace, out, pic, log_file: IO[str] | None) -> int:
         plt.close(ax.figure)
         print(f"{pic}: picture of the plan")
     return int(ExitCode.OK)
+
+
+def pool_path(out, k: int):
+    """Where plan ``k`` (1: the best) of the pool is written beside the plan file ``out``."""
+    from pathlib import Path
+    out = Path(out)
+    return out.with_name(f"{out.stem}.pool{k}{out.suffix}")
 
 
 def _named(ids, text: str) -> list[str]:
