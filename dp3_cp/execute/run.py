@@ -76,15 +76,16 @@ class RunResult:
 def simulate(instance: Instance, plan: Plan, settings: RunSettings = RunSettings(), *,
              log_path: str | Path | None = None, resume: str | Path | None = None,
              stop_after_ticks: int | None = None, planner: Planner | None = None,
-             park_path: ParkPath | None = None) -> RunResult:
+             park_path: ParkPath | None = None, durations: DurationModel | None = None) -> RunResult:
     """Simulate ``plan`` on ``instance``; see the module docstring.
 
     ``stop_after_ticks`` ends the run early (as if killed; the log keeps what was written).
     ``planner`` plans the orphaned holes after a breakdown or a re-balancing (default: CP-SAT, when
-    ``settings.replan``); ``park_path`` gives a re-balanced rig its motion to park (default: the oracle).
+    ``settings.replan``); ``park_path`` gives a re-balanced rig its motion to park (default: the oracle);
+    ``durations`` replaces the run's duration model (default: ``DurationModel(settings.seed, settings.noise)``).
     """
     t_wall = time.monotonic()
-    sim = Simulator(instance, plan, DurationModel(settings.seed, settings.noise), settings.contingencies)
+    sim = Simulator(instance, plan, durations or DurationModel(settings.seed, settings.noise), settings.contingencies)
     if settings.replan:
         make = search_planner if settings.replan_solver == "search" else cp_planner
         sim.planner = planner or make(settings.replan_time_limit, settings.seed)
