@@ -10,7 +10,7 @@ import argparse
 import importlib
 
 #: benchmark modules in dp3_cp.bench, in the order ``dp3 bench --help`` lists them
-BENCHES: list[str] = ["verify", "stn", "delays", "solve", "oracle", "compare"]
+BENCHES: list[str] = ["verify", "stn", "delays", "solve", "oracle", "compare", "robust"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:

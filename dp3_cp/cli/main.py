@@ -15,7 +15,7 @@ import sys
 from ..errors import Dp3Error, ExitCode, InfeasibleError, InputError
 
 #: subcommand modules, in the order ``dp3 --help`` lists them
-COMMANDS: list[str] = ["bench", "generate", "check", "plot", "importer", "export", "verify", "solve", "simulate", "path"]
+COMMANDS: list[str] = ["bench", "generate", "check", "plot", "importer", "export", "verify", "solve", "simulate", "path", "robust"]
 
 
 def build_parser() -> argparse.ArgumentParser:
