@@ -151,15 +151,17 @@ def _dask(fn: Callable, items: Sequence, shared: dict, retries: int, progress: P
     import multiprocessing
 
     import dask
-    from distributed import as_completed
 
+    # local workers forked from here (restarts too, so for the whole map); no effect on a remote cluster
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     with dask.config.set({"distributed.worker.multiprocessing-method": method}):
-        _dask_run(fn, items, shared, retries, progress, out, scheduler, workers, as_completed)
+        _dask_run(fn, items, shared, retries, progress, out, scheduler, workers)
 
 
 def _dask_run(fn: Callable, items: Sequence, shared: dict, retries: int, progress: ProgressFn | None,
-              out: MapResult, scheduler: str | None, workers: int, as_completed: Callable) -> None:
+              out: MapResult, scheduler: str | None, workers: int) -> None:
+    from distributed import as_completed
+
     client, cluster = _client(scheduler, workers)
     n = len(client.scheduler_info(n_workers=-1)["workers"])
     out.where = f"Dask scheduler {scheduler} ({n} workers)" if scheduler else f"local Dask cluster ({n} processes)"

@@ -116,6 +116,8 @@ def load_plans(instance, paths: list[str]) -> tuple[list, list[str]]:
         plans.append(plan)
     stems = [Path(p).stem for p in paths]
     labels = stems if len(set(stems)) == len(stems) else list(paths)
+    if len(set(labels)) < len(labels):  # the same file twice: numbered
+        labels = [f"{lab}#{k + 1}" for k, lab in enumerate(labels)]
     return plans, labels
 
 

@@ -24,8 +24,8 @@ def plot_robust(samples: Mapping[str, Sequence[float]], nominal: Mapping[str, fl
     for k, (label, v) in enumerate(filled.items()):
         colour = f"C{k % 10}"
         if kind == "cdf":
-            xs = np.sort(v)
-            ys = np.arange(1, len(xs) + 1) / len(xs)
+            xs = np.concatenate([[v.min()], np.sort(v)])
+            ys = np.arange(0, len(v) + 1) / len(v)
             ax.step(xs, ys, where="post", color=colour, label=label, gid=f"cdf:{label}")
             p90 = float(np.percentile(v, 90))
             ax.plot([p90], [0.9], "o", color=colour, gid=f"p90:{label}")
