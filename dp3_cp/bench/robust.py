@@ -5,7 +5,7 @@ serially in this process, then on a local Dask cluster of ``--workers``
 processes (default 2), then, with ``--scheduler``, on that running cluster.
 Prints per mode the wall time, the wall time per run (s), the ratio to the
 serial wall time, the mean time one run took inside its worker (s), the load
-average, and whether the statistics (and every run's record, wall times
+average, the CPU time of a run (s, what a run costs whatever the load), and whether the statistics (and every run's record, wall times
 aside) are identical to the serial ones: they must be, the scenario of a run
 depends on its seed only. Exit status 1 when they differ or a run failed.
 """
@@ -71,10 +71,12 @@ def run(args: argparse.Namespace) -> int:
         identical = same == reference[0] and stats.to_json() == reference[1]
         ok = ok and identical and not stats.failed
         per_run = [r["wall_s"] for r in records]
+        cpu = [r["cpu_s"] for r in records]
         rows.append({"mode": name, "where": res.where, "runs": len(records), "wall (s)": res.wall_s,
                      "per run (s)": res.wall_s / max(1, len(records)),
                      "x serial": res.wall_s / serial_wall if serial_wall else None,
                      "in worker (s/run)": sum(per_run) / max(1, len(per_run)),
+                     "CPU (s/run)": sum(cpu) / max(1, len(cpu)),
                      "load": f"{load0:.1f}-{_load():.1f}", "P90 (s)": stats.p90_s, "failed": len(stats.failed),
                      "identical to serial": "yes" if identical else "NO"})
         docs.append({"mode": name, "where": res.where, "wall_s": res.wall_s, "stats": stats.to_json()})

@@ -7,7 +7,7 @@ exception inside the simulator - the run comes back as a record with
 ``ok: False`` and the reason; a run is never dropped. Records hold only
 numbers, strings, lists and dicts, so they cross process and machine
 boundaries (Dask) and compare equal when the same run is done twice: the wall
-time is kept apart in ``wall_s`` and is not part of the statistics.
+and CPU times are kept apart in ``wall_s`` and ``cpu_s`` (s) and are not part of the statistics.
 
 What a record measures (times in s):
 
@@ -94,7 +94,7 @@ def _measures(executed: Plan) -> tuple[dict[str, float], str | None]:
 def run_one(item: RunItem, *, instance: Instance, plans: list[Plan], options: RunOptions) -> dict:
     """The record of one run (see the module docstring); never raises for what happens inside the run."""
     plan = plans[item.plan]
-    t0 = time.monotonic()
+    t0, c0 = time.monotonic(), time.process_time()
     rec: dict = {"plan": item.plan, "seed": item.seed, "ok": False, "ttc_s": None, "planned_ttc_s": None,
                  "replanned": False, "idle_share": {}, "critical": None, "failure": None, "violations": [],
                  "contingencies": []}
@@ -124,5 +124,5 @@ def run_one(item: RunItem, *, instance: Instance, plans: list[Plan], options: Ru
     except Exception as exc:  # noqa: BLE001 - a run that crashes is reported, not lost
         rec["failure"] = f"error: {type(exc).__name__}: {exc}"
         rec["violations"] = traceback.format_exc().splitlines()[-MAX_VIOLATIONS:]
-    rec["wall_s"] = time.monotonic() - t0
+    rec["wall_s"], rec["cpu_s"] = time.monotonic() - t0, time.process_time() - c0
     return rec

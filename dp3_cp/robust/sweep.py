@@ -24,7 +24,7 @@ def lost_record(item: RunItem, error: str) -> dict:
     """The record of a run whose task failed after its retries (e.g. its worker died every time)."""
     return {"plan": item.plan, "seed": item.seed, "ok": False, "ttc_s": None, "planned_ttc_s": None,
             "replanned": False, "idle_share": {}, "critical": None, "failure": f"task lost: {error}",
-            "violations": [], "contingencies": [], "wall_s": 0.0}
+            "violations": [], "contingencies": [], "wall_s": 0.0, "cpu_s": 0.0}
 
 
 def run_all(instance: Instance, plans: list[Plan], items: list[RunItem], options: RunOptions, *,
@@ -50,6 +50,6 @@ def summarise(labels: list[str], plans: list[Plan], records: list[dict]) -> list
 
 
 def comparable(records: list[dict]) -> list[dict]:
-    """The records without their wall times, sorted by (plan, seed): equal wherever the runs were done."""
-    return sorted(({k: v for k, v in r.items() if k != "wall_s"} for r in records),
+    """The records without their wall and CPU times, sorted by (plan, seed): equal wherever the runs were done."""
+    return sorted(({k: v for k, v in r.items() if k not in ("wall_s", "cpu_s")} for r in records),
                   key=lambda r: (r["plan"], r["seed"]))
