@@ -151,6 +151,7 @@ def _dask(fn: Callable, items: Sequence, shared: dict, retries: int, progress: P
     import multiprocessing
 
     import dask
+    import distributed  # noqa: F401 - its config defaults loaded before the override below, not undone by it
 
     # local workers forked from here (restarts too, so for the whole map); no effect on a remote cluster
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
