@@ -40,8 +40,19 @@ from .instance import (Instance, Pose, Rig, RigModel, Settings, Target, _find_mo
 from .validate import Reader, write_json
 
 PARAMS_MARKER = "dp3-generate parameters: "  #: precedes the JSON parameters in a description
-PATTERNS = ("staggered", "square")
+PATTERNS = ("staggered", "square", "random")
 _ROUND = 6  #: decimals kept on coordinates (m) and headings (deg)
+#: sides (and corners) of the pattern-frame fence rectangle where rigs start or park: ``ends`` beyond the row
+#: ends (+x, the open strip of the bundled benches), ``starts`` beyond the row starts (-x), ``first`` beside
+#: row 1 (-y), ``last`` beside the last row (+y), and the four corners between them
+SIDES = ("ends", "starts", "first", "last", "ends-first", "ends-last", "starts-first", "starts-last")
+#: ways to make a bench infeasible on purpose: a hole forbidden to every rig, an obstacle on R1's park
+#: pose, a hole walled in by obstacles (its footprint fits, but no rig can drive in)
+INFEASIBLE_KINDS = ("forbidden_hole", "park_blocked", "walled_in")
+AUTO_RULES = ("drill_last", "forbid", "headings")  #: kinds of seeded rules (auto_rules keys)
+#: parameters of the general layout, recorded in a description only when they differ from their defaults
+GENERAL_KEYS = ("min_spacing", "arc_radius", "fence_notches", "hole_clearance", "start_sides", "park_sides",
+                "auto_rules", "infeasible", "decimals")
 
 
 @dataclass(frozen=True)
@@ -80,6 +91,16 @@ class GeneratorParams:
     park_heading_deg: float = 0.0  #: park heading in the pattern frame (0: facing away)
     rules: Mapping[str, Any] = field(default_factory=dict)  #: the instance's ``rules`` object, as JSON
     purpose: str = ""  #: one readable line: what the bench is for
+    # --- the general layout (dp3_cp.generate_general); at their defaults the bench is laid out as above
+    min_spacing: float = 0.0  #: random pattern: least distance between holes (0: min(spacing, burden))
+    arc_radius: float = 0.0  #: rows bent along concentric arcs, row 1 on this radius (sign: bend side); 0 straight
+    fence_notches: tuple[tuple[tuple[float, float], ...], ...] = ()  #: polygons cut out of the fence (pattern frame)
+    hole_clearance: float = 0.0  #: holes closer than this to an obstacle or a notch are dropped
+    start_sides: tuple[str, ...] = ()  #: per rig (cycled): side or corner of its start pose (see SIDES)
+    park_sides: tuple[str, ...] = ()  #: per rig (cycled): side or corner of its park pose (empty: start_sides)
+    auto_rules: Mapping[str, int] = field(default_factory=dict)  #: seeded rules: hole counts per rule kind
+    infeasible: str = ""  #: made infeasible on purpose: one of INFEASIBLE_KINDS
+    decimals: int = 6  #: decimals kept on coordinates (m) and headings (deg)
 
     @property
     def rows(self) -> int:
@@ -93,7 +114,27 @@ class GeneratorParams:
         d["subset_rows"] = list(self.subset_rows)
         d["subset_ids"] = list(self.subset_ids)
         d["rules"] = dict(self.rules)
+        d["fence_notches"] = [[list(p) for p in o] for o in self.fence_notches]
+        d["start_sides"] = list(self.start_sides)
+        d["park_sides"] = list(self.park_sides)
+        d["auto_rules"] = dict(self.auto_rules)
+        # the general layout's keys are recorded only when used, so older benches keep their description
+        for k in GENERAL_KEYS:
+            if d[k] == _json_default(k):
+                del d[k]
         return d
+
+
+def _json_default(key: str) -> Any:
+    f = GeneratorParams.__dataclass_fields__[key]
+    v = f.default_factory() if callable(f.default_factory) else f.default  # type: ignore[misc]
+    return list(v) if isinstance(v, tuple) else v
+
+
+def uses_general_layout(p: GeneratorParams) -> bool:
+    """Whether ``p`` needs the general layout (any of :data:`GENERAL_KEYS` set, or a random pattern)."""
+    return p.pattern == "random" or any(_json_default(k) != (list(v) if isinstance(v := getattr(p, k), tuple)
+                                                             else v) for k in GENERAL_KEYS)
 
 
 def params_from_json(doc: Any, file: str = "parameters") -> GeneratorParams:
@@ -158,12 +199,47 @@ def params_from_json(doc: Any, file: str = "parameters") -> GeneratorParams:
         jitter=num("jitter", minimum=0.0), rotation_deg=num("rotation_deg"), depth=num("depth", positive=True),
         rig_gap=num("rig_gap", minimum=0.0), rig_clearance=num("rig_clearance", minimum=0.0),
         start_heading_deg=num("start_heading_deg"), park_heading_deg=num("park_heading_deg"))
+    general = _general_from_json(r, o, num)
     r.raise_if_problems()
     return GeneratorParams(
         name=name, holes_per_row=tuple(hpr), pattern=pattern or "staggered", margins=Margins(**mvals),
         obstacles=tuple(obstacles), rigs=rigs or 1, models=tuple(m for m in models if m),
         subset_rows=tuple(v for v in rows_sub if v), subset_ids=tuple(v for v in ids_sub if v), seed=seed or 0,
-        headings=headings or 8, rules=rules, purpose=purpose, **params)
+        headings=headings or 8, rules=rules, purpose=purpose, **params, **general)
+
+
+def _general_from_json(r: Reader, o: dict, num: Any) -> dict[str, Any]:
+    """The general-layout keys of a parameter object (see :data:`GENERAL_KEYS`)."""
+    notches = []
+    for k, ob in enumerate(r.list(r.get(o, "fence_notches", "", required=False), "fence_notches") or []):
+        pts = [r.point(p, f"fence_notches[{k}][{j}]") for j, p in enumerate(r.list(ob, f"fence_notches[{k}]") or [])]
+        if len(pts) < 3:
+            r.problem(f"fence_notches[{k}]", f"expected a polygon of at least 3 points, got {len(pts)}")
+        elif all(p is not None for p in pts):
+            notches.append(tuple(pts))
+    sides: dict[str, tuple[str, ...]] = {}
+    for key in ("start_sides", "park_sides"):
+        vals = [r.string(v, f"{key}[{k}]") for k, v in
+                enumerate(r.list(r.get(o, key, "", required=False), key) or [])]
+        for k, v in enumerate(vals):
+            if v is not None and v not in SIDES:
+                r.problem(f"{key}[{k}]", f"expected one of {', '.join(SIDES)}, got {json.dumps(v)}")
+        sides[key] = tuple(v for v in vals if v)
+    auto_raw = r.object(r.get(o, "auto_rules", "", required=False), "auto_rules") or {}
+    auto = {}
+    for k, v in auto_raw.items():
+        if k not in AUTO_RULES:
+            r.problem(f"auto_rules.{k}", f"unknown rule kind (expected one of {', '.join(AUTO_RULES)})")
+        n = r.integer(v, f"auto_rules.{k}", minimum=0)
+        if n is not None:
+            auto[k] = n
+    infeasible = r.string(r.get(o, "infeasible", "", required=False), "infeasible", "") or ""
+    if infeasible and infeasible not in INFEASIBLE_KINDS:
+        r.problem("infeasible", f"expected one of {', '.join(INFEASIBLE_KINDS)}, got {json.dumps(infeasible)}")
+    decimals = r.integer(r.get(o, "decimals", "", required=False), "decimals", _ROUND, minimum=0)
+    return dict(min_spacing=num("min_spacing", minimum=0.0), arc_radius=num("arc_radius"),
+                hole_clearance=num("hole_clearance", minimum=0.0), fence_notches=tuple(notches),
+                auto_rules=auto, infeasible=infeasible, decimals=_ROUND if decimals is None else decimals, **sides)
 
 
 def params_from_description(description: str, file: str = "description") -> GeneratorParams:
@@ -286,8 +362,34 @@ def generate(params: GeneratorParams, models: Mapping[str, RigModel] | None = No
     for k, nm in enumerate(names):
         if nm not in model_map:
             raise _fail(f"models[{k}]", f"unknown model {json.dumps(nm)}")
+    if uses_general_layout(p):
+        from .generate_general import generate_general
+        return generate_general(p, model_map)
     rig_models = [model_map[names[k % len(names)]] for k in range(p.rigs)]
 
+    hx, hy, hrow, ids = lattice_holes(p)
+    obstacles = obstacle_polygons(p.obstacles, "obstacles")
+    keep = np.ones(len(hx), dtype=bool)
+    if obstacles:
+        inside = shapely.intersects(np.array(obstacles)[:, None], shapely.points(hx, hy)[None, :]).any(axis=0)
+        keep &= ~inside
+    if not keep.any():
+        raise _fail("subset_rows", "no hole is left after the subset and the obstacles")
+    hx, hy, hrow, ids = hx[keep], hy[keep], hrow[keep], ids[keep]
+
+    m = p.margins
+    fence = (float(hx.min()) - m.x_min, float(hy.min()) - m.y_min, float(hx.max()) + m.x_max,
+             float(hy.max()) + m.y_max)
+    fence_pts = np.array([[fence[0], fence[1]], [fence[2], fence[1]], [fence[2], fence[3]], [fence[0], fence[3]]])
+    poses = _rig_poses(p, rig_models, hx, hy, hrow, fence, obstacles)
+    doc = bench_doc(p, model_map, ids, hx, hy, fence_pts, [np.array(o, dtype=float) for o in p.obstacles], poses,
+                    len(np.unique(hrow)))
+    # the loader validates the result (rules naming unknown holes, a bad geofence, ...)
+    return parse_instance(doc, f"{p.name or 'generated'} (generated)")
+
+
+def lattice_holes(p: GeneratorParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Hole positions (m, pattern frame, jittered), 0-based rows and ids, after the subsets."""
     hx, hy, hrow = _pattern_holes(p)
     width = max(3, len(str(len(hx))))
     ids = np.array([f"T{k + 1:0{width}d}" for k in range(len(hx))])
@@ -306,51 +408,51 @@ def generate(params: GeneratorParams, models: Mapping[str, RigModel] | None = No
         if unknown:
             raise _fail("subset_ids", f"unknown hole ids {unknown}")
         keep &= np.isin(ids, np.array(p.subset_ids))
-    obstacles = [Polygon(o) for o in p.obstacles]
-    for k, ob in enumerate(obstacles):
+    return hx[keep], hy[keep], hrow[keep], ids[keep]
+
+
+def obstacle_polygons(rings: tuple[tuple[tuple[float, float], ...], ...], key: str) -> list[Polygon]:
+    """Shapely polygons of parameter rings, each checked to be simple with positive area."""
+    out = [Polygon(o) for o in rings]
+    for k, ob in enumerate(out):
         if not ob.is_valid or ob.area <= 0:
-            raise _fail(f"obstacles[{k}]", "expected a simple polygon with positive area")
-    if obstacles:
-        inside = shapely.intersects(np.array(obstacles)[:, None], shapely.points(hx, hy)[None, :]).any(axis=0)
-        keep &= ~inside
-    if not keep.any():
-        raise _fail("subset_rows", "no hole is left after the subset and the obstacles")
-    hx, hy, hrow, ids = hx[keep], hy[keep], hrow[keep], ids[keep]
+            raise _fail(f"{key}[{k}]", "expected a simple polygon with positive area")
+    return out
 
-    m = p.margins
-    fence = (float(hx.min()) - m.x_min, float(hy.min()) - m.y_min, float(hx.max()) + m.x_max,
-             float(hy.max()) + m.y_max)
-    fence_pts = np.array([[fence[0], fence[1]], [fence[2], fence[1]], [fence[2], fence[3]], [fence[0], fence[3]]])
-    poses = _rig_poses(p, rig_models, hx, hy, hrow, fence, obstacles)
 
-    # rotate everything about the origin
+def bench_doc(p: GeneratorParams, model_map: Mapping[str, RigModel], ids: np.ndarray, hx: np.ndarray,
+              hy: np.ndarray, fence_pts: np.ndarray, obstacles: list[np.ndarray], poses: list[tuple[Pose, Pose]],
+              n_rows: int, rules: Mapping[str, Any] | None = None) -> dict:
+    """The instance document: everything (pattern frame, m) rotated by ``rotation_deg`` about the origin and
+    rounded to ``decimals``; ``rules`` (default ``p.rules``) as given."""
+    names = tuple(p.models) or ("pitviper-311",)
     a = math.radians(p.rotation_deg)
     ca, sa = math.cos(a), math.sin(a)
+    nd = p.decimals
 
     def rot(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return np.round(ca * x - sa * y, _ROUND) + 0.0, np.round(sa * x + ca * y, _ROUND) + 0.0
+        return np.round(ca * x - sa * y, nd) + 0.0, np.round(sa * x + ca * y, nd) + 0.0
 
     tx, ty = rot(hx, hy)
     gx, gy = rot(fence_pts[:, 0], fence_pts[:, 1])
     obs_out = []
-    for ob in p.obstacles:
-        arr = np.array(ob, dtype=float)
+    for arr in obstacles:
         ox, oy = rot(arr[:, 0], arr[:, 1])
         obs_out.append(tuple(zip(ox.tolist(), oy.tolist())))
 
     def rot_pose(q: Pose) -> Pose:
         x, y = rot(np.array([q.x]), np.array([q.y]))
-        h = round(wrap_deg(math.degrees(q.heading) + p.rotation_deg), _ROUND)
+        h = round(wrap_deg(math.degrees(q.heading) + p.rotation_deg), nd)
         return Pose.from_deg(float(x[0]), float(y[0]), h)
 
     targets = tuple(Target(str(i), float(x), float(y), float(p.depth)) for i, x, y in zip(ids, tx, ty))
     rigs = tuple(Rig(f"R{k + 1}", names[k % len(names)], rot_pose(s), rot_pose(q))
                  for k, (s, q) in enumerate(poses))
     step = 360.0 / p.headings
-    settings = Settings(p.headings, round(math.fmod(wrap_deg(p.rotation_deg), step), _ROUND), float(p.depth))
+    settings = Settings(p.headings, round(math.fmod(wrap_deg(p.rotation_deg), step), nd), float(p.depth))
     doc = {
         "format": "dp3-instance/1", "name": p.name,
-        "description": describe_bench(p, len(targets), len(np.unique(hrow))),
+        "description": describe_bench(p, len(targets), n_rows),
         "geofence": [[float(x), float(y)] for x, y in zip(gx, gy)],
         "targets": [t.to_json() for t in targets],
         "rigs": [r.to_json() for r in rigs],
@@ -359,10 +461,10 @@ def generate(params: GeneratorParams, models: Mapping[str, RigModel] | None = No
     }
     if obs_out:
         doc["obstacles"] = [[list(pt) for pt in o] for o in obs_out]
-    if p.rules:
-        doc["rules"] = dict(p.rules)
-    # the loader validates the result (rules naming unknown holes, a bad geofence, ...)
-    return parse_instance(doc, f"{p.name or 'generated'} (generated)")
+    rules = p.rules if rules is None else rules
+    if rules:
+        doc["rules"] = dict(rules)
+    return doc
 
 
 def describe_bench(p: GeneratorParams, n_holes: int, n_rows: int) -> str:
@@ -379,6 +481,9 @@ def describe_bench(p: GeneratorParams, n_holes: int, n_rows: int) -> str:
             f"geofence {m.x_min:g} m beyond the row starts, {m.x_max:g} m beyond the row ends (open strip: rigs "
             f"start and park there), {m.y_min:g} / {m.y_max:g} m beside the first / last row"
             f"{f'; {len(p.obstacles)} obstacle(s)' if p.obstacles else ''}.")
+    if uses_general_layout(p):
+        from .generate_general import describe_general
+        line = f"{line} {describe_general(p)}"
     if p.purpose:
         line = f"{p.purpose.rstrip('.')}. {line}"
     return f"{line} {PARAMS_MARKER}{json.dumps(p.to_json(), sort_keys=True)}"
