@@ -6,6 +6,9 @@ command line, from ``--params FILE.json`` (a JSON object of
 parameters recorded in a generated bench, to regenerate it) or from
 ``--bundled NAME`` (one of the benches of ``instances/``). The output is never
 replaced without ``--force``.
+
+``dp3 generate --corpus DIR [--seed N]`` writes the seeded generality corpus
+(:mod:`dp3_cp.corpus`, docs/CORPUS.md) to DIR instead.
 """
 from __future__ import annotations
 
@@ -14,7 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, Problem
-from ..generate import (bundled_params, generate, params_from_description, params_from_json, write_bench)
+from ..generate import (AUTO_RULES, INFEASIBLE_KINDS, SIDES, bundled_params, generate, params_from_description,
+                        params_from_json, write_bench)
 from ..instance import parse_instance
 from ..validate import read_json
 from .common import add_force, output_path, help_text
@@ -49,15 +53,29 @@ def _polygon(text: str) -> list[list[float]]:
     return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
 
 
+def _names(text: str) -> list[str]:
+    return [v.strip() for v in text.split(",") if v.strip()]
+
+
+def _counts(text: str) -> dict[str, int]:
+    try:
+        return {k.strip(): int(v) for k, v in (item.split("=") for item in text.split(",") if item.strip())}
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected KIND=N[,KIND=N...], got {text!r}") from None
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("generate", help="generate a bench (drill pattern, geofence, obstacles, rigs)",
                        description=help_text(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("-o", "--output", required=True, help="instance file to write (dp3-instance/1)")
+    p.add_argument("-o", "--output", help="instance file to write (dp3-instance/1); required unless --corpus")
     add_force(p)
     src = p.add_mutually_exclusive_group()
     src.add_argument("--params", metavar="FILE", help="JSON object of generator parameters")
     src.add_argument("--from", dest="from_instance", metavar="INSTANCE",
                      help="regenerate a bench from the parameters recorded in its description")
+    src.add_argument("--corpus", metavar="DIR",
+                     help="write the seeded generality corpus (docs/CORPUS.md) to DIR, with its index.json; "
+                          "--seed picks the corpus (default 0)")
     src.add_argument("--bundled", metavar="NAME", choices=sorted(bundled_params()),
                      help="parameters of a bundled bench: " + ", ".join(sorted(bundled_params())))
     g = p.add_argument_group("pattern (in the pattern frame: rows along +x, row k at y = k * burden)")
@@ -67,7 +85,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="holes in each row: one number for every row, or one per row")
     g.add_argument("--spacing", type=float, help="distance between holes along a row, m (default 16)")
     g.add_argument("--burden", type=float, help="distance between rows, m (default 14)")
-    g.add_argument("--pattern", choices=["staggered", "square"], help="default staggered")
+    g.add_argument("--pattern", choices=["staggered", "square", "random"],
+                   help="default staggered; random: Poisson-disc positions, as many as the rows would hold")
+    g.add_argument("--min-spacing", type=float, help="random pattern: least distance between holes, m "
+                                                     "(default min(spacing, burden))")
+    g.add_argument("--arc-radius", type=float, help="bend the rows along concentric arcs, row 1 on this radius, "
+                                                    "m (negative: bent the other way; default 0, straight)")
     g.add_argument("--jitter", type=float, help="hole positions move by at most this much per axis, m")
     g.add_argument("--rotation", type=float, dest="rotation_deg", help="rotation of the whole bench, deg CCW")
     g.add_argument("--depth", type=float, help="hole depth, m (default 15)")
@@ -82,13 +105,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--obstacle", type=_polygon, action="append", metavar="POLY",
                    help="an obstacle, x0,y0,x1,y1 (rectangle) or x,y;x,y;x,y (polygon), pattern frame "
                         "(write --obstacle=-5,... when it starts with a minus); repeat for more")
-    r = p.add_argument_group("rigs (start and park in the open strip beyond the row ends)")
+    f.add_argument("--fence-notch", type=_polygon, action="append", metavar="POLY",
+                   help="cut this polygon (pattern frame, as --obstacle) out of the fence, e.g. a corner for an "
+                        "L-shaped bench; repeat for more")
+    f.add_argument("--hole-clearance", type=float,
+                   help="drop the holes closer than this to an obstacle or a notch, m (default 0: inside only)")
+    r = p.add_argument_group("rigs (by default they start and park in the open strip beyond the row ends)")
     r.add_argument("--rigs", type=int, help="number of rigs (default 1)")
     r.add_argument("--model", action="append", dest="models", metavar="NAME",
                    help="rig model name (models/NAME.json); repeat to cycle models over the rigs")
     r.add_argument("--rig-gap", type=float, help="from the row ends to the rig footprints, m (default 15)")
     r.add_argument("--rig-clearance", type=float, help="between rig footprints and to the fence, m (default 2)")
+    r.add_argument("--start-sides", type=_names, metavar="SIDE[,SIDE...]",
+                   help="where each rig starts (cycled over the rigs): " + ", ".join(SIDES))
+    r.add_argument("--park-sides", type=_names, metavar="SIDE[,SIDE...]",
+                   help="where each rig parks (cycled; default: its start side)")
     r.add_argument("--rules", metavar="FILE", help="JSON file holding the instance's rules object")
+    r.add_argument("--auto-rules", type=_counts, metavar="KIND=N[,...]",
+                   help="seeded rules on N holes each, kinds " + ", ".join(AUTO_RULES))
+    r.add_argument("--infeasible", choices=INFEASIBLE_KINDS, help="make the bench infeasible on purpose")
+    r.add_argument("--decimals", type=int, help="decimals kept on coordinates and headings (default 6)")
     r.add_argument("--purpose", help="one line saying what the bench is for")
     p.set_defaults(func=run)
 
@@ -109,7 +145,8 @@ def collect_params(args: argparse.Namespace) -> dict[str, Any]:
         doc = bundled_params()[args.bundled].to_json()
     over = {k: getattr(args, k) for k in ("spacing", "burden", "pattern", "jitter", "rotation_deg", "depth", "seed",
                                           "headings", "rigs", "models", "rig_gap", "rig_clearance", "purpose",
-                                          "subset_rows")}
+                                          "subset_rows", "min_spacing", "arc_radius", "hole_clearance",
+                                          "start_sides", "park_sides", "auto_rules", "infeasible", "decimals")}
     doc.update({k: v for k, v in over.items() if v is not None})
     if args.subset_ids:
         doc["subset_ids"] = [s.strip() for s in args.subset_ids.split(",") if s.strip()]
@@ -131,6 +168,8 @@ def collect_params(args: argparse.Namespace) -> dict[str, Any]:
         doc["margins"] = dict(zip(("x_min", "x_max", "y_min", "y_max"), args.margins))
     if args.obstacle:
         doc["obstacles"] = args.obstacle
+    if args.fence_notch:
+        doc["fence_notches"] = args.fence_notch
     if args.rules:
         doc["rules"] = read_json(args.rules)
     if args.name:
@@ -142,6 +181,14 @@ def collect_params(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.corpus:
+        from ..corpus import write_corpus
+        index = write_corpus(args.corpus, args.seed or 0, force=args.force)
+        bad = sum(e["expected"] == "infeasible" for e in index)
+        print(f"{args.corpus}: {len(index)} benches ({bad} infeasible on purpose), index.json")
+        return 0
+    if not args.output:
+        raise InputError(Problem("command line", "--output", "expected an instance file to write (or --corpus DIR)"))
     out = output_path(args.output, args.force)
     params = params_from_json(collect_params(args), "generator parameters")
     inst = generate(params)
