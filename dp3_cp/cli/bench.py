@@ -10,11 +10,11 @@ import argparse
 import importlib
 
 #: benchmark modules in dp3_cp.bench, in the order ``dp3 bench --help`` lists them
-BENCHES: list[str] = ["verify", "stn", "delays", "solve", "oracle", "compare"]
+BENCHES: list[str] = ["verify", "stn", "delays", "solve", "oracle", "compare", "corpus"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("bench", help="run a benchmark (oracle, solve, compare, stn, delays, verify)")
+    parser = sub.add_parser("bench", help="run a benchmark (oracle, solve, compare, stn, delays, verify, corpus)")
     kinds = parser.add_subparsers(dest="bench", metavar="KIND")
     kinds.required = True
     for name in BENCHES:
