@@ -31,7 +31,8 @@ from .validate import write_json
 RECIPES: tuple[tuple[str, int], ...] = (
     ("rotated", 5), ("curved", 5), ("l_fence", 5), ("obstacles", 5), ("random", 5), ("rules", 5),
     ("corner_starts", 5), ("side_starts", 4), ("large", 4),
-    ("infeasible_forbidden_hole", 1), ("infeasible_park_blocked", 1), ("infeasible_walled_in", 1))
+    ("infeasible_forbidden_hole", 1), ("infeasible_park_blocked", 1), ("infeasible_walled_in", 1),
+    ("tiny", 3))  # appended last, so that the benches before keep their draws
 ATTEMPTS = 40  #: draws per bench before giving up
 INDEX = "index.json"
 
@@ -109,10 +110,14 @@ def _draw(rng: np.random.Generator, primary: str, name: str, seed: int) -> Gener
     """One random draw of a bench's parameters with ``primary`` as its main feature."""
     large = primary == "large"
     infeasible = primary.removeprefix("infeasible_") if primary.startswith("infeasible_") else ""
-    hpr = _rows(rng, 150, 400) if large else _rows(rng, 12, 30) if infeasible else _rows(rng, 10, 120)
+    tiny = primary == "tiny"
+    hpr = (_rows(rng, 150, 400) if large else _rows(rng, 12, 30) if infeasible else _rows(rng, 4, 8) if tiny
+           else _rows(rng, 10, 120))
     n = sum(hpr)
     top = min(6, max(1, n // 8))
     rigs = int(rng.integers(3, 7)) if large else 1 + int(rng.binomial(top - 1, 0.45)) if top > 1 else 1
+    if tiny:
+        rigs = 1 + int(rng.random() < 0.5)
     if primary == "rules" and rigs < 2:
         rigs = 2
     side_kind = {"corner_starts": "corner", "side_starts": "side"}.get(
@@ -130,7 +135,7 @@ def _draw(rng: np.random.Generator, primary: str, name: str, seed: int) -> Gener
     h = p.burden * (len(hpr) - 1)
     if primary == "random":
         p = replace(p, pattern="random", min_spacing=float(rng.choice([15.0, 16.0, 17.0])))
-    if primary == "curved" or (primary == "large" and rng.random() < 0.3):
+    if primary == "curved" or (primary in ("large", "tiny") and rng.random() < 0.3):
         sweep = math.radians(float(rng.uniform(30.0, 110.0)))
         radius = max(w / sweep, 60.0)
         sign = -1.0 if (rng.random() < 0.4 and h / radius < 0.15) else 1.0
@@ -179,7 +184,7 @@ def corpus_params(seed: int = 0) -> list[GeneratorParams]:
                 except InputError:
                     continue
                 # feasible and walled-in benches pass dp3 check; the other defects are found by it
-                if not p.infeasible and len(inst.targets) < (150 if primary == "large" else 10):
+                if not p.infeasible and len(inst.targets) < {"large": 150, "tiny": 4}.get(primary, 10):
                     continue
                 if bool(check_instance(inst)) != (p.infeasible in ("forbidden_hole", "park_blocked")):
                     continue

@@ -35,7 +35,7 @@ from ..cli.common import add_force, help_text, output_path
 from . import tables
 
 DEFAULT_CORPUS = tables.INSTANCES / "corpus"
-COLUMNS = ("bench", "holes", "rigs", "expected", "status", "verified", "first_s", "ttc_10s", "ttc_s", "bound_s",
+COLUMNS = ("bench", "holes", "rigs", "expected", "status", "verified", "tables_s", "first_s", "ttc_10s", "ttc_s", "bound_s",
            "ratio", "wall_s", "diagnosed", "note")
 
 
@@ -44,8 +44,10 @@ def _by(history: list, t: float) -> float | None:
     return min(vals) if vals else None
 
 
-def run_case(path: str, solver: str, time_limit: float, seed: int) -> dict[str, Any]:
-    """One corpus bench: check, bound, solve, verify; the table row as plain data (see module docstring)."""
+def run_case(path: str, solver: str, time_limit: float, seed: int, cache_dir: str | None = None) -> dict[str, Any]:
+    """One corpus bench: check, bound, solve, verify; the table row as plain data (see module docstring).
+    ``cache_dir``: the motion oracle's table cache; the tables are then built or read before the solver's
+    clock starts (``tables_s``). None: cold tables, built inside the time limit."""
     from ..check import check_instance
     from ..cp.bounds import lower_bound
     from ..generate import params_from_description
@@ -71,13 +73,21 @@ def run_case(path: str, solver: str, time_limit: float, seed: int) -> dict[str, 
         row.update(status="CHECK", diagnosis=[str(p) for p in problems[:5]], diagnosed=True,
                    note=f"dp3 check: {problems[0]}")
         return row
+    from ..motion.oracle import Oracle
+    oracle = None
+    if cache_dir:  # tables built (or read from the cache) before the solver's clock starts
+        t0 = time.monotonic()
+        oracle = Oracle(inst, cache_dir=cache_dir)
+        for rig in inst.rigs:
+            oracle.table(rig.id)
+        row["tables_s"] = time.monotonic() - t0
     t0 = time.monotonic()
     if solver == "search":
         from ..search import solve_search
-        res = solve_search(inst, time_limit=time_limit, seed=seed)
+        res = solve_search(inst, time_limit=time_limit, seed=seed, oracle=oracle)
     else:
         from ..cp import solve_cp
-        res = solve_cp(inst, time_limit=time_limit, seed=seed)
+        res = solve_cp(inst, time_limit=time_limit, seed=seed, oracle=oracle)
     row["wall_s"] = time.monotonic() - t0
     row["status"] = res.status
     row["diagnosis"] = list(res.diagnosis[:5])
@@ -100,18 +110,19 @@ def run_case(path: str, solver: str, time_limit: float, seed: int) -> dict[str, 
     return row
 
 
-def _child(path: str, solver: str, limit: float, seed: int, q: Any) -> None:
+def _child(path: str, solver: str, limit: float, seed: int, cache_dir: str | None, q: Any) -> None:
     try:
-        q.put(run_case(path, solver, limit, seed))
+        q.put(run_case(path, solver, limit, seed, cache_dir))
     except Exception as exc:  # reported as a row, the sweep goes on
         q.put({"bench": Path(path).stem, "status": f"error: {type(exc).__name__}: {exc}", "verified": False})
 
 
-def run_isolated(path: str, solver: str, limit: float, seed: int, timeout: float) -> dict[str, Any]:
+def run_isolated(path: str, solver: str, limit: float, seed: int, timeout: float,
+                 cache_dir: str | None = None) -> dict[str, Any]:
     """:func:`run_case` in a fresh process; killed (and reported as TIMEOUT) after ``timeout`` s."""
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
-    p = ctx.Process(target=_child, args=(path, solver, limit, seed, q))
+    p = ctx.Process(target=_child, args=(path, solver, limit, seed, cache_dir, q))
     p.start()
     try:
         row = q.get(timeout=timeout)
@@ -164,6 +175,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--corpus", default=str(DEFAULT_CORPUS), metavar="DIR", help="corpus folder (instances/corpus)")
     p.add_argument("--only", metavar="NAME[,NAME...]", help="only these benches (file stems)")
     p.add_argument("--seed", type=int, default=0, metavar="N")
+    p.add_argument("--timeout", type=float, metavar="S",
+                   help="kill a bench's process after this long (default 2 * time limit + 120)")
+    p.add_argument("--cache-dir", metavar="DIR",
+                   help="motion oracle table cache: tables built or read before the clock starts (tables_s); "
+                        "default: none, cold tables inside the time limit")
+    p.add_argument("--smallest-first", action="store_true", help="run the benches in order of hole count")
     p.add_argument("--out", default="out/bench", metavar="DIR", help="folder for corpus.csv and corpus.json")
     add_force(p)
     p.set_defaults(func=run)
@@ -173,20 +190,34 @@ def run(args: argparse.Namespace) -> int:
     csv_path = output_path(Path(args.out) / "corpus.csv", args.force)
     json_path = output_path(Path(args.out) / "corpus.json", args.force)
     files = cases(args.corpus, [s.strip() for s in args.only.split(",")] if args.only else None)
-    timeout = 2 * args.time_limit + 120.0
-    rows = []
+    if args.smallest_first:
+        files.sort(key=_holes)
+    timeout = args.timeout or 2 * args.time_limit + 120.0
+    rows: list[dict[str, Any]] = []
     t0 = time.monotonic()
     for k, f in enumerate(files, 1):
-        row = run_isolated(str(f), args.solver, args.time_limit, args.seed, timeout)
+        row = run_isolated(str(f), args.solver, args.time_limit, args.seed, timeout, args.cache_dir)
+        row["load_average"] = os.getloadavg()[0]
         rows.append(row)
         print(f"bench {k}/{len(files)} " + " | ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS), flush=True)
-    s = summary(rows)
+        _write(rows, args, csv_path, json_path, time.monotonic() - t0, done=k == len(files))  # partial results kept
     print(tables.markdown(rows, COLUMNS))
-    print(summary_line(s))
-    doc = {"command": " ".join(["dp3"] + sys.argv[1:]), "solver": args.solver, "time_limit_s": args.time_limit,
-           "seed": args.seed, "corpus": str(args.corpus), "machine": tables.machine(),
-           "load_average": os.getloadavg(), "sweep_wall_s": time.monotonic() - t0, "summary": s, "rows": rows}
-    tables.write_csv(rows, COLUMNS, csv_path)
-    json_path.write_text(json.dumps(doc, indent=1, default=str) + "\n", encoding="utf-8")
+    print(summary_line(summary(rows)))
     print(f"{csv_path}, {json_path}")
     return 0
+
+
+def _holes(path: Path) -> int:
+    try:
+        return len(json.loads(path.read_text(encoding="utf-8")).get("targets", []))
+    except (OSError, ValueError):
+        return 0
+
+
+def _write(rows: list[dict[str, Any]], args: argparse.Namespace, csv_path: Path, json_path: Path, wall: float,
+           done: bool) -> None:
+    doc = {"command": " ".join(["dp3"] + sys.argv[1:]), "solver": args.solver, "time_limit_s": args.time_limit,
+           "seed": args.seed, "corpus": str(args.corpus), "machine": tables.machine(), "complete": done,
+           "load_average": os.getloadavg(), "sweep_wall_s": wall, "summary": summary(rows), "rows": rows}
+    tables.write_csv(rows, COLUMNS, csv_path)
+    json_path.write_text(json.dumps(doc, indent=1, default=str) + "\n", encoding="utf-8")
