@@ -38,6 +38,7 @@ from .generate_rules import apply_defect, auto_rules, merge_rules
 from .instance import Instance, Pose, RigModel, parse_instance
 
 RANDOM_AREA_PER_HOLE = 2.0  #: the random pattern's rectangle has this many min_spacing**2 per hole (at least)
+REACH_M = 45.0  #: a pose lies this far from its anchor at most, plus half its share of the side (m)
 SEGMENT_M = 2.0  #: fence and obstacle edges are cut into pieces this long before the bend
 
 #: per side: where along the pattern-frame fence rectangle (x0, y0, x1, y1) its poses sit, as a pair of
@@ -152,7 +153,9 @@ def pose_requests(p: GeneratorParams, models: list[RigModel], box: tuple[float, 
             h = head if which == "start" else head + 180.0
             h += math.degrees(float(bend.angle(np.array([ax]))[0]))
             a = bend(np.array([[ax, ay]]))[0]
-            out[j] = PoseRequest(k, which, side, float(a[0]), float(a[1]), h, models[k])
+            length = (y1 - y0) if fy is None else (x1 - x0) if fx is None else 0.0
+            reach = REACH_M + length / (2 * len(js))
+            out[j] = PoseRequest(k, which, side, float(a[0]), float(a[1]), h, models[k], reach)
     return [r for r in out if r is not None]
 
 

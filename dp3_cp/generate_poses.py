@@ -1,7 +1,8 @@
 """Start and park poses for the general bench layout: the free spot nearest to an anchor.
 
 Each request names an anchor point (on the fence rectangle's side or corner, see
-:mod:`dp3_cp.generate_general`) and a heading. Candidates are the points of a
+:mod:`dp3_cp.generate_general`), a heading and a reach (how far from the anchor
+the pose may go, so that it stays by its side). Candidates are the points of a
 1 m grid over the fence, tried in order of distance from the anchor; a candidate
 is taken when the rig's footprint at that heading lies inside the fence shrunk
 by ``clearance``, stays ``clearance`` m from every obstacle and from every pose
@@ -38,6 +39,7 @@ class PoseRequest:
     y: float
     heading_deg: float
     model: RigModel
+    reach: float = math.inf  #: the pose's bit lies at most this far from the anchor (m)
 
 
 def place_poses(fence: Polygon, obstacles: list[Polygon], holes: np.ndarray, requests: list[PoseRequest], *,
@@ -56,7 +58,9 @@ def place_poses(fence: Polygon, obstacles: list[Polygon], holes: np.ndarray, req
     cand = cand[shapely.distance(hole_pts, shapely.points(cand)) >= gap]  # the bit lies in the footprint
     out: dict[tuple[int, str], Pose] = {}
     for req in requests:
-        order = np.argsort(np.hypot(cand[:, 0] - req.x, cand[:, 1] - req.y), kind="stable")
+        dist = np.hypot(cand[:, 0] - req.x, cand[:, 1] - req.y)
+        order = np.argsort(dist, kind="stable")
+        order = order[dist[order] <= req.reach]
         block = shapely.union_all(blocked) if blocked else None
         if block is not None:
             shapely.prepare(block)
@@ -78,7 +82,7 @@ def place_poses(fence: Polygon, obstacles: list[Polygon], holes: np.ndarray, req
         if found is None:
             raise InputError(Problem("parameters", f"{req.which}_sides",
                                      f"no room for the {req.which} pose of R{req.rig + 1} near side "
-                                     f"{req.side}: no spot with its footprint {clearance:g} m inside the fence "
+                                     f"{req.side}: no spot within {req.reach:.0f} m of its anchor with its footprint {clearance:g} m inside the fence "
                                      f"and from obstacles and other rigs, and {gap:g} m from every hole "
                                      f"(widen the margins on that side, or fewer rigs there)"))
         (px, py), poly = found
