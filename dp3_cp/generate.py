@@ -199,47 +199,14 @@ def params_from_json(doc: Any, file: str = "parameters") -> GeneratorParams:
         jitter=num("jitter", minimum=0.0), rotation_deg=num("rotation_deg"), depth=num("depth", positive=True),
         rig_gap=num("rig_gap", minimum=0.0), rig_clearance=num("rig_clearance", minimum=0.0),
         start_heading_deg=num("start_heading_deg"), park_heading_deg=num("park_heading_deg"))
-    general = _general_from_json(r, o, num)
+    from .generate_general import general_from_json
+    general = general_from_json(r, o, num)
     r.raise_if_problems()
     return GeneratorParams(
         name=name, holes_per_row=tuple(hpr), pattern=pattern or "staggered", margins=Margins(**mvals),
         obstacles=tuple(obstacles), rigs=rigs or 1, models=tuple(m for m in models if m),
         subset_rows=tuple(v for v in rows_sub if v), subset_ids=tuple(v for v in ids_sub if v), seed=seed or 0,
         headings=headings or 8, rules=rules, purpose=purpose, **params, **general)
-
-
-def _general_from_json(r: Reader, o: dict, num: Any) -> dict[str, Any]:
-    """The general-layout keys of a parameter object (see :data:`GENERAL_KEYS`)."""
-    notches = []
-    for k, ob in enumerate(r.list(r.get(o, "fence_notches", "", required=False), "fence_notches") or []):
-        pts = [r.point(p, f"fence_notches[{k}][{j}]") for j, p in enumerate(r.list(ob, f"fence_notches[{k}]") or [])]
-        if len(pts) < 3:
-            r.problem(f"fence_notches[{k}]", f"expected a polygon of at least 3 points, got {len(pts)}")
-        elif all(p is not None for p in pts):
-            notches.append(tuple(pts))
-    sides: dict[str, tuple[str, ...]] = {}
-    for key in ("start_sides", "park_sides"):
-        vals = [r.string(v, f"{key}[{k}]") for k, v in
-                enumerate(r.list(r.get(o, key, "", required=False), key) or [])]
-        for k, v in enumerate(vals):
-            if v is not None and v not in SIDES:
-                r.problem(f"{key}[{k}]", f"expected one of {', '.join(SIDES)}, got {json.dumps(v)}")
-        sides[key] = tuple(v for v in vals if v)
-    auto_raw = r.object(r.get(o, "auto_rules", "", required=False), "auto_rules") or {}
-    auto = {}
-    for k, v in auto_raw.items():
-        if k not in AUTO_RULES:
-            r.problem(f"auto_rules.{k}", f"unknown rule kind (expected one of {', '.join(AUTO_RULES)})")
-        n = r.integer(v, f"auto_rules.{k}", minimum=0)
-        if n is not None:
-            auto[k] = n
-    infeasible = r.string(r.get(o, "infeasible", "", required=False), "infeasible", "") or ""
-    if infeasible and infeasible not in INFEASIBLE_KINDS:
-        r.problem("infeasible", f"expected one of {', '.join(INFEASIBLE_KINDS)}, got {json.dumps(infeasible)}")
-    decimals = r.integer(r.get(o, "decimals", "", required=False), "decimals", _ROUND, minimum=0)
-    return dict(min_spacing=num("min_spacing", minimum=0.0), arc_radius=num("arc_radius"),
-                hole_clearance=num("hole_clearance", minimum=0.0), fence_notches=tuple(notches),
-                auto_rules=auto, infeasible=infeasible, decimals=_ROUND if decimals is None else decimals, **sides)
 
 
 def params_from_description(description: str, file: str = "description") -> GeneratorParams:

@@ -24,18 +24,21 @@ the pattern frame (rows along +x, row k at ``y = k * burden``):
 """
 from __future__ import annotations
 
+import json
 import math
-from typing import Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 import shapely
 from scipy.stats import qmc
 from shapely.geometry import Polygon
 
-from .generate import (GeneratorParams, _fail, bench_doc, lattice_holes, obstacle_polygons)
+from .generate import (_ROUND, AUTO_RULES, INFEASIBLE_KINDS, SIDES, GeneratorParams, _fail, bench_doc, lattice_holes,
+                       obstacle_polygons)
 from .generate_poses import PoseRequest, place_poses
 from .generate_rules import apply_defect, auto_rules, merge_rules
 from .instance import Instance, Pose, RigModel, parse_instance
+from .validate import Reader
 
 RANDOM_AREA_PER_HOLE = 2.0  #: the random pattern's rectangle has this many min_spacing**2 per hole (at least)
 REACH_M = 45.0  #: a pose lies this far from its anchor at most, plus half its share of the side (m)
@@ -206,6 +209,40 @@ def generate_general(p: GeneratorParams, model_map: Mapping[str, RigModel]) -> I
     if p.auto_rules:
         inst = build(merge_rules(explicit, auto_rules(p, inst)))
     return inst
+
+
+def general_from_json(r: Reader, o: dict, num: Callable[..., float]) -> dict[str, Any]:
+    """The general-layout keys of a parameter object (see :data:`GENERAL_KEYS`)."""
+    notches = []
+    for k, ob in enumerate(r.list(r.get(o, "fence_notches", "", required=False), "fence_notches") or []):
+        pts = [r.point(p, f"fence_notches[{k}][{j}]") for j, p in enumerate(r.list(ob, f"fence_notches[{k}]") or [])]
+        if len(pts) < 3:
+            r.problem(f"fence_notches[{k}]", f"expected a polygon of at least 3 points, got {len(pts)}")
+        elif all(p is not None for p in pts):
+            notches.append(tuple(pts))
+    sides: dict[str, tuple[str, ...]] = {}
+    for key in ("start_sides", "park_sides"):
+        vals = [r.string(v, f"{key}[{k}]") for k, v in
+                enumerate(r.list(r.get(o, key, "", required=False), key) or [])]
+        for k, v in enumerate(vals):
+            if v is not None and v not in SIDES:
+                r.problem(f"{key}[{k}]", f"expected one of {', '.join(SIDES)}, got {json.dumps(v)}")
+        sides[key] = tuple(v for v in vals if v)
+    auto_raw = r.object(r.get(o, "auto_rules", "", required=False), "auto_rules") or {}
+    auto = {}
+    for k, v in auto_raw.items():
+        if k not in AUTO_RULES:
+            r.problem(f"auto_rules.{k}", f"unknown rule kind (expected one of {', '.join(AUTO_RULES)})")
+        n = r.integer(v, f"auto_rules.{k}", minimum=0)
+        if n is not None:
+            auto[k] = n
+    infeasible = r.string(r.get(o, "infeasible", "", required=False), "infeasible", "") or ""
+    if infeasible and infeasible not in INFEASIBLE_KINDS:
+        r.problem("infeasible", f"expected one of {', '.join(INFEASIBLE_KINDS)}, got {json.dumps(infeasible)}")
+    decimals = r.integer(r.get(o, "decimals", "", required=False), "decimals", _ROUND, minimum=0)
+    return dict(min_spacing=num("min_spacing", minimum=0.0), arc_radius=num("arc_radius"),
+                hole_clearance=num("hole_clearance", minimum=0.0), fence_notches=tuple(notches),
+                auto_rules=auto, infeasible=infeasible, decimals=_ROUND if decimals is None else decimals, **sides)
 
 
 def describe_general(p: GeneratorParams) -> str:
