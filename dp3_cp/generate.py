@@ -137,6 +137,18 @@ def uses_general_layout(p: GeneratorParams) -> bool:
                                                              else v) for k in GENERAL_KEYS)
 
 
+def read_rings(r: Reader, o: dict, key: str) -> list[tuple[tuple[float, float], ...]]:
+    """The polygons (vertex tuples, m) under ``key`` of a parameter object, each problem named with its path."""
+    out = []
+    for k, ob in enumerate(r.list(r.get(o, key, "", required=False), key) or []):
+        pts = [r.point(p, f"{key}[{k}][{j}]") for j, p in enumerate(r.list(ob, f"{key}[{k}]") or [])]
+        if len(pts) < 3:
+            r.problem(f"{key}[{k}]", f"expected a polygon of at least 3 points, got {len(pts)}")
+        elif all(p is not None for p in pts):
+            out.append(tuple(pts))
+    return out
+
+
 def params_from_json(doc: Any, file: str = "parameters") -> GeneratorParams:
     """:class:`GeneratorParams` from a JSON object, every problem reported with its key."""
     r = Reader(file)
@@ -174,13 +186,7 @@ def params_from_json(doc: Any, file: str = "parameters") -> GeneratorParams:
     for k in m_raw:
         if k not in mvals:
             r.problem(f"margins.{k}", "unknown side (expected x_min, x_max, y_min, y_max)")
-    obstacles = []
-    for k, ob in enumerate(r.list(r.get(o, "obstacles", "", required=False), "obstacles") or []):
-        pts = [r.point(p, f"obstacles[{k}][{j}]") for j, p in enumerate(r.list(ob, f"obstacles[{k}]") or [])]
-        if len(pts) < 3:
-            r.problem(f"obstacles[{k}]", f"expected a polygon of at least 3 points, got {len(pts)}")
-        elif all(p is not None for p in pts):
-            obstacles.append(tuple(pts))
+    obstacles = read_rings(r, o, "obstacles")
     models = [r.string(v, f"models[{k}]") for k, v in
               enumerate(r.list(r.get(o, "models", "", required=False), "models") or ["pitviper-311"])]
     if not models:

@@ -34,7 +34,7 @@ from scipy.stats import qmc
 from shapely.geometry import Polygon
 
 from .generate import (_ROUND, AUTO_RULES, INFEASIBLE_KINDS, SIDES, GeneratorParams, _fail, bench_doc, lattice_holes,
-                       obstacle_polygons)
+                       obstacle_polygons, read_rings)
 from .generate_poses import PoseRequest, place_poses
 from .generate_rules import apply_defect, auto_rules, merge_rules
 from .instance import Instance, Pose, RigModel, parse_instance
@@ -213,13 +213,7 @@ def generate_general(p: GeneratorParams, model_map: Mapping[str, RigModel]) -> I
 
 def general_from_json(r: Reader, o: dict, num: Callable[..., float]) -> dict[str, Any]:
     """The general-layout keys of a parameter object (see :data:`GENERAL_KEYS`)."""
-    notches = []
-    for k, ob in enumerate(r.list(r.get(o, "fence_notches", "", required=False), "fence_notches") or []):
-        pts = [r.point(p, f"fence_notches[{k}][{j}]") for j, p in enumerate(r.list(ob, f"fence_notches[{k}]") or [])]
-        if len(pts) < 3:
-            r.problem(f"fence_notches[{k}]", f"expected a polygon of at least 3 points, got {len(pts)}")
-        elif all(p is not None for p in pts):
-            notches.append(tuple(pts))
+    notches = read_rings(r, o, "fence_notches")
     sides: dict[str, tuple[str, ...]] = {}
     for key in ("start_sides", "park_sides"):
         vals = [r.string(v, f"{key}[{k}]") for k, v in
