@@ -32,7 +32,7 @@ RECIPES: tuple[tuple[str, int], ...] = (
     ("rotated", 5), ("curved", 5), ("l_fence", 5), ("obstacles", 5), ("random", 5), ("rules", 5),
     ("corner_starts", 5), ("side_starts", 4), ("large", 4),
     ("infeasible_forbidden_hole", 1), ("infeasible_park_blocked", 1), ("infeasible_walled_in", 1),
-    ("tiny", 3))  # appended last, so that the benches before keep their draws
+    ("tiny", 4))  # appended last, so that the benches before keep their draws
 ATTEMPTS = 40  #: draws per bench before giving up
 INDEX = "index.json"
 

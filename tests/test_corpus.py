@@ -217,7 +217,7 @@ SOLVED = ["c49_tiny_6h1r", "c48_tiny_8h1r"]  #: tiny corpus benches the CP plann
 
 @pytest.mark.parametrize("name", SOLVED)
 def test_tiny_corpus_bench_solved_and_verified(name):
-    row = run_case(str(CORPUS / f"{name}.json"), "cp", 15.0, 0, str(CACHE))
+    row = run_case(str(CORPUS / f"{name}.json"), "cp", 8.0, 0, str(CACHE))
     assert row["status"] in ("OPTIMAL", "FEASIBLE"), row
     assert row["verified"], row  # run_case puts the plan through dp3_cp.verify.verify
     assert row["ttc_s"] >= row["bound_s"] - 1e-6
