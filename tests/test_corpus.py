@@ -212,7 +212,9 @@ def test_corpus_bench_rebuilds_exactly(name):
     assert instance_doc(regenerate(load_instance(path))) == json.loads(path.read_text())
 
 
-SOLVED = ["c49_tiny_6h1r", "c48_tiny_8h1r"]  #: tiny corpus benches the CP planner solves in the test limit
+#: tiny corpus benches the CP planner of main solves within the test limit (c48 needed 20 s and c47, c50 had no
+#: plan in 10-30 s on the loaded 2-core machine: see docs/CORPUS.md); add more as the planner improves
+SOLVED = ["c49_tiny_6h1r"]
 
 
 @pytest.mark.parametrize("name", SOLVED)
