@@ -202,6 +202,8 @@ def test_committed_corpus_passes_check():
             continue  # the large ones: by dp3 bench corpus
         inst = load_instance(CORPUS / e["file"])
         assert len(inst.targets) == e["holes"] and len(inst.rigs) == e["rigs"]
+        fence = inst.geofence_polygon()
+        assert all(fence.contains(ob) for ob in inst.obstacle_polygons()), e["name"]
         problems = check_instance(inst)
         assert bool(problems) == (e["defect"] in ("forbidden_hole", "park_blocked")), (e["name"], problems)
 
