@@ -3,7 +3,7 @@
 One case (:func:`run_case`, a self-contained picklable function returning plain
 data, so a sweep may fan cases out to other processes or machines) loads a bench,
 runs ``dp3 check`` on it (:func:`dp3_cp.check.check_instance`), computes the lower
-bound independently of the solver (:func:`dp3_cp.cp.bounds.lower_bound`), and,
+bound independently of the solver (:func:`dp3_cp.cp.bounds.lower_bound`, its own 20 s), and,
 when the check finds nothing, solves it (``solve_cp`` or ``solve_search``) within
 the time limit and puts the plan through :func:`dp3_cp.verify.verify`. Columns:
 time to the first verified plan (s, from the solver's start, motion tables
@@ -35,6 +35,7 @@ from ..cli.common import add_force, help_text, output_path
 from . import tables
 
 DEFAULT_CORPUS = tables.INSTANCES / "corpus"
+BOUND_LIMIT_S = 20.0  #: time limit (s) of the lower bound's own solve (apart from the planner's limit)
 COLUMNS = ("bench", "holes", "rigs", "expected", "status", "verified", "tables_s", "first_s", "ttc_10s", "ttc_s", "bound_s",
            "ratio", "wall_s", "diagnosed", "note")
 
@@ -66,7 +67,10 @@ def run_case(path: str, solver: str, time_limit: float, seed: int, cache_dir: st
                            "diagnosed": None, "note": ""}
     problems = check_instance(inst)
     t0 = time.monotonic()
-    bound = lower_bound(inst)
+    try:  # the assignment relaxation's CP-SAT needs more than its default 2 s on the large benches
+        bound = lower_bound(inst, time_limit=BOUND_LIMIT_S)
+    except TypeError:  # a lower_bound without that keyword
+        bound = lower_bound(inst)
     row["bound_s"] = None if bound.infeasible else bound.ttc_s
     row["bound_wall_s"] = time.monotonic() - t0
     if problems:
