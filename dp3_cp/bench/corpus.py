@@ -160,13 +160,15 @@ def summary_line(s: dict[str, Any]) -> str:
 
 def cases(folder: str | Path, only: list[str] | None = None) -> list[Path]:
     """The bench files of a corpus folder (every ``*.json`` but ``index.json``), by name; ``only``: these names."""
+    from ..errors import InputError, Problem
     files = sorted(q for q in Path(folder).glob("*.json") if q.name != "index.json")
+    if not files:
+        raise InputError(Problem("command line", "--corpus", f"no bench files (*.json) in {folder}"))
     if only:
         want = set(only)
         files = [q for q in files if q.stem in want]
         missing = want - {q.stem for q in files}
         if missing:
-            from ..errors import InputError, Problem
             raise InputError(Problem("command line", "--only", f"no bench {', '.join(sorted(missing))} in {folder}"))
     return files
 
