@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import shapely
 
+from dp3_cp.bench import corpus as bench_corpus
 from dp3_cp.bench.corpus import run_case, summary
 from dp3_cp.check import check_instance
 from dp3_cp.cli.main import main
@@ -234,3 +235,17 @@ def test_infeasible_corpus_bench_is_diagnosed_by_check():
     assert "R1" in row["note"]
     s = summary([row])
     assert (s["infeasible"], s["diagnosed"]) == (1, 1)
+
+
+def test_bench_corpus_cli_writes_table_and_summary(tmp_path, capsys, monkeypatch):
+    name = "c44_infeasible_forbidden_hole_12h1r"  # found by dp3 check: no solve, so fast
+    # the case in this process (a fresh one costs a full import of the package)
+    monkeypatch.setattr(bench_corpus, "run_isolated",
+                        lambda path, solver, limit, seed, timeout, cache_dir=None: run_case(path, solver, limit, seed))
+    assert main(["bench", "corpus", "--only", name, "--out", str(tmp_path), "--time-limit", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "bench 1/1" in out and "infeasible diagnosed 1/1" in out
+    doc = json.loads((tmp_path / "corpus.json").read_text())
+    assert doc["complete"] and doc["summary"]["diagnosed"] == 1 and doc["rows"][0]["bench"] == name
+    assert (tmp_path / "corpus.csv").read_text().startswith("bench,holes,rigs")
+    assert main(["bench", "corpus", "--only", name, "--out", str(tmp_path)]) == 5  # never overwrites

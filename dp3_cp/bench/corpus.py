@@ -66,6 +66,10 @@ def run_case(path: str, solver: str, time_limit: float, seed: int, cache_dir: st
                            "solver": solver, "time_limit_s": time_limit, "seed": seed, "verified": False,
                            "diagnosed": None, "note": ""}
     problems = check_instance(inst)
+    if problems:  # no plan exists, and no bound is needed
+        row.update(status="CHECK", diagnosis=[str(p) for p in problems[:5]], diagnosed=True,
+                   note=f"dp3 check: {problems[0]}", bound_s=None)
+        return row
     t0 = time.monotonic()
     try:  # the assignment relaxation's CP-SAT needs more than its default 2 s on the large benches
         bound = lower_bound(inst, time_limit=BOUND_LIMIT_S)
@@ -73,10 +77,6 @@ def run_case(path: str, solver: str, time_limit: float, seed: int, cache_dir: st
         bound = lower_bound(inst)
     row["bound_s"] = None if bound.infeasible else bound.ttc_s
     row["bound_wall_s"] = time.monotonic() - t0
-    if problems:
-        row.update(status="CHECK", diagnosis=[str(p) for p in problems[:5]], diagnosed=True,
-                   note=f"dp3 check: {problems[0]}")
-        return row
     from ..motion.oracle import Oracle
     oracle = None
     if cache_dir:  # tables built (or read from the cache) before the solver's clock starts
