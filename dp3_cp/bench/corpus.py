@@ -199,10 +199,15 @@ def run(args: argparse.Namespace) -> int:
     if args.smallest_first:
         files.sort(key=_holes)
     timeout = args.timeout or 2 * args.time_limit + 120.0
+    from ..corpus import load_index
+    index = {e["file"]: e for e in load_index(args.corpus)}
     rows: list[dict[str, Any]] = []
     t0 = time.monotonic()
     for k, f in enumerate(files, 1):
         row = run_isolated(str(f), args.solver, args.time_limit, args.seed, timeout, args.cache_dir)
+        for key in ("holes", "rigs", "expected"):  # a killed case has only its name: the index knows the rest
+            if row.get(key) is None and f.name in index:
+                row[key] = index[f.name][key]
         row["load_average"] = os.getloadavg()[0]
         rows.append(row)
         print(f"bench {k}/{len(files)} " + " | ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS), flush=True)
