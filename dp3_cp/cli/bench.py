@@ -14,7 +14,7 @@ BENCHES: list[str] = ["verify", "stn", "delays", "solve", "oracle", "compare", "
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("bench", help="run a benchmark (oracle, solve, compare, stn, delays, verify, corpus)")
+    parser = sub.add_parser("bench", help="run a benchmark (oracle, solve, compare, corpus, robust, stn, delays, verify)")
     kinds = parser.add_subparsers(dest="bench", metavar="KIND")
     kinds.required = True
     for name in BENCHES:
