@@ -115,10 +115,15 @@ def run_case(path: str, solver: str, time_limit: float, seed: int, cache_dir: st
 
 
 def _child(path: str, solver: str, limit: float, seed: int, cache_dir: str | None, q: Any) -> None:
+    q.put(_case(path, solver=solver, time_limit=limit, seed=seed, cache_dir=cache_dir))
+
+
+def _case(path: str, *, solver: str, time_limit: float, seed: int, cache_dir: str | None) -> dict[str, Any]:
+    """One bench as a Dask task (:func:`run_case`; a failure becomes a row, the sweep goes on)."""
     try:
-        q.put(run_case(path, solver, limit, seed, cache_dir))
-    except Exception as exc:  # reported as a row, the sweep goes on
-        q.put({"bench": Path(path).stem, "status": f"error: {type(exc).__name__}: {exc}", "verified": False})
+        return run_case(path, solver, time_limit, seed, cache_dir)
+    except Exception as exc:
+        return {"bench": Path(path).stem, "status": f"error: {type(exc).__name__}: {exc}", "verified": False}
 
 
 def run_isolated(path: str, solver: str, limit: float, seed: int, timeout: float,
@@ -187,6 +192,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="motion oracle table cache: tables built or read before the clock starts (tables_s); "
                         "default: none, cold tables inside the time limit")
     p.add_argument("--smallest-first", action="store_true", help="run the benches in order of hole count")
+    p.add_argument("--workers", type=int, default=1, metavar="K",
+                   help="benches solved at once on a local Dask cluster of K processes (default 1: one after "
+                        "another, each in a fresh process killed at --timeout)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                   help="send the benches to a running Dask cluster instead (see docs/ROBUST.md)")
     p.add_argument("--out", default="out/bench", metavar="DIR", help="folder for corpus.csv and corpus.json")
     add_force(p)
     p.set_defaults(func=run)
@@ -203,15 +213,30 @@ def run(args: argparse.Namespace) -> int:
     index = {e["file"]: e for e in load_index(args.corpus)}
     rows: list[dict[str, Any]] = []
     t0 = time.monotonic()
-    for k, f in enumerate(files, 1):
-        row = run_isolated(str(f), args.solver, args.time_limit, args.seed, timeout, args.cache_dir)
+
+    def finish(f: Path, row: dict[str, Any]) -> None:
         for key in ("holes", "rigs", "expected"):  # a killed case has only its name: the index knows the rest
             if row.get(key) is None and f.name in index:
                 row[key] = index[f.name][key]
         row["load_average"] = os.getloadavg()[0]
         rows.append(row)
-        print(f"bench {k}/{len(files)} " + " | ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS), flush=True)
-        _write(rows, args, csv_path, json_path, time.monotonic() - t0, done=k == len(files))  # partial results kept
+        print(f"bench {len(rows)}/{len(files)} " + " | ".join(f"{c}={tables.fmt(row.get(c))}" for c in COLUMNS),
+              flush=True)
+        _write(rows, args, csv_path, json_path, time.monotonic() - t0, done=len(rows) == len(files))
+
+    if args.workers > 1 or args.scheduler:  # one bench per task on Dask (dp3_cp.fanout)
+        from .. import fanout
+        got = fanout.map(_case, [str(f) for f in files], scheduler=args.scheduler, workers=args.workers,
+                         shared={"solver": args.solver, "time_limit": args.time_limit, "seed": args.seed,
+                                 "cache_dir": args.cache_dir},
+                         progress=lambda done, total, i, res, err: finish(
+                             files[i], res if res is not None else {"bench": files[i].stem, "verified": False,
+                                                                    "status": f"error: {err}"}))
+        if got.interrupted:
+            print(f"interrupted: {sum(got.done)} of {len(files)} benches done", file=sys.stderr)
+    else:
+        for f in files:
+            finish(f, run_isolated(str(f), args.solver, args.time_limit, args.seed, timeout, args.cache_dir))
     print(tables.markdown(rows, COLUMNS))
     print(summary_line(summary(rows)))
     print(f"{csv_path}, {json_path}")
