@@ -13,7 +13,8 @@ import pytest
 from shapely.geometry import box
 
 from dp3_cp.search.engine import Backjump
-from dp3_cp.search.problems import Conflict, Coordination, Occupancy, TimeRef
+from dp3_cp.search.coordination import Conflict, Coordination
+from dp3_cp.search.representation import Occupancy, TimeRef
 from dp3_cp.stn import ORIGIN, STN
 
 

@@ -8,7 +8,8 @@ import numpy as np
 from dp3_cp.generate import GeneratorParams, Margins, generate
 from dp3_cp.motion.api import Endpoint, Transition
 from dp3_cp.search.allocation import Allocation
-from dp3_cp.search.problems import AllocationProblem, CountingOracle
+from dp3_cp.search.allocation import AllocationProblem
+from dp3_cp.search.representation import CountingOracle
 from dp3_cp.search.solve import build_representation
 
 

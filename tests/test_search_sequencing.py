@@ -3,7 +3,8 @@ rest of the unsequenced holes in the neighbour graph), e.g. a row switch past th
 from __future__ import annotations
 
 from dp3_cp.generate import GeneratorParams, Margins, generate
-from dp3_cp.search.problems import CountingOracle, Sequencing
+from dp3_cp.search.representation import CountingOracle
+from dp3_cp.search.sequencing import Sequencing
 from dp3_cp.search.solve import build_representation
 
 

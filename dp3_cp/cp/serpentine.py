@@ -353,7 +353,7 @@ def _candidates(instance: Instance, rows: list[list[str]]):
     the serpentine of the rows (contiguous runs, open run ends first; on benches of more than
     ``LARGE_HOLES`` holes one balanced split, :func:`_balanced_runs`), each run driven in the
     direction that ends it nearer the open end."""
-    from ..search.allocation import allocations
+    from ..runs import allocations
     from ..topology import instance_rows as _rows, open_holes
 
     rigs = [r.id for r in instance.rigs]

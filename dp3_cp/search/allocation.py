@@ -1,140 +1,226 @@
-"""Value ordering of the machine-allocation sub-problem (h_alloc^val of Mansouri et al. 2016).
+"""The machine-allocation sub-problem of the DP3-solver (Mansouri et al. 2016, section 3.3).
 
-A value of the allocation variable is a complete assignment of rigs to the
-totally ordered holes. The heuristic proposes, best first, assignments where
-(1) each rig drills one contiguous run of the order, (2) the runs start and
-end on holes next to an open area, and (3) the work is evenly shared, in this
-order of priority (closed run ends counted per run), except that splits using
-every rig come first (an idle rig still drives from its start to its park pose,
-across the ways in and out of the others: on the bundled benches its start
-footprint then blocks a working rig and coordination finds no order), and
-splits more unbalanced than :data:`MAX_IMBALANCE` come after the others unless
-they cut the order where it passes through an open area (the last hole of a
-run and the first of the next both open: the rigs meet where they do not block
-each other) and stay within twice that limit (bench53's 4 rows for 3 rigs
-split as 1 row / 1 row / 2 rows, imbalance 0.74, the only split found to plan;
-the limit keeps out splits that get open ends from a run of one hole). Runs go
-to rigs by the permutation with the shortest straight-line distance from each
-rig's start pose to its first hole and from its last hole to its park pose;
-permutations that give a rig a hole it must not drill are skipped.
-
-These are pure functions of the order, the weights and the open holes (ids,
-metres, seconds); the search calls them, the tests call them directly.
+The decision variable is the totally ordered holes once each has a heading;
+its values are complete assignments of rigs to contiguous runs of the order,
+best first by h_alloc^val (:func:`dp3_cp.runs.allocations`, shared with the
+CP planner's constructive start). The paper's solve-alloc accepts every
+assignment; here the assignment is validated by the motions it adds (each rig
+from its start pose to its first hole, along its run, to its park pose), the
+cheap part of what coordination would find out later.
 """
 from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
-from typing import Callable, Iterator, Mapping, Sequence
+from typing import Any, Iterator, Sequence
+
+from ..motion.api import Endpoint, Transition
+from ..runs import MAX_IMBALANCE, Allocation, allocations, contiguous_splits, open_cuts
+from .representation import CountingOracle, Representation
+
+__all__ = ["AllocationProblem", "Allocation", "allocations", "contiguous_splits", "open_cuts", "MAX_IMBALANCE"]
 
 
-MAX_IMBALANCE = 0.5  #: splits whose (largest - smallest) / mean run work exceeds this are tried late
+class AllocationProblem:
+    """Decision variable: the totally ordered holes once every one has a heading and no rig;
+    values: complete assignments (h_alloc^val, :mod:`.allocation`). Validation: every rig reaches
+    its first hole from its start pose and its park pose from its last hole, and rigs of another
+    model than the reference re-validate their motions.
 
+    Where the allocation cuts the order, the motion sub-problem validated the headings of a run's
+    first and last holes from and to holes another rig drills; so the validation re-decides them
+    (and those of the last ``tail_depth`` holes): the sequence's heading first, then the others.
+    When that finds no way to the park pose, the run is tried driven in reverse (the rig drives
+    out to the run's far end and drills back), every heading re-decided by a depth-first search
+    of at most ``reverse_checks_per_hole`` motions per hole: the run then ends where the
+    sequence began it, usually next to the open area the rigs start from (the constructive
+    serpentine of the CP planner drives its runs the same way). Both are counted in the
+    statistics (``run_end_headings``, ``reversed_runs``)."""
 
-@dataclass(frozen=True)
-class Allocation:
-    """Rig id -> its run of holes (in drilling order); the ranking keys that put it where it is."""
+    name = "allocation"
 
-    runs: Mapping[str, tuple[str, ...]]
-    imbalance: float  #: (largest run work - smallest) / mean run work
-    closed_ends: int  #: run ends (first or last hole) not next to an open area
-    distance_m: float  #: start-to-first plus last-to-park distances, summed over rigs
+    def __init__(self, max_values: int = 60, per_split: int = 6, tail_depth: int = 1, max_checks: int = 2000,
+                 reverse_runs: bool = True, reverse_checks_per_hole: int = 12):
+        self.max_values = max_values
+        self.per_split = per_split
+        self.end_changes = 0  #: run-end headings re-chosen by accepted allocations (statistics)
+        self.tail_depth = tail_depth
+        self.max_checks = max_checks
+        self.reverse_runs = reverse_runs
+        self.reverse_checks_per_hole = reverse_checks_per_hole
+        self.reversed = 0  #: runs accepted in reverse (statistics)
 
-    def rig_of(self) -> dict[str, str]:
-        """Hole id -> rig id."""
-        return {h: r for r, run in self.runs.items() for h in run}
+    def variables(self, st: Representation) -> list:
+        n = len(st.instance.targets)
+        if st.allocation is None and len(st.order) == n and len(st.heading) == n:
+            return ["order"]
+        return []
 
+    def choose(self, st: Representation, variables: list) -> Any:
+        return variables[0]
 
-def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, float] | None = None,
-                      open_set: frozenset[str] | set[str] = frozenset(), window: int | None = None
-                      ) -> list[tuple[tuple[tuple[str, ...], ...], float, int]]:
-    """Splits of ``order`` into ``n_runs`` non-empty contiguous runs, best first.
+    def values(self, st: Representation, var: Any) -> Iterator[Allocation]:
+        inst = st.instance
+        rigs = [r.id for r in inst.rigs]
+        weights = {t.id: inst.dwell_time(t.id, inst.model_of(rigs[0])) for t in inst.targets}
 
-    Each item is (runs, imbalance, closed ends). Only cuts within ``window`` holes of
-    the evenly balanced cut positions are tried (default: a third of a mean run, at least 2),
-    and the open cuts (:func:`open_cuts`) anywhere.
-    Ranked by (closed ends, imbalance rounded to 5 %, imbalance).
-    """
-    n = len(order)
-    k = max(1, min(n_runs, n))
-    if n == 0:
-        return [((), 0.0, 0)]
-    w = [float(weights[h]) if weights is not None else 1.0 for h in order]
-    cum = list(itertools.accumulate(w))
-    total = cum[-1]
-    if window is None:
-        window = max(2, n // (3 * k))
-    ideal = []
-    for j in range(1, k):  # cut j: the first index of run j, where the work passes j/k of the total
-        target = total * j / k
-        ideal.append(min(range(1, n), key=lambda c: abs(cum[c - 1] - target)) if n > 1 else 1)
-    extra = open_cuts(order, open_set)
-    ranges = [sorted(set(range(max(1, c - window), min(n - 1, c + window) + 1)) | extra) for c in ideal]
-    out = []
-    for cuts in itertools.product(*ranges):
-        if any(b <= a for a, b in zip(cuts, cuts[1:])):
-            continue
-        bounds = (0, *cuts, n)
-        runs = tuple(tuple(order[a:b]) for a, b in zip(bounds, bounds[1:]))
-        if any(not r for r in runs):
-            continue
-        work = [sum(w[a:b]) for a, b in zip(bounds, bounds[1:])]
-        mean = total / k
-        imbalance = (max(work) - min(work)) / mean if mean > 0 else 0.0
-        closed = sum((r[0] not in open_set) + (r[-1] not in open_set) for r in runs)
-        out.append((runs, imbalance, closed))
-    out.sort(key=lambda s: (s[2], round(s[1] / 0.05), s[1]))
-    return out
+        def distance(rig: str, first: str, last: str) -> float:
+            r = inst.rig(rig)
+            return math.dist((r.start.x, r.start.y), st.pos[first]) + math.dist(st.pos[last], (r.park.x, r.park.y))
 
+        if st.row_plan:  # the operator's row plan fixes the allocation
+            row_of = st.rows.row_of()
+            runs = {r: tuple(h for h in st.order if row_of[h] in set(st.row_plan.get(r, ()))) for r in rigs}
+            yield Allocation(runs, 0.0, 0, 0.0)
+            return
+        gen = allocations(st.order, rigs, weights=weights, open_set=st.open_set, distance=distance,
+                          may_drill=inst.may_drill, per_split=self.per_split)
+        yield from itertools.islice(gen, self.max_values)
 
-def open_cuts(order: Sequence[str], open_set: frozenset[str] | set[str]) -> set[int]:
-    """Cut positions c (run boundaries before ``order[c]``) where ``order[c - 1]`` and ``order[c]``
-    are both next to an open area: the order leaves the pattern there and enters it again."""
-    return {c for c in range(1, len(order)) if order[c - 1] in open_set and order[c] in open_set}
-
-
-def allocations(order: Sequence[str], rigs: Sequence[str], *,
-                weights: Mapping[str, float] | None = None,
-                open_set: frozenset[str] | set[str] = frozenset(),
-                distance: Callable[[str, str, str], float] | None = None,
-                may_drill: Callable[[str, str], bool] | None = None,
-                per_split: int = 2, window: int | None = None) -> Iterator[Allocation]:
-    """Complete assignments of ``rigs`` to the holes of ``order``, best first (see module docstring).
-
-    ``distance(rig, first, last)``: metres from the rig's start to ``first`` plus from ``last``
-    to its park pose; ``may_drill(rig, hole)``: the forbid rules. At most ``per_split``
-    rig permutations are proposed per split. Rigs left without a run (fewer holes than
-    rigs, or a split into fewer runs) get empty runs.
-    """
-    k_max = max(1, min(len(rigs), len(order)))
-    splits = []
-    for k in range(k_max, 0, -1):  # every rig first; fewer rigs when that gives open run ends
-        splits += [(closed, k_max - k, imbalance, runs)
-                   for runs, imbalance, closed in contiguous_splits(order, k, weights, open_set, window)]
-    # every rig first (rigs left idle must still drive from their start to their park pose, across
-    # the others' ways in and out), then splits within MAX_IMBALANCE (twice that with an open
-    # cut), then closed ends per run, then balance
-    def late(imbalance: float, runs: tuple[tuple[str, ...], ...]) -> bool:
-        cut_open = any(a[-1] in open_set and b[0] in open_set for a, b in zip(runs, runs[1:]))
-        return imbalance > (2.0 if cut_open else 1.0) * MAX_IMBALANCE
-
-    splits.sort(key=lambda s: (s[1], late(s[2], s[3]), round(s[0] / max(1, len(s[3])), 6),
-                               round(s[2] / 0.05), s[2]))
-    for closed, _, imbalance, runs in splits:
-        options = []
-        for perm in itertools.permutations(rigs, len(runs)):
-            if may_drill is not None and any(not may_drill(r, h) for r, run in zip(perm, runs) for h in run):
+    def apply(self, st: Representation, var: Any, value: Allocation) -> Any | None:
+        inst = st.instance
+        start_tr: dict[str, Transition | None] = {}
+        park_tr: dict[str, Transition | None] = {}
+        run_tr: dict[str, list[Transition]] = {}
+        ends: dict[str, int] = {}  # holes whose approach heading this allocation re-chose
+        reversed_runs: dict[str, tuple[str, ...]] = {}
+        for rig in inst.rigs:
+            run = value.runs[rig.id]
+            if not run:
+                if _same_pose(rig.start, rig.park):
+                    start_tr[rig.id] = park_tr[rig.id] = None
+                    run_tr[rig.id] = []
+                    continue
+                tr = _first_found(st.oracle, rig.id, Endpoint.start(rig.id), Endpoint.park(rig.id),
+                                  [frozenset(st.order), frozenset()])
+                if tr is None:
+                    return None
+                start_tr[rig.id], park_tr[rig.id], run_tr[rig.id] = None, tr, []
                 continue
-            d = sum(distance(r, run[0], run[-1]) for r, run in zip(perm, runs)) if distance else 0.0
-            options.append((d, perm))
-        options.sort(key=lambda o: o[0])
-        for d, perm in options[:per_split]:
-            assigned = dict(zip(perm, runs))
-            full = {r: assigned.get(r, ()) for r in rigs}
-            yield Allocation(full, imbalance, closed, d)
+            legs = self._run_legs(st, rig, run)
+            if legs is None and self.reverse_runs and not st.row_plan and len(run) > 1:  # a row plan fixes the sense
+                legs = self._run_legs(st, rig, run[::-1], reverse=True)
+                if legs is not None:
+                    reversed_runs[rig.id] = tuple(run[::-1])
+            if legs is None:
+                return None
+            start_tr[rig.id], run_tr[rig.id], park_tr[rig.id], heads = legs
+            ends.update({h: k for h, k in heads.items() if k != st.heading[h]})
+        saved = {h: st.heading[h] for h in ends}
+        st.heading.update(ends)
+        if reversed_runs:
+            value = Allocation({r: reversed_runs.get(r, run) for r, run in value.runs.items()},
+                               value.imbalance, value.closed_ends, value.distance_m)
+            self.reversed += len(reversed_runs)
+        st.allocation, st.start_tr, st.park_tr, st.run_tr = value, start_tr, park_tr, run_tr
+        st.coord_failures = {}
+        self.end_changes += len(ends)
+        return saved
+
+    def _run_legs(self, st: Representation, rig, run: Sequence[str], reverse: bool = False
+                  ) -> tuple[Transition, list[Transition], Transition, dict[str, int]] | None:
+        """Start leg, motions into the run's holes, park leg and the headings of the run's two ends.
+
+        The motions into a run's first hole and out of its last one were validated from and to
+        holes of the total order that another rig drills (the allocation cuts the order there),
+        so the headings of these two holes are re-decided here: the sequence's heading first,
+        then the others of the grid by angular distance from it. Other rigs' piles may exist at
+        any time: every motion keeps clear of them where the oracle finds a way (the start leg
+        may touch them, coordination orders it before those piles); the park leg must keep clear
+        of every pile (a rig that can only park across another rig's holes would have to park
+        before that rig drills them)."""
+        inst = st.instance
+        ref_model = inst.rig(st.reference_rig).model
+        index = {h: i for i, h in enumerate(st.order)}
+        others = frozenset(st.order) - frozenset(run)
+        everything = frozenset(st.order)
+
+        def move(a: str, ha: int, b: str, hb: int, j: int) -> Transition | None:
+            """The motion from run[j] = a to b (run[j + 1]) with these headings."""
+            own = frozenset(run[:j + 1])
+            if rig.model == ref_model and index[b] == index[a] + 1 and ha == st.heading[a] \
+                    and hb == st.heading[b] and not (st.link[b].touches & others):
+                return st.link[b]
+            chain = frozenset(st.order[:index[b]]) if not reverse else frozenset()
+            return _first_found(st.oracle, rig.id, Endpoint.hole(a, ha), Endpoint.hole(b, hb),
+                                [own | others, own | (chain & others)])
+
+        n = len(run)
+        free = {0} | set(range(max(1, n - self.tail_depth), n))  # run positions whose heading may change
+        if reverse:
+            free = set(range(n))
+        budget = [self.max_checks if not reverse else self.reverse_checks_per_hole * n]
+        dead: set[tuple[int, int | None]] = set()  # (position, heading before it) that lead nowhere
+
+        def dfs(i: int, prev: int | None) -> tuple[list[Transition], Transition, dict[str, int]] | None:
+            if (i, prev) in dead:
+                return None
+            hole = run[i]
+            for h in (self._heading_options(st, hole, reverse) if i in free else [st.heading[hole]]):
+                if budget[0] <= 0:
+                    return None
+                budget[0] -= 1
+                if i == 0:
+                    tr = _first_found(st.oracle, rig.id, Endpoint.start(rig.id), Endpoint.hole(hole, h),
+                                      [others, frozenset()])
+                else:
+                    assert prev is not None
+                    tr = move(run[i - 1], prev, hole, h, i - 1)
+                if tr is None:
+                    continue
+                if i == n - 1:
+                    park_sets = [everything, frozenset(run)] if h == st.heading[hole] else [everything]
+                    trp = _first_found(st.oracle, rig.id, Endpoint.hole(hole, h), Endpoint.park(rig.id), park_sets)
+                    if trp is None or trp.touches & others:
+                        continue
+                    return [tr], trp, {hole: h}
+                rest = dfs(i + 1, h)
+                if rest is not None:
+                    trs, trp, heads = rest
+                    return [tr] + trs, trp, ({hole: h} | heads if i in free else heads)
+            if budget[0] > 0:
+                dead.add((i, prev))
+            return None
+
+        found = dfs(0, None)
+        if found is None:
+            return None
+        trs, trp, heads = found
+        return trs[0], trs, trp, heads
+
+    @staticmethod
+    def _heading_options(st: Representation, hole: str, reverse: bool = False) -> list[int]:
+        """The allowed grid headings of ``hole``: the sequence's first (its opposite for a run
+        driven in reverse, so the rig still faces the holes it has drilled), then by angular
+        distance from it."""
+        inst = st.instance
+        grid = inst.settings.heading_grid_deg()
+        n = len(grid)
+        allowed = [k for k, h in enumerate(grid) if h in inst.allowed_headings_deg(hole)]
+        cur = (st.heading[hole] + (n // 2 if reverse else 0)) % n
+        return sorted(allowed, key=lambda k: (k != cur, min((k - cur) % n, (cur - k) % n), k))
+
+    def undo(self, st: Representation, token: Any) -> None:
+        st.heading.update(token)
+        st.allocation = None
+        st.coord_failures = {}
+        st.start_tr, st.park_tr, st.run_tr = {}, {}, {}
 
 
-def euclid(a: tuple[float, float], b: tuple[float, float]) -> float:
-    """Straight-line distance (m)."""
-    return math.hypot(a[0] - b[0], a[1] - b[1])
+def _first_found(oracle: CountingOracle, rig: str, origin: Endpoint, dest: Endpoint,
+                 pile_sets: Sequence[frozenset[str]]) -> Transition | None:
+    """The motion around the first pile set (most cautious first) for which the oracle finds one."""
+    tried: list[frozenset[str]] = []
+    for piles in pile_sets:
+        if piles in tried:
+            continue
+        tried.append(piles)
+        tr = oracle.transition(rig, origin, dest, piles)
+        if tr is not None:
+            return tr
+    return None
+
+
+def _same_pose(a, b) -> bool:
+    dh = abs((a.heading - b.heading + math.pi) % (2 * math.pi) - math.pi)
+    return math.hypot(a.x - b.x, a.y - b.y) <= 0.01 and math.degrees(dh) <= 0.5

@@ -8,7 +8,6 @@ indices on the instance's heading grid.
 from __future__ import annotations
 
 import math
-from collections import Counter
 from typing import Mapping, Sequence
 
 import numpy as np

@@ -23,8 +23,12 @@ from ..realise import RigSchedule, Visit, realise
 from ..result import FEASIBLE, NO_PLAN, Result
 from ..topology import hole_points, instance_rows, open_holes, row_end_distances
 from .engine import SearchStats, Timeout, backtrack
-from .problems import (AllocationProblem, Coordination, CountingOracle, Motion, Representation, Sequencing,
-                       Temporal)
+from .allocation import AllocationProblem
+from .coordination import Coordination
+from .motion import Motion
+from .representation import CountingOracle, Representation
+from .sequencing import Sequencing
+from .temporal import Temporal
 
 SOLVER_NAME = "search"
 
