@@ -90,6 +90,7 @@ class Rows:
     n_clusters: int
     row_cluster: int
     cluster_angles: tuple[float, ...]
+    structured: bool = True  #: whether the holes form rows at all (see :func:`row_structure`)
 
     def row_of(self) -> dict[str, int]:
         """Hole id -> row number."""
@@ -144,7 +145,7 @@ def find_rows(graph: nx.Graph, n_clusters: int | None = None, seed: int = 0,
     pos = {h: np.array(graph.nodes[h]["pos"]) for h in nodes}
     edges = list(graph.edges(data=True))
     if not edges:
-        return Rows(tuple((h,) for h in nodes), 0.0, 0, -1, ())
+        return Rows(tuple((h,) for h in nodes), 0.0, 0, -1, (), len(nodes) <= 1)
     angles = np.array([d["angle"] for _, _, d in edges])
     labels, centres, k = _cluster_edges(angles, n_clusters, seed)
     best = None
@@ -183,8 +184,114 @@ def find_rows(graph: nx.Graph, n_clusters: int | None = None, seed: int = 0,
                 theta = (theta + math.pi) % (2 * math.pi)
     n = np.array([-u[1], u[0]])
     ordered = [sorted(comp, key=lambda h: float(pos[h] @ u)) for comp in comps]
+    chained = chain_rows(pos, theta)
+    if len(chained) < len(ordered):  # jitter or curvature broke the cluster's lines: the chains hold
+        ordered = chained
+    structured = row_structure(ordered, len(nodes), pos)
+    if not structured:  # a scatter: sweep bands along its long axis stand in for rows
+        theta, ordered = sweep_bands(pos, float(graph.graph.get("threshold", 0.0)))
+        u, n = np.array([math.cos(theta), math.sin(theta)]), np.array([-math.sin(theta), math.cos(theta)])
+        ordered = [sorted(b, key=lambda h: float(pos[h] @ u)) for b in ordered]
     ordered.sort(key=lambda row: float(np.mean([pos[h] @ n for h in row])))
-    return Rows(tuple(tuple(r) for r in ordered), theta, k, c, tuple(float(a) for a in centres))
+    return Rows(tuple(tuple(r) for r in ordered), theta, k, c, tuple(float(a) for a in centres), structured)
+
+
+def sweep_bands(pos: Mapping[str, np.ndarray], width: float) -> tuple[float, list[list[str]]]:
+    """Bands of holes without row structure: the long axis of the holes (principal component,
+    rad) and the holes grouped by their offset across it into bands ``width`` m wide (at least
+    1 m), so that a boustrophedon over the bands sweeps the pattern without leaving holes
+    behind."""
+    ids = list(pos)
+    pts = np.array([pos[h] for h in ids], dtype=float).reshape(-1, 2)
+    if len(ids) < 2:
+        return 0.0, [ids]
+    centred = pts - pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    theta = float(math.atan2(vt[0, 1], vt[0, 0]) % math.pi)
+    n = np.array([-math.sin(theta), math.cos(theta)])
+    off = centred @ n
+    band = np.floor((off - off.min()) / max(width, 1.0)).astype(int)
+    return theta, [[ids[i] for i in np.nonzero(band == b)[0]] for b in sorted(set(band.tolist()))]
+
+
+def chain_rows(pos: Mapping[str, np.ndarray], theta: float, cone: float = math.radians(35.0),
+               gap_factor: float = 1.6) -> list[list[str]]:
+    """Rows as chains of holes along the axis ``theta`` (rad), for jittered and curved patterns.
+
+    Each hole may be followed by one hole ahead of it (positive projection on the axis) within
+    ``cone`` rad of the axis and at most ``gap_factor`` times the typical spacing (the median
+    distance to the nearest such hole) away; links are taken greedily, the best aligned and
+    shortest first (cost: distance times ``1 + 2 sin(angle)``), each hole keeping at most one
+    predecessor and one successor. Since every link moves forward along the axis the chains
+    have no cycles; each is a row in order along the axis. Written by hand: a greedy matching
+    over a few hundred candidate links, simpler than a general assignment.
+    """
+    ids = list(pos)
+    if len(ids) < 2:
+        return [[h] for h in ids]
+    pts = np.array([pos[h] for h in ids], dtype=float)
+    u = np.array([math.cos(theta), math.sin(theta)])
+    d = pts[None, :, :] - pts[:, None, :]  # d[i, j] = p_j - p_i
+    dist = np.hypot(d[..., 0], d[..., 1])
+    along = d @ u
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ang = np.arccos(np.clip(along / np.where(dist > 0, dist, 1.0), -1.0, 1.0))
+    ok = (along > 1e-6) & (ang <= cone)
+    near = np.where(ok, dist, np.inf).min(axis=1)
+    finite = near[np.isfinite(near)]
+    if finite.size == 0:
+        return [[h] for h in ids]
+    limit = gap_factor * float(np.median(finite))
+    ii, jj = np.nonzero(ok & (dist <= limit))
+    cost = dist[ii, jj] * (1.0 + 2.0 * np.sin(ang[ii, jj]))
+    succ: dict[int, int] = {}
+    pred: dict[int, int] = {}
+    for k in np.argsort(cost, kind="stable"):
+        i, j = int(ii[k]), int(jj[k])
+        if i in succ or j in pred:
+            continue
+        succ[i], pred[j] = j, i
+    rows = []
+    for i in range(len(ids)):
+        if i in pred:
+            continue
+        row = [i]
+        while row[-1] in succ:
+            row.append(succ[row[-1]])
+        rows.append([ids[k] for k in row])
+    return rows
+
+
+MIN_ROW_HOLES = 3  #: rows shorter than this do not count as row structure
+MIN_ROW_SHARE = 0.75  #: share of the holes that must lie in such rows for the pattern to have rows
+
+
+MAX_ROW_TURN = math.radians(20.0)  #: median turn between consecutive links of a row, at most
+
+
+def row_structure(rows: Sequence[Sequence[str]], n_holes: int,
+                  pos: Mapping[str, np.ndarray] | None = None) -> bool:
+    """Whether ``rows`` are a row structure worth sequencing along: at least
+    :data:`MIN_ROW_SHARE` of the holes in rows of :data:`MIN_ROW_HOLES` holes or more (a random
+    scatter chains into many short fragments) and, with the positions ``pos``, rows that run
+    straight: the median turn between consecutive links of the rows is at most
+    :data:`MAX_ROW_TURN` (jittered or arched rows turn by a few degrees, chains through a
+    scatter by tens)."""
+    if n_holes < 2 * MIN_ROW_HOLES:
+        return any(len(r) > 1 for r in rows)
+    in_rows = sum(len(r) for r in rows if len(r) >= MIN_ROW_HOLES)
+    if in_rows < MIN_ROW_SHARE * n_holes:
+        return False
+    if pos is None:
+        return True
+    turns = []
+    for r in rows:
+        p = np.array([pos[h] for h in r], dtype=float)
+        if len(p) < 3:
+            continue
+        a = np.arctan2(*(np.diff(p, axis=0)[:, ::-1].T))
+        turns += list(np.abs((np.diff(a) + math.pi) % (2 * math.pi) - math.pi))
+    return not turns or float(np.median(turns)) <= MAX_ROW_TURN
 
 
 def instance_rows(instance: Instance, threshold: float | None = None, n_clusters: int | None = None,

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from typing import Any, Iterator, Sequence
 
 from ..motion.api import Endpoint, Transition
 from ..runs import MAX_IMBALANCE, Allocation, allocations, contiguous_splits, open_cuts
+from .engine import Backjump, Timeout
 from .representation import CountingOracle, Representation
 
 __all__ = ["AllocationProblem", "Allocation", "allocations", "contiguous_splits", "open_cuts", "MAX_IMBALANCE"]
@@ -49,6 +51,23 @@ class AllocationProblem:
         self.reverse_runs = reverse_runs
         self.reverse_checks_per_hole = reverse_checks_per_hole
         self.reversed = 0  #: runs accepted in reverse (statistics)
+        self.refused: dict[str, int] = {}  #: why allocations were refused (for the diagnosis)
+        self.proposed = 0  #: allocations proposed at the current dead end
+
+    def _refuse(self, why: str) -> None:
+        self.refused[why] = self.refused.get(why, 0) + 1
+
+    def describe(self, st: Representation, var: Any) -> str:
+        """The dead end in words (for the diagnosis)."""
+        orphans = [t.id for t in st.instance.targets
+                   if not any(st.instance.may_drill(r.id, t.id) for r in st.instance.rigs)]
+        if orphans:
+            return f"no rig may drill {', '.join(orphans)} (rules.forbid)"
+        if not self.proposed:
+            return ("no split of the order into contiguous runs gives every rig only holes it may drill "
+                    "(rules.forbid)")
+        why = max(self.refused.items(), key=lambda kv: kv[1])[0] if self.refused else "?"
+        return f"none of {self.proposed} allocations tried has the motions it needs; most often: {why}"
 
     def variables(self, st: Representation) -> list:
         n = len(st.instance.targets)
@@ -68,6 +87,9 @@ class AllocationProblem:
             r = inst.rig(rig)
             return math.dist((r.start.x, r.start.y), st.pos[first]) + math.dist(st.pos[last], (r.park.x, r.park.y))
 
+        if any(not any(inst.may_drill(r, t.id) for r in rigs) for t in inst.targets):
+            # no order can help: give the whole search up at once (describe names the holes)
+            raise Backjump({"sequencing", "motion", "allocation"}, "a hole no rig may drill")
         if st.row_plan:  # the operator's row plan fixes the allocation
             row_of = st.rows.row_of()
             runs = {r: tuple(h for h in st.order if row_of[h] in set(st.row_plan.get(r, ()))) for r in rigs}
@@ -75,7 +97,10 @@ class AllocationProblem:
             return
         gen = allocations(st.order, rigs, weights=weights, open_set=st.open_set, distance=distance,
                           may_drill=inst.may_drill, per_split=self.per_split)
-        yield from itertools.islice(gen, self.max_values)
+        self.proposed, self.refused = 0, {}
+        for value in itertools.islice(gen, self.max_values):
+            self.proposed += 1
+            yield value
 
     def apply(self, st: Representation, var: Any, value: Allocation) -> Any | None:
         inst = st.instance
@@ -94,6 +119,7 @@ class AllocationProblem:
                 tr = _first_found(st.oracle, rig.id, Endpoint.start(rig.id), Endpoint.park(rig.id),
                                   [frozenset(st.order), frozenset()])
                 if tr is None:
+                    self._refuse(f"idle {rig.id} has no motion from its start to its park pose")
                     return None
                 start_tr[rig.id], park_tr[rig.id], run_tr[rig.id] = None, tr, []
                 continue
@@ -103,6 +129,8 @@ class AllocationProblem:
                 if legs is not None:
                     reversed_runs[rig.id] = tuple(run[::-1])
             if legs is None:
+                self._refuse(f"{rig.id} has no start, run and park motions for its run "
+                             f"{run[0]}..{run[-1]} ({len(run)} holes)")
                 return None
             start_tr[rig.id], run_tr[rig.id], park_tr[rig.id], heads = legs
             ends.update({h: k for h, k in heads.items() if k != st.heading[h]})
@@ -159,6 +187,8 @@ class AllocationProblem:
             for h in (self._heading_options(st, hole, reverse) if i in free else [st.heading[hole]]):
                 if budget[0] <= 0:
                     return None
+                if time.monotonic() > st.deadline:
+                    raise Timeout()
                 budget[0] -= 1
                 if i == 0:
                     tr = _first_found(st.oracle, rig.id, Endpoint.start(rig.id), Endpoint.hole(hole, h),

@@ -42,6 +42,11 @@ class Coordination:
     def __init__(self, max_dead_ends: int = 4):
         self.max_dead_ends = max_dead_ends
 
+    @staticmethod
+    def describe(st: Representation, var: Conflict) -> str:
+        """The dead end in words (for the diagnosis)."""
+        return f"no ordering resolves: {_describe(var)}"
+
     def variables(self, st: Representation) -> list:
         inst = st.instance
         if st.allocation is None or any(r.id not in st.points for r in inst.rigs):

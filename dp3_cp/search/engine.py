@@ -52,6 +52,9 @@ class SearchStats:
     backjumps: int = 0
     max_depth: int = 0
     time_s: dict[str, float] = field(default_factory=dict)
+    #: (sub-problem, description) -> times its variable had no value left (a dead end)
+    dead_ends: dict[tuple[str, str], int] = field(default_factory=dict)
+    last_dead_end: tuple[str, str] | None = None
     nodes_by: dict[str, int] = field(default_factory=dict)
     rejections_by: dict[str, int] = field(default_factory=dict)
     backtracks_by: dict[str, int] = field(default_factory=dict)
@@ -63,7 +66,33 @@ class SearchStats:
         return {"nodes": self.nodes, "rejections": self.rejections, "backtracks": self.backtracks,
                 "backjumps": self.backjumps, "max_depth": self.max_depth, "time_s": {k: round(v, 3) for k, v in self.time_s.items()},
                 "nodes_by": dict(self.nodes_by), "rejections_by": dict(self.rejections_by),
-                "backtracks_by": dict(self.backtracks_by)}
+                "backtracks_by": dict(self.backtracks_by),
+                "dead_ends": {f"{p}: {d}": n for (p, d), n in
+                              sorted(self.dead_ends.items(), key=lambda kv: -kv[1])[:5]}}
+
+    def dead_end(self, problem: "SubProblem", state: Any, var: Any) -> None:
+        """Count a variable with no value left, described by the sub-problem's ``describe``."""
+        describe = getattr(problem, "describe", None)
+        what = describe(state, var) if describe is not None else repr(var)
+        key = (problem.name, what)
+        self.dead_ends[key] = self.dead_ends.get(key, 0) + 1
+        self.last_dead_end = key
+
+    def stuck(self) -> list[str]:
+        """Where the search was stuck, for a diagnosis: the dead end met most often and the latest."""
+        if not self.dead_ends:
+            return []
+        by: dict[str, list[tuple[int, str]]] = {}
+        for (p, what), n in self.dead_ends.items():
+            by.setdefault(p, []).append((n, what))
+        # sequencing dead ends follow from the others (no hole can follow one the motion left
+        # without a way out): the other sub-problems are named first, up to three dead ends each
+        names = sorted(by, key=lambda p: (p == "sequencing", -max(by[p])[0], p))
+        out = [f"stuck in {p}: {what} ({n} dead end{'s' if n != 1 else ''})"
+               for p in names for n, what in sorted(by[p], key=lambda nw: (-nw[0], nw[1]))[:3]]
+        if self.last_dead_end is not None and not any(self.last_dead_end[1] in line for line in out):
+            out.append(f"last dead end in {self.last_dead_end[0]}: {self.last_dead_end[1]}")
+        return out
 
 
 @dataclass
@@ -115,6 +144,7 @@ def backtrack(state: Any, problems: Sequence[SubProblem], deadline: float,
                 raise Timeout()
             value = timed(p.name, next, frame.values, None)
             if value is None:
+                stats.dead_end(frame.problem, state, frame.var)
                 return False
             token = timed(p.name, p.apply, state, frame.var, value)
             if token is not None:
@@ -150,6 +180,7 @@ def backtrack(state: Any, problems: Sequence[SubProblem], deadline: float,
             except Backjump as jump:
                 skip = jump.skip
                 stats.backjumps += 1
+                stats.dead_end(frame.problem, state, frame.var)
             if not stack:
                 return False
             frame = stack.pop()

@@ -2,7 +2,11 @@
 
 Pure ranking functions over the topology (:mod:`dp3_cp.topology`), the
 sequence patterns (:mod:`dp3_cp.patterns`) and the current partial plan; the
-sub-problems of :mod:`.problems` call them. Distances in metres, headings as
+sub-problems (:mod:`.sequencing`, :mod:`.motion`) call them. Where the holes
+form no rows (:attr:`dp3_cp.topology.Rows.structured` false: a random scatter),
+the topology's rows are sweep bands (:func:`dp3_cp.topology.sweep_bands`), the
+same rankings then sweep the bands in a boustrophedon, and sequence patterns
+(placed on rows) are not used. Distances in metres, headings as
 indices on the instance's heading grid.
 """
 from __future__ import annotations
@@ -19,8 +23,10 @@ from ..topology import RowEndDistances, Rows
 def rank_heads(holes: Sequence[str], rows: Rows, open_set: frozenset[str], pos: Mapping[str, tuple[float, float]],
                starts: Sequence[tuple[float, float]]) -> list[str]:
     """Candidate first holes of the total order, best first: holes next to an open area at an end
-    of an outer row (so that a boustrophedon over the rows covers them all), then other open holes,
-    then other row ends, then the rest; ties by distance to the nearest rig start (m)."""
+    of an outer row (so that a boustrophedon over the rows covers them all), then the other ends of
+    the outer rows (a corner hole by the fence is not open, but a boustrophedon begun in a middle
+    row splits the holes left into two sides), then other open holes, then other row ends, then
+    the rest; ties by distance to the nearest rig start (m)."""
     outer = set()
     if rows.rows:
         for k in {0, len(rows.rows) - 1}:
@@ -29,7 +35,8 @@ def rank_heads(holes: Sequence[str], rows: Rows, open_set: frozenset[str], pos: 
 
     def key(h: str):
         d = min((math.dist(pos[h], s) for s in starts), default=0.0)
-        cls = 0 if (h in open_set and h in outer) else 1 if h in open_set else 2 if h in ends else 3
+        cls = 0 if (h in open_set and h in outer) else 1 if h in outer else 2 if h in open_set \
+            else 3 if h in ends else 4
         return (cls, d, h)
 
     return sorted(holes, key=key)
@@ -82,7 +89,7 @@ def rank_successors(tail: str, prev: str | None, unsequenced: set[str] | frozens
 
 def rank_headings(hole: str, allowed: Sequence[int], rows: Rows, order: Sequence[str], heading: Mapping[str, int],
                   origin_heading: int | None, n_headings: int, travel: float | None = None,
-                  offset: float = 0.0) -> list[int]:
+                  offset: float = 0.0, back: float | None = None) -> list[int]:
     """h_mp^val: approach headings for ``hole`` (the last of ``order``), best first.
 
     Headings like those of the same row: first those of the holes reached along the same row
@@ -91,6 +98,11 @@ def rank_headings(hole: str, allowed: Sequence[int], rows: Rows, order: Sequence
     start heading for the first hole); then the rest by how well their axis lines up with the
     direction of travel ``travel`` (rad, origin to hole; a rig drives in forward or backs in),
     ties by closeness to the origin's heading. ``offset``: the grid's first heading (rad).
+
+    ``back`` (rad): the direction of the drilled ground the rig should face (it backs out of a
+    hole, so facing the holes drilled before it leaves it reversing into undrilled ground, the
+    way the CP planner's constructive start drives its rows); when given, the allowed heading
+    nearest it comes first, before the headings of the same row.
     """
     row_of, pos_of = rows.row_of(), rows.position_of()
 
@@ -114,11 +126,16 @@ def rank_headings(hole: str, allowed: Sequence[int], rows: Rows, order: Sequence
         elif my_sense is not None and sg == my_sense:
             same_sense.append(heading[h])
     out: list[int] = []
+    step = 2 * math.pi / n_headings
+    if back is not None and allowed:
+        def gap(h: int) -> float:
+            d = (offset + h * step - back) % (2 * math.pi)
+            return min(d, 2 * math.pi - d)
+        out.append(min(allowed, key=lambda h: (round(gap(h), 6), h)))
     for h in same_row + same_sense + ([origin_heading] if origin_heading is not None else []):
         if h in allowed and h not in out:
             out.append(h)
     ref = origin_heading if origin_heading is not None else 0
-    step = 2 * math.pi / n_headings
 
     def axis_gap(h: int) -> float:
         if travel is None:
@@ -140,3 +157,4 @@ def overlap_start(a: tuple[float, float], b: tuple[float, float]) -> float:
 def earliest_first(conflicts: Sequence, starts: np.ndarray) -> int:
     """h_coord^var: index of the conflict whose overlap begins first (the least flexible one)."""
     return int(np.argmin(starts))
+

@@ -124,6 +124,7 @@ class Representation:
     forced: list[tuple] = field(default_factory=list)  #: posted coordination values that had no alternative
     coordinations: int = 0
     replanned: int = 0  #: motions the plan realisation had to re-plan
+    deadline: float = float("inf")  #: time.monotonic() past which long validations give up (Timeout)
     names: itertools.count = field(default_factory=itertools.count)
 
     @property

@@ -30,7 +30,10 @@ class Sequencing:
     a row switch jumps past them), where a rig has no room to come back for them across drilled
     ground, and chronological backtracking would only find that out after trying every order of
     the holes sequenced since. (Holes cut off by the open end stay allowed: rigs reach them
-    from outside the pattern.)
+    from outside the pattern.) The ``drill_last`` holes are held back until every other hole is
+    sequenced and then end the order, unrestricted by distance, so that the allocation's last run
+    ends with them (a drill_last hole inside a run would make its rig wait there for holes it
+    drills itself later: an inconsistent STN).
     """
 
     name = "sequencing"
@@ -54,6 +57,10 @@ class Sequencing:
 
     def values(self, st: Representation, var: str | None) -> Iterator[str]:
         left = {t.id for t in st.instance.targets} - st.in_order
+        last = set(st.instance.rules.drill_last)
+        if left - last:
+            left -= last  # drill_last holes end the order (the rig of the last run drills them last)
+        finishing = left <= last  # only drill_last holes left: they may be anywhere on the bench
         if st.row_plan:
             yield from self._planned(st, var, left)
             return
@@ -63,14 +70,24 @@ class Sequencing:
             return
         prev = st.order[-2] if len(st.order) > 1 else None
         reach = self.max_hop * float(st.graph.graph.get("threshold", 0.0) or 0.0)
-        parts = nx.number_connected_components(st.graph.subgraph(left)) if self.keep_connected else 0
-        for h, why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, st.patterns, st.fence):
-            if not why.startswith("pattern") and reach > 0 and math.dist(st.pos[h], st.pos[var]) > reach:
+        parts = nx.number_connected_components(st.graph.subgraph(left)) if self.keep_connected and not finishing \
+            else 0
+        patterns = st.patterns if st.rows.structured else ()  # patterns are placed on rows
+        for h, why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, patterns, st.fence):
+            if not why.startswith("pattern") and not finishing and reach > 0 \
+                    and math.dist(st.pos[h], st.pos[var]) > reach:
                 continue
-            if self.keep_connected and self._strands(st, left - {h}, parts):
+            if self.keep_connected and not finishing and self._strands(st, left - {h}, parts):
                 self.stranding += 1
                 continue  # h would cut holes by the fence off from the rest
             yield h
+
+    @staticmethod
+    def describe(st: Representation, var: str | None) -> str:
+        """The dead end of ``var`` in words (for the diagnosis)."""
+        if var is None:
+            return "no first hole of the order leads to a plan"
+        return f"no unsequenced hole can follow {var} ({len(st.order)}/{len(st.instance.targets)} sequenced)"
 
     def _strands(self, st: Representation, rest: set[str], parts: int) -> bool:
         """Whether ``rest`` (the unsequenced holes after a value) splits into more groups than

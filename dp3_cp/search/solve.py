@@ -70,8 +70,10 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
         st.row_plan = {r: [k - 1 for k in ks] for r, ks in row_plan.items()}
     stats = SearchStats()
     alloc, seq = AllocationProblem(), Sequencing()
-    problems = [Motion(), seq, alloc, Temporal(), Coordination()]
+    motion = Motion(successors=seq.values)
+    problems = [motion, seq, alloc, Temporal(), Coordination()]
     deadline = t_start + time_limit
+    st.deadline = deadline
     diagnosis: list[str] = []
     plan: Plan | None = None
     try:
@@ -85,11 +87,16 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
         found = backtrack(st, problems, deadline, stats, progress if log is not None else None)
         if not found:
             diagnosis.append("search space exhausted: no combination of the heuristics' values is feasible")
+            diagnosis += stats.stuck()
     except Timeout:
         found = False
         diagnosis.append(f"time limit of {time_limit:g} s reached "
                          f"({len(st.order)}/{len(instance.targets)} holes sequenced, "
                          f"{len(st.heading)} with a heading)")
+        diagnosis += stats.stuck()
+    if not st.rows.structured:
+        diagnosis.append(f"no row structure found in the holes ({len(st.rows.rows)} fragments): sequenced by a "
+                         f"sweep over the neighbour graph")
     wall_search = time.monotonic() - t_start
     if found:
         plan, problems_found = realise_plan(instance, oracle, st, {
@@ -104,7 +111,8 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
                       "oracle_s": round(counting.time_s, 3), "oracle_failure_s": round(counting.failure_time_s, 3),
                       "coordinations": st.coordinations, "run_end_headings": alloc.end_changes,
                       "reversed_runs": alloc.reversed,
-                      "stranding_refused": seq.stranding,
+                      "stranding_refused": seq.stranding, "exit_refused": motion.exit_refused,
+                      "structured_rows": st.rows.structured,
                       "replanned_in_realisation": st.replanned, "patterns": [p.name for p in pats],
                       "order": list(st.order)})
     if st.allocation is not None:
@@ -118,10 +126,42 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
 
 
 def default_oracle(instance: Instance) -> MotionOracle:
-    """The oracle the search uses by default: :class:`~dp3_cp.motion.oracle.Oracle` of the instance
-    with its default parameters (the one the CP-SAT planner uses)."""
-    from ..motion.oracle import Oracle
-    return Oracle(instance)
+    """The oracle the search uses by default: :class:`HoleStepOracle` over two
+    :class:`~dp3_cp.motion.oracle.Oracle` of the instance."""
+    from ..motion.oracle import Oracle, OracleParams
+    base = OracleParams()
+    quick = Oracle(instance, params=OracleParams(max_tier=base.table_max_tier, max_checks=base.table_max_checks))
+    return HoleStepOracle(Oracle(instance), quick)
+
+
+class HoleStepOracle:
+    """Hole-to-hole motions from ``quick``, every other motion (from a start pose, to a park pose)
+    and the poses and footprints from ``full``.
+
+    The search asks the oracle one motion at a time and most of its time goes into motions that
+    do not exist (a failed query checks every candidate up to the oracle's limits). ``quick``
+    has the limits the CP-SAT planner uses for its transition tables (``table_max_tier``,
+    ``table_max_checks``): on a jittered 50-hole bench a failed hole-to-hole query costs 0.5 s
+    there against 1.6 s with the single-query defaults (2-core machine, load 14), for 4 of 8
+    headings found against 6 at a row end by the fence. The long start and park motions need
+    the deeper search of ``full``.
+    """
+
+    def __init__(self, full: MotionOracle, quick: MotionOracle):
+        self.full, self.quick = full, quick
+
+    def transition(self, rig_id, origin, dest, piles=frozenset()):
+        use = self.quick if origin.is_hole and dest.is_hole else self.full
+        return use.transition(rig_id, origin, dest, piles)
+
+    def pose(self, endpoint):
+        return self.full.pose(endpoint)
+
+    def footprint(self, endpoint, rig_id):
+        return self.full.footprint(endpoint, rig_id)
+
+    def table(self, rig_id):
+        return self.full.table(rig_id)
 
 
 def _patterns(patterns) -> list[SequencePattern]:

@@ -34,6 +34,13 @@ class Temporal:
     def choose(self, st: Representation, variables: list) -> Any:
         return variables[0]
 
+    @staticmethod
+    def describe(st: Representation, var: str) -> str:
+        """The dead end in words (for the diagnosis)."""
+        last = st.instance.rules.drill_last
+        return (f"the missions of {var} have no consistent times"
+                + (f" (drill_last {', '.join(last)} after every other hole)" if last else ""))
+
     def values(self, st: Representation, var: str) -> Iterator[str]:
         yield "stp"
 

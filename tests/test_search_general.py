@@ -1,0 +1,121 @@
+"""The search beyond the regular benches: the rules, jittered and rotated rows, a scatter without rows,
+and a named diagnosis where it is stuck. Every plan goes through the verifier."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from dp3_cp.generate import GeneratorParams, Margins, generate
+from dp3_cp.instance import load_instance
+from dp3_cp.plan import Plan
+from dp3_cp.result import FEASIBLE, NO_PLAN
+from dp3_cp.search import solve_search
+from dp3_cp.verify import verify
+
+
+def _plan_ok(inst, res) -> Plan:
+    assert res.status == FEASIBLE, res.diagnosis
+    assert res.plan is not None and verify(inst, res.plan) == []
+    drilled = sorted(h for r in res.plan.rigs for h in r.drilled())
+    assert drilled == sorted(t.id for t in inst.targets)
+    return res.plan
+
+
+def test_search_keeps_every_rule(instances_dir):
+    inst = load_instance(instances_dir / "tiny_rules.json")  # drill_last T004, R2 not T001, T002 at 0/180
+    plan = _plan_ok(inst, solve_search(inst, time_limit=60, seed=0))
+    drills = plan.drill_legs()  # target -> (rig, drill activity)
+    assert all(drills["T004"][1].t_start >= d.t_start for _, d in drills.values())
+    assert drills["T001"][0] != "R2"
+    arrivals = {m.dest: float(m.path[-1, 3]) for r in plan.rigs for m in r.moves() if m.dest != "park"}
+    assert round(math.degrees(arrivals["T002"])) % 360 in (0, 180)
+
+
+def test_search_plans_a_jittered_rotated_bench():
+    inst = generate(GeneratorParams(name="jit_rot", holes_per_row=(3, 3), jitter=1.5, rotation_deg=25.0, seed=4,
+                                    margins=Margins(x_min=26.0, y_min=26.0, y_max=26.0)))
+    res = solve_search(inst, time_limit=90, seed=0)
+    _plan_ok(inst, res)
+    assert res.stats["structured_rows"] is True
+
+
+def scatter(seed: int = 1, n: int = 9):
+    """A bench of ``n`` holes at random (at least 14 m apart) in a 48 x 29 m box, one rig."""
+    import numpy as np
+
+    from dp3_cp.generate import instance_doc
+    from dp3_cp.instance import parse_instance
+
+    base = generate(GeneratorParams(name="scatter", holes_per_row=(4, 4, 4),
+                                    margins=Margins(x_min=24.0, y_min=24.0, y_max=24.0)))
+    rng = np.random.default_rng(seed)
+    pts: list = []
+    while len(pts) < n:
+        p = rng.uniform(0, 48, 2) * (1, 0.6)
+        if all(np.hypot(*(p - q)) >= 14 for q in pts):
+            pts.append(p)
+    doc = instance_doc(base)
+    doc["targets"] = [dict(t, x=round(float(p[0]), 3), y=round(float(p[1]), 3))
+                      for t, p in zip(doc["targets"], pts)]
+    return parse_instance(doc, "scatter")
+
+
+def test_search_sweeps_a_scatter_without_rows():
+    """Holes at random: the topology says there are no rows, the search says so and plans by sweep bands."""
+    inst = scatter()
+    res = solve_search(inst, time_limit=90, seed=0)
+    _plan_ok(inst, res)
+    assert res.stats["structured_rows"] is False
+    assert any("no row structure" in d for d in res.diagnosis)
+
+
+def test_a_stuck_search_names_the_sub_problem(instances_dir):
+    """Every rig forbidden from T002: allocation has no value, and the diagnosis says so."""
+    inst = generate(GeneratorParams(name="forbidden", holes_per_row=(2,), rigs=1,
+                                    rules={"forbid": {"R1": ["T002"]}}))
+    res = solve_search(inst, time_limit=60, seed=0)
+    assert res.status == NO_PLAN and res.plan is None
+    assert any(d.startswith("stuck in allocation: no rig may drill T002 (rules.forbid)") for d in res.diagnosis), \
+        res.diagnosis
+
+
+def test_a_motion_dead_end_names_the_hole():
+    """A hole whose only allowed heading puts the rig across the fence: motion names it."""
+    inst = generate(GeneratorParams(name="walled", holes_per_row=(2,), margins=Margins(x_min=10.0),
+                                    rules={"headings": {"T001": [0]}}))
+    res = solve_search(inst, time_limit=60, seed=0)
+    assert res.status == NO_PLAN
+    assert any(d.startswith("stuck in motion: no allowed heading of T001 (1)") for d in res.diagnosis), res.diagnosis
+
+
+@pytest.mark.parametrize("rot", [0.0, 33.0])
+def test_rows_of_jittered_and_curved_benches(rot):
+    """Topology only (no oracle): jitter of 3 m on 16 m spacing and an arched row still give the rows."""
+    from dp3_cp.topology import instance_rows
+
+    inst = generate(GeneratorParams(name="j", holes_per_row=(8, 8, 8), jitter=3.0, rotation_deg=rot, seed=2))
+    _, rows = instance_rows(inst)
+    assert rows.structured and sorted(len(r) for r in rows.rows) == [8, 8, 8]
+    gap = (math.degrees(rows.direction) - rot) % 180.0
+    assert min(gap, 180.0 - gap) < 10.0
+
+
+def test_rows_of_an_arched_pattern():
+    """Rows bent into an arch (sagitta 10 m over 112 m) chain into their true rows."""
+    import numpy as np
+
+    from dp3_cp.topology import find_rows, neighbour_graph
+
+    ids, pts, truth = [], [], []
+    for k in range(3):
+        row = []
+        for i in range(8):
+            x = i * 16.0 + (8.0 if k % 2 else 0.0)
+            ids.append(f"H{k}_{i}")
+            pts.append((x, k * 14.0 + 10.0 * (1 - ((x - 60.0) / 60.0) ** 2)))
+            row.append(ids[-1])
+        truth.append(row)
+    rows = find_rows(neighbour_graph(ids, np.array(pts)))
+    assert rows.structured
+    assert sorted(tuple(sorted(r)) for r in rows.rows) == sorted(tuple(sorted(r)) for r in truth)
