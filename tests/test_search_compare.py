@@ -41,3 +41,38 @@ def test_compare_table_and_plot(tmp_path):
         w.writeheader()
         w.writerows(rows)
     assert (tmp_path / "c.csv").read_text().splitlines()[0] == ",".join(COLUMNS)
+
+
+def test_corpus_table_plot_and_table1(tmp_path):
+    """The --corpus pieces without solving: the bench list with index.json, the table with its
+    summary and the paper's Table 1, the TTC ratio plot."""
+    import json
+
+    import matplotlib
+    matplotlib.use("Agg")
+
+    from dp3_cp.bench.compare import CORPUS_COLUMNS, corpus_benches, corpus_markdown
+    from dp3_cp.plotting.compare import plot_ttc_ratio
+
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.json").write_text("{}")
+    (tmp_path / "index.json").write_text(json.dumps({"benches": [{"file": "b.json", "expected": "infeasible"}]}))
+    assert [(p.name, e) for p, e in corpus_benches(tmp_path)] == [("a.json", ""), ("b.json", "infeasible")]
+    rows = [{"bench": "a", "holes": 27, "rigs": 2, "expected": "feasible", "search_status": "FEASIBLE",
+             "search_first_s": 30.0, "search_ttc_s": 1000.0, "cp_status": "FEASIBLE", "cp_first_s": 5.0,
+             "cp_ttc_s": 900.0, "ratio_cp_search": 0.9, "bound_s": 800.0},
+            {"bench": "b", "holes": 40, "rigs": 1, "expected": "infeasible", "search_status": "NO_PLAN",
+             "cp_status": "NO_PLAN", "search_note": "stuck in allocation: no rig may drill T002 (rules.forbid)"}]
+    md = corpus_markdown(rows, 120.0, tmp_path)
+    assert "search 1, CP-SAT 1" in md and "median TTC ratio CP-SAT / search 0.900" in md
+    assert "| a | 27 | 2 | feasible | FEASIBLE | 30.0 | 1000.0 | FEASIBLE | 5.0 | 900.0 | 0.9 | 800.0 |" in md
+    assert "| 27 | 8.68 min | 0.21 min | not run | not run |" in md and "i7-3770M" in md
+    assert md.count("\n| ") >= len(rows) + 1 and len(CORPUS_COLUMNS) == 13
+    ax = plot_ttc_ratio([{"holes": 27, "cp_ttc_s": 900.0, "search_ttc_s": 1000.0, "bound_s": 800.0},
+                         {"holes": 40, "cp_ttc_s": 700.0, "search_ttc_s": None}])
+    ratio = next(c for c in ax.collections if c.get_gid() == "ratio")
+    assert ratio.get_offsets().tolist() == [[27.0, 0.9]]
+    assert any(c.get_gid() == "cp-only" for c in ax.collections)
+    png = tmp_path / "r.png"
+    ax.figure.savefig(png)
+    assert png.stat().st_size > 1000

@@ -55,6 +55,7 @@ class SearchStats:
     #: (sub-problem, description) -> times its variable had no value left (a dead end)
     dead_ends: dict[tuple[str, str], int] = field(default_factory=dict)
     last_dead_end: tuple[str, str] | None = None
+    current: str = ""  #: the sub-problem whose variable is being decided
     nodes_by: dict[str, int] = field(default_factory=dict)
     rejections_by: dict[str, int] = field(default_factory=dict)
     backtracks_by: dict[str, int] = field(default_factory=dict)
@@ -139,6 +140,7 @@ def backtrack(state: Any, problems: Sequence[SubProblem], deadline: float,
 
     def try_values(frame: _Frame) -> bool:
         p = frame.problem
+        stats.current = p.name
         while True:
             if time.monotonic() > deadline:
                 raise Timeout()

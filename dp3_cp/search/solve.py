@@ -92,7 +92,8 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
         found = False
         diagnosis.append(f"time limit of {time_limit:g} s reached "
                          f"({len(st.order)}/{len(instance.targets)} holes sequenced, "
-                         f"{len(st.heading)} with a heading)")
+                         f"{len(st.heading)} with a heading"
+                         + (f", deciding {stats.current}" if stats.current else "") + ")")
         diagnosis += stats.stuck()
     if not st.rows.structured:
         diagnosis.append(f"no row structure found in the holes ({len(st.rows.rows)} fragments): sequenced by a "

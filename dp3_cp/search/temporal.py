@@ -60,22 +60,28 @@ class Temporal:
         def exact(a: int, b: int, d: float, label: str) -> None:
             posted.append(stn.add_constraint(a, b, d, d, label))
 
+        start_occ_start = TimeRef(ORIGIN)
+
+        def leave(free: int | None, s: int, label: str) -> None:
+            """The move starting at point ``s`` leaves where the rig stands: after ``free`` (the
+            end of its last hole), which closes that dwell; or from its start pose."""
+            if free is not None:
+                posted.append(stn.add_constraint(free, s, 0.0, label=label))
+                occ[-1] = _close(occ[-1], TimeRef(s))
+            else:
+                fp = _footprint_of(st, Endpoint.start(var), var)
+                occ.append(Occupancy(var, "start", f"{var} start", fp, start_occ_start, TimeRef(s),
+                                     _pile_touches(st, fp, model.pile_radius)))
+
         try:
             prev_free: int | None = None  # when the rig may leave where it stands
-            start_occ_start = TimeRef(ORIGIN)
             for i, (h, tr) in enumerate(zip(run, st.run_tr[var])):
                 s, a, ds, de, e = (point(f"{h}.{k}") for k in ("S", "A", "DS", "DE", "E"))
                 exact(s, a, tr.duration_s, f"{var} move to {h}")
                 exact(a, ds, model.level_s, f"{var} level {h}")
                 exact(ds, de, inst.drill_time(h, model), f"{var} drill {h}")
                 exact(de, e, model.delevel_s, f"{var} delevel {h}")
-                if prev_free is not None:
-                    posted.append(stn.add_constraint(prev_free, s, 0.0, label=f"{var} leaves before {h}"))
-                    occ[-1] = _close(occ[-1], TimeRef(s))
-                else:
-                    fp = _footprint_of(st, Endpoint.start(var), var)
-                    occ.append(Occupancy(var, "start", f"{var} start", fp, start_occ_start, TimeRef(s),
-                                         _pile_touches(st, fp, model.pile_radius)))
+                leave(prev_free, s, f"{var} leaves before {h}")
                 occ += _sweeps(var, f"move to {h}", tr, s, a)
                 fp = _footprint_of(st, Endpoint.hole(h, st.heading[h]), var)
                 occ.append(Occupancy(var, "dwell", f"{var} on {h}", fp, TimeRef(a), None,
@@ -86,13 +92,7 @@ class Temporal:
             if park is not None:
                 sp, ap = point("park.S"), point("park.A")
                 exact(sp, ap, park.duration_s, f"{var} move to park")
-                if prev_free is not None:
-                    posted.append(stn.add_constraint(prev_free, sp, 0.0, label=f"{var} leaves for park"))
-                    occ[-1] = _close(occ[-1], TimeRef(sp))
-                else:
-                    fp = _footprint_of(st, Endpoint.start(var), var)
-                    occ.append(Occupancy(var, "start", f"{var} start", fp, start_occ_start, TimeRef(sp),
-                                         _pile_touches(st, fp, model.pile_radius)))
+                leave(prev_free, sp, f"{var} leaves for park")
                 occ += _sweeps(var, "move to park", park, sp, ap)
                 fp = _footprint_of(st, Endpoint.park(var), var)
                 occ.append(Occupancy(var, "park", f"{var} park", fp, TimeRef(ap), None,
