@@ -5,14 +5,13 @@ values are the allowed grid headings (``rules.headings``), ranked by h_mp^val;
 solve-mp asks the motion oracle for a motion from the predecessor's pose that
 keeps clear of the piles of every preceding hole.
 
-Exit check (forward checking, added to the paper's solve-mp): on a hole within ``tight_m`` of
-the geofence a heading is accepted only if the rig can also leave the hole that way, towards one
-of the ``exit_candidates`` holes the sequencing heuristic would propose next, with one of
-``exit_headings`` headings (the same heading first, then its opposite). A rig that reverses into
-the last hole of a row at the fence facing the drilled holes cannot reverse out again; without
-the check chronological backtracking finds that only after refusing every successor with every
-heading (on a jittered 50-hole bench: over 40 failed oracle queries per trap). Successful exit
-motions are memoised by the oracle, so the move the search takes next costs nothing more.
+Exit check (forward checking, optional, off in :func:`dp3_cp.search.solve_search`): with
+``successors`` given, a heading on a hole within ``tight_m`` of the geofence is accepted only
+if the rig can also leave the hole that way, towards one of the ``exit_candidates`` holes the
+sequencing heuristic would propose next, with one of ``exit_headings`` headings (the same
+heading first, then its opposite). Measured on bench27 (240 s, load average 19): with the
+check no plan (93 headings refused, 1145 failed oracle queries), without it a verified plan
+in 191 s; so it stays off.
 """
 from __future__ import annotations
 

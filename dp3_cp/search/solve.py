@@ -70,7 +70,7 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
         st.row_plan = {r: [k - 1 for k in ks] for r, ks in row_plan.items()}
     stats = SearchStats()
     alloc, seq = AllocationProblem(), Sequencing()
-    motion = Motion(successors=seq.values)
+    motion = Motion()
     problems = [motion, seq, alloc, Temporal(), Coordination()]
     deadline = t_start + time_limit
     st.deadline = deadline
