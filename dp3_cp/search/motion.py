@@ -75,10 +75,14 @@ class Motion:
         """The direction (rad) the rig should face on ``hole`` (see :func:`rank_headings`): towards
         its predecessor when that is its row neighbour; out of its row (from its undrilled row
         neighbour through it) when it starts a row; with no row structure, away from the
-        mean of its undrilled neighbours in the topology. None when nothing tells."""
+        mean of its undrilled neighbours in the topology. None when nothing tells, and for the
+        first hole of the order (reached from a start pose: the start heading leads there, and
+        on tiny4 facing out of the row from the start left only an uneven allocation)."""
         x, y = st.pos[hole]
         i = st.order.index(hole)
-        prev = st.order[i - 1] if i > 0 else None
+        if i == 0:
+            return None
+        prev = st.order[i - 1]
         done = set(st.order[:i])
         if st.rows.structured:
             nbrs = st.rows.neighbours_in_row(hole)
