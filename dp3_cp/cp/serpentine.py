@@ -47,7 +47,8 @@ from .coordinate import Construction, Steps, route_headings, coordinate
 Serpentine = Construction  #: a constructive solution of this module
 
 MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in order)
-BLOCK_IMBALANCE = 0.3  #: row blocks with a larger (max - min) / mean hole count are tried after the balanced runs
+BLOCK_IMBALANCE = 0.3  #: row blocks with a larger (max - min) / mean hole count are tried late
+LATE_BLOCKS = 2  #: ... after this many allocations of the serpentine order
 LARGE_HOLES = 150  #: benches with more holes get balanced serpentine runs instead of the search's allocations
 POOL_SHARE = 0.25  #: share of the time to the deadline that gathering candidates may take
 
@@ -176,10 +177,13 @@ def _sense_of(rows: list[list[str]], seq: list[str]) -> list[int]:
 
 
 def _candidates(instance: Instance, rows: list[list[str]]):
-    """Rig id -> holes in drilling order, best first: on benches of more than ``LARGE_HOLES`` holes
-    the reverse-out runs, then the row blocks (when there are at least as many rows as rigs), then
-    balanced contiguous runs of the serpentine of the rows (:func:`_balanced_runs`, either way
-    along it), each run driven in the direction that ends it nearer the open end."""
+    """Rig id -> holes in drilling order, best first: the row blocks (when there are at least as
+    many rows as rigs), then the allocations of :func:`dp3_cp.runs.allocations` over
+    the serpentine of the rows (contiguous runs, open run ends first; on benches of more than
+    ``LARGE_HOLES`` holes one balanced split, :func:`_balanced_runs`), each run driven in the
+    direction that ends it nearer the open end."""
+    from ..runs import allocations
+    from ..topology import instance_rows as _rows, open_holes
 
     rigs = [r.id for r in instance.rigs]
     late = None
@@ -196,6 +200,8 @@ def _candidates(instance: Instance, rows: list[list[str]]):
     depth = {h: i / max(1, len(row) - 1) for row in rows for i, h in enumerate(row)}
     model = instance.model_of(rigs[0])
     weights = {t.id: instance.drill_time(t.id, model) + model.level_s + model.delevel_s for t in instance.targets}
+    graph, _ = _rows(instance)
+    open_set = open_holes(graph, instance.geofence_polygon(), model.length)
 
     def distance(r: str, first: str, last: str) -> float:
         rg = instance.rig(r)
@@ -205,13 +211,18 @@ def _candidates(instance: Instance, rows: list[list[str]]):
     def driven(runs: dict[str, list[str]]) -> dict[str, list[str]]:
         return {r: (run[::-1] if run and depth[run[0]] < depth[run[-1]] else list(run)) for r, run in runs.items()}
 
-    if len(order) > LARGE_HOLES:
+    if len(order) > LARGE_HOLES:  # enumerating every split (the search's allocations) takes minutes
         for across in (rows[::-1], rows):  # the runs' shared rows either way round
             yield _reverse_out(instance, across, rigs, weights, distance)
-    for way in (order, order[::-1]):
-        yield driven(_balanced_runs(instance, way, rigs, weights, distance))
-    if late is not None:  # whole rows end at the open end, next to the park poses
-        yield late
+        if late is not None:  # whole rows end at the open end, next to the park poses
+            yield late
+        yield driven(_balanced_runs(instance, order, rigs, weights, distance))
+        return
+    for k, alloc in enumerate(allocations(order, rigs, weights=weights, open_set=open_set, distance=distance,
+                                          may_drill=instance.may_drill)):
+        if k == LATE_BLOCKS and late is not None:
+            yield late
+        yield driven(alloc.runs)
 
 
 def _reverse_out(instance: Instance, rows: list[list[str]], rigs: list[str], weights: Mapping[str, float],
