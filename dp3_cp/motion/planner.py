@@ -75,6 +75,7 @@ class Candidate:
     sls_scales: tuple[float, float] | None = None  #: its spiral scales (None: a straight line)
     sls_alpha1: float = 0.0  #: its first turn (rad)
     sls_delta: float = 0.0  #: its total turn (rad)
+    sol_index: int = field(default=-1, compare=False)  #: its row in the tier list's solutions (-1: none)
 
 
 @dataclass(frozen=True)
@@ -172,16 +173,19 @@ class SlsSolutions:
         return self.l1 + self.d + self.l2
 
 
-def solve_sls(starts: np.ndarray, goal: tuple[float, float, float], gears: np.ndarray, kappa_max: float,
+def solve_sls(starts: np.ndarray, goal, gears: np.ndarray, kappa_max: float,
               params: PlannerParams) -> SlsSolutions:
     """All spiral-line-spiral words from each start pose ``starts[k]`` (K, 3) to ``goal`` in ``gears[k]``.
 
-    Vectorised over (start, gear) rows, spiral scales, heading windings and the bracketing
-    grid; each turn is limited to ``params.max_turn`` rad. ``k`` of the result indexes the rows.
+    ``goal``: one pose (x, y, heading) or one per row (K, 3). Vectorised over (start, gear) rows,
+    spiral scales, heading windings and the bracketing grid; each turn is limited to
+    ``params.max_turn`` rad. ``k`` of the result indexes the rows; every row's solutions are the ones
+    it has alone (element-wise arithmetic), in the same order (lines first, then roots, rows in order).
     """
     starts = np.atleast_2d(np.asarray(starts, float))
     gears = np.asarray(gears)
-    gx, gy, gh = goal
+    g = np.asarray(goal, float)
+    gx, gy, gh = (g[..., 0], g[..., 1], g[..., 2])
     dx, dy = gx - starts[:, 0], gy - starts[:, 1]
     c, s = np.cos(starts[:, 2]), np.sin(starts[:, 2])
     rx = gears * (c * dx + s * dy)  # reverse: a forward word between the poses turned by pi
@@ -348,14 +352,31 @@ class LocalPlanner:
             self._cache.move_to_end(key)
         if tier in tiers:
             return tiers[tier]
+        lst = tiers[tier] = self.tier_lists([goal], leave_hole, tier)[0]
+        return lst
+
+    def tier_lists(self, goals, leave_hole: bool, tier: int) -> list["_TierList"]:
+        """The candidate lists of one tier for many relative goal poses (not cached), their
+        spiral-line-spiral words solved in one vectorised call: each list is the one :meth:`candidates`
+        builds for its goal alone."""
         m, p = self.model, self.params
         prefixes, ends, pre_dur, pre_gear = self._prefix_data(leave_hole, tier)
-        n = len(prefixes)
+        n, ng = len(prefixes), len(goals)
         row_pf = np.concatenate([np.arange(n), np.arange(n)])
         row_gear = np.concatenate([np.ones(n, int), -np.ones(n, int)])
-        lst = tiers[tier] = _TierList(self, prefixes, row_pf, row_gear,
-                                      solve_sls(ends[row_pf], goal, row_gear, m.max_curvature, p), pre_dur, pre_gear)
-        return lst
+        nr = len(row_pf)
+        gl = np.repeat(np.asarray(goals, float).reshape(ng, 3), nr, axis=0)
+        sol = solve_sls(np.tile(ends[row_pf], (ng, 1)), gl, np.tile(row_gear, ng), m.max_curvature, p)
+        owner = sol.k // nr
+        order = np.argsort(owner, kind="stable")  # per goal: its lines, then its roots, rows in order
+        cut = np.searchsorted(owner[order], np.arange(ng + 1))
+        out = []
+        for gi in range(ng):
+            sel = order[cut[gi]:cut[gi + 1]]
+            sub = SlsSolutions(sol.k[sel] - gi * nr, sol.a1[sel], sol.l1[sel], sol.d[sel], sol.a2[sel],
+                               sol.l2[sel], sol.q[sel])
+            out.append(_TierList(self, prefixes, row_pf, row_gear, sub, pre_dur, pre_gear, ends))
+        return out
 
     def candidates(self, goal: tuple[float, float, float], leave_hole: bool, tier: int = 1) -> list[Candidate]:
         """Candidate words of one tier from the origin to ``goal`` (local frame), fastest first.
@@ -413,8 +434,11 @@ class _TierList:
     vectorised and the exact durations differ by far less than 1e-9 s), so it sorts after.
     """
 
-    def __init__(self, planner: LocalPlanner, prefixes, row_pf, row_gear, sol: SlsSolutions, pre_dur, pre_gear):
+    def __init__(self, planner: LocalPlanner, prefixes, row_pf, row_gear, sol: SlsSolutions, pre_dur, pre_gear,
+                 ends: np.ndarray):
         self.planner, self.prefixes, self.sol = planner, prefixes, sol
+        self.ends = ends  #: (P, 3) end poses of the prefixes
+        self.screen = None  #: its :class:`~.screen.TierScreen`, made by the oracle when first needed
         self.built: list[Candidate] = []
         self.sorted: list[Candidate] | None = []
         self.seen: set[tuple] = set()
@@ -451,7 +475,7 @@ class _TierList:
             qj = int(sol.q[j])
             self.built.append(Candidate(word, pth.duration(word, m), pth.length(word), pth.cusps(word), fam,
                                         pf.exempt, pf.segments, gear, p.spiral_scales[qj] if qj >= 0 else None,
-                                        float(sol.a1[j]), float(sol.a1[j] + sol.a2[j])))
+                                        float(sol.a1[j]), float(sol.a1[j] + sol.a2[j]), int(j)))
             self.sorted = None
             return
         self.done = True

@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 from ..instance import RigModel
 from .api import Endpoint
-from .oracle import LazyTransition, Placed, Word
+from .lazy import LazyTransition, Placed, Word
 
-VERSION = 5  #: bump when planner output or the file layout changes
+VERSION = 6  #: bump when planner output or the file layout changes (6: tables plan off-grid poses exactly)
 
 
 def _instance_doc(oracle) -> dict:

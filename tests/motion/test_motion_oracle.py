@@ -238,20 +238,23 @@ def test_jittered_bench_answers_from_rounded_relative_poses(pv311, mh):
 
 
 def test_quick_origin_pile_test_rejects_only_what_sampling_rejects(pv311, mh, open_oracle):
-    """_origin_blocked looks at a few exact sample poses instead of sampling the word: every word it
-    rejects fails the sampled origin-pile test too, and it catches most of the words that fail it."""
-    from dp3_cp.motion import path as pth
+    """The screen looks at a few exact sample poses instead of sampling the word (one word at a time, and
+    every word of a tier list at once): every word it rejects fails the sampled origin-pile test too, and it
+    catches most of the words that fail it; both forms agree."""
+    from dp3_cp.motion import path as pth, screen
     o, step = open_oracle, open_oracle.params.step
     planner, touch = o.planner(pv311), pv311.pile_radius + o.params.margin
     failing = caught = 0
     for goal in [(-16.0, 0.0, 0.0), (-8.0, 14.0, 0.0), (8.0, 14.0, math.pi), (-8.0, -14.0, math.pi / 2),
                  (16.0, 0.0, math.pi), (0.0, 28.0, -math.pi / 4)]:
         for tier in (1, 2):
+            scr = o._tier_screen(pv311, planner._tier_list(goal, True, tier), True)
             for cand in planner.candidates(goal, True, tier)[:25]:
                 path, seg_of = pth.sample(cand.segments, pv311, step)
                 rest = path[int(np.argmax(seg_of >= cand.exempt_segments)):]
                 clear = mh.min_pile_distance(rest, pv311, 0.0, 0.0) >= touch - 1e-9
-                blocked = o._origin_blocked(pv311, cand, step)
+                blocked = screen.origin_blocked(cand.segments, cand.exempt_segments, pv311, touch, step)
+                assert bool(scr.origin[cand.sol_index]) == blocked
                 assert not (blocked and clear), (goal, cand.family)
                 failing += not clear
                 caught += blocked
@@ -268,8 +271,10 @@ def test_spiral_points_at_agree_with_the_sampling():
 
 
 def test_quick_world_test_rejects_only_what_the_full_test_rejects(pv311, mh):
-    """_world_blocked tests a word's key samples placed at origins without sampling it: every origin it
-    rejects is one where the sampled path leaves the fence, and it catches some of them."""
+    """The screen tests a word's key samples placed at origins without sampling it: every origin it
+    rejects is one where the sampled path leaves the fence, and it catches some of them (one word at many
+    origins, and every word of a tier list at one origin, agree)."""
+    from dp3_cp.motion.lazy import to_world
     from dp3_cp.geometry import footprint_polygons, wrap_angle
     from dp3_cp.instance import Pose
     bench = mh.make_bench(pv311, rows=2, per_row=3, margins=(12.0, 14.0, 12.0, 12.0))
@@ -279,14 +284,17 @@ def test_quick_world_test_rejects_only_what_the_full_test_rejects(pv311, mh):
     ox, oy, oh = (np.array([getattr(p, f) for p in origins]) for f in ("x", "y", "heading"))
     bad = caught = 0
     for goal in [(-16.0, 0.0, 0.0), (8.0, 14.0, math.pi), (-8.0, -14.0, math.pi / 2)]:
+        scr = o._tier_screen(pv311, planner._tier_list(goal, True, 1), True)
         for cand in planner.candidates(goal, True, 1)[:15]:
-            quick = o._world_blocked(pv311, cand, ox, oy, oh)
+            quick = scr.world_blocked_many(world, cand.sol_index, ox, oy, oh)
+            assert all(bool(scr.world_blocked(world, p.x, p.y, p.heading)[cand.sol_index]) == bool(quick[r])
+                       for r, p in enumerate(origins))
             local = o._sample_local(pv311, goal, False, cand, o.params.step).path
             for r, p in enumerate(origins):
                 g = Pose(*(np.array([p.x, p.y]) + [math.cos(p.heading) * goal[0] - math.sin(p.heading) * goal[1],
                                                   math.sin(p.heading) * goal[0] + math.cos(p.heading) * goal[1]]),
                          wrap_angle(p.heading + goal[2]))
-                wp = o._to_world(local, p, g)
+                wp = to_world(local, p, g)
                 full_ok = bool(fence.contains(footprint_polygons(wp[:, 1], wp[:, 2], wp[:, 3], pv311,
                                                                  o.params.margin)).all())
                 assert not (quick[r] and full_ok), (goal, cand.family, r)

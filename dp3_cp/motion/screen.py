@@ -1,0 +1,204 @@
+"""Quick exact rejection of candidate words before they are sampled.
+
+The middle and the last sample of each segment of a word (at ``step`` m, where
+:func:`~.path.sample` puts them) are computed directly from the segment end poses and
+:func:`~.spiral.points_at`, no sampling. They agree with the sampled ones to ~1e-11 m,
+so a test that fails on them with 1e-6 m of slack fails on the sampling too: a word
+rejected here is one the full tests reject (the full tests still decide for the rest).
+
+:func:`key_poses` does it for one word; :class:`TierScreen` for every word of a tier's
+candidate list at once (the spiral-line-spiral solutions as arrays, the prefixes'
+key poses shared), giving per solution whether the footprint lands on the origin
+pile (:attr:`TierScreen.origin`) and, for an origin pose, whether it leaves the
+fence or meets an obstacle (:meth:`TierScreen.world_blocked`). Vectorised by hand
+in numpy: the poses are a few arithmetic lines per segment, for thousands of words.
+
+Lengths in metres, headings in radians.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..instance import RigModel
+from . import path as pth
+from . import spiral
+
+SLACK = 1e-6  #: m: key poses are this close to the samples (far closer in fact)
+
+
+def origin_pile_distance(x: np.ndarray, y: np.ndarray, h: np.ndarray, model: RigModel) -> np.ndarray:
+    """Distances (m) from the origin hole (0, 0) to the footprints at poses ``(x, y, h)`` of the origin's frame."""
+    ch, sh = np.cos(h), np.sin(h)
+    u = -x * ch - y * sh
+    v = x * sh - y * ch
+    du = np.maximum(np.maximum(-model.bit_to_rear - u, u - model.bit_to_front), 0.0)
+    dv = np.maximum(np.abs(v) - model.width / 2.0, 0.0)
+    return np.hypot(du, dv)
+
+
+def key_poses(segments, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The middle and the last sample of each segment of a word from the origin's frame: segment
+    indices (of the cleaned word) and local poses ``x, y`` (m), ``h`` (rad)."""
+    segs = pth.clean(segments)
+    if not segs:
+        e = np.zeros(0)
+        return np.zeros(0, int), e, e, e
+    ks, ss = [], []
+    for k, sg in enumerate(segs):  # the sample indices of path.sample: s_j = L j / n, j = 1..n
+        n = max(1, math.ceil(sg.length / step - 1e-9))
+        for j in sorted({(n + 1) // 2, n}):
+            ks.append(k)
+            ss.append(sg.length * j / n)
+    nseg = len(segs)
+    al = np.array([sg.alpha for sg in segs])
+    ln = np.array([sg.length for sg in segs])
+    gear = np.array([sg.gear for sg in segs], float)
+    kk, sj = np.array(ks, dtype=int), np.array(ss)
+    # each segment's end in its own start frame, then the key samples, in one quadrature
+    px, py = spiral.points_at(np.concatenate([al, al[kk]]), np.concatenate([ln, ln[kk]]), np.concatenate([ln, sj]))
+    starts = np.empty((nseg, 3))
+    x = y = h = 0.0
+    for k, (ox, oy) in enumerate(zip(px[:nseg].tolist(), py[:nseg].tolist())):
+        starts[k] = x, y, h
+        c, s = math.cos(h), math.sin(h)
+        x, y, h = x + gear[k] * (c * ox - s * oy), y + gear[k] * (s * ox + c * oy), h + al[k]
+    px, py = px[nseg:], py[nseg:]
+    st = starts[kk]
+    c, s = np.cos(st[:, 2]), np.sin(st[:, 2])
+    return (kk, st[:, 0] + gear[kk] * (c * px - s * py), st[:, 1] + gear[kk] * (s * px + c * py),
+            st[:, 2] + spiral.heading(al[kk], ln[kk], sj))
+
+
+def origin_blocked(segments, exempt: int, model: RigModel, touch: float, step: float) -> bool:
+    """The footprint at the middle or the last sample of some segment after the first ``exempt`` (the
+    straight back-out) comes within ``touch`` m (less the slack) of the origin hole at (0, 0)."""
+    k, x, y, h = key_poses(segments, step)
+    after = k >= exempt
+    if not after.any():
+        return False
+    return bool(origin_pile_distance(x[after], y[after], h[after], model).min() < touch - SLACK)
+
+
+def place(x: np.ndarray, y: np.ndarray, h: np.ndarray, ox, oy, oh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Local poses placed at origin poses (arrays broadcast)."""
+    c, s = np.cos(oh), np.sin(oh)
+    return ox + c * x - s * y, oy + s * x + c * y, oh + h
+
+
+class PrefixKeys:
+    """The key poses of a tier's manoeuvre prefixes (the same for every goal), flattened: ``x, y, h``
+    with ``owner`` (prefix index) and ``after`` (on a segment past the prefix's straight back-out);
+    ``origin_min`` (P,): each prefix's least distance (m) from the origin hole past its back-out."""
+
+    def __init__(self, prefixes, model: RigModel, step: float):
+        keys = [key_poses(pf.segments, step) for pf in prefixes]
+        self.n = len(prefixes)
+        self.owner = np.concatenate([np.full(len(k[0]), p, int) for p, k in enumerate(keys)] + [np.zeros(0, int)])
+        self.x, self.y, self.h = (np.concatenate([k[i] for k in keys] + [np.zeros(0)]) for i in (1, 2, 3))
+        exempt = np.array([pf.exempt for pf in prefixes], int)
+        self.after = np.concatenate([k[0] for k in keys] + [np.zeros(0, int)]) >= exempt[self.owner]
+        d = origin_pile_distance(self.x, self.y, self.h, model)
+        self.origin_min = np.full(self.n, np.inf)
+        np.minimum.at(self.origin_min, self.owner[self.after], d[self.after])
+
+
+_PREFIX_KEYS: dict[tuple, PrefixKeys] = {}
+
+
+def prefix_keys(lst, model: RigModel, step: float) -> PrefixKeys:
+    """The (kept) :class:`PrefixKeys` of a tier list's prefixes (keyed by the prefix list, one per tier)."""
+    key = (id(lst.prefixes), model.name, step)
+    hit = _PREFIX_KEYS.get(key)
+    if hit is None or hit.n != len(lst.prefixes):
+        hit = _PREFIX_KEYS[key] = PrefixKeys(lst.prefixes, model, step)
+        hit.prefixes = lst.prefixes  # keeps the list alive, so its id is not reused
+    return hit
+
+
+class TierScreen:
+    """The key poses of every word of one tier list (see module doc), computed once for all of them.
+
+    ``lst`` is a :class:`~.planner._TierList` (its prefixes, their end poses, and the solutions'
+    prefix index ``pk`` and gear ``gk``); ``touch`` (m): the origin-pile distance to keep.
+    """
+
+    def __init__(self, lst, model: RigModel, step: float, touch: float, leave: bool):
+        sol, nsol = lst.sol, len(lst.sol.k)
+        pk = lst.pk if nsol else np.zeros(0, int)
+        gk = (lst.gk if nsol else np.zeros(0)).astype(float)
+        # the prefixes' key poses (shared by every solution of a prefix)
+        self.pre = prefix_keys(lst, model, step)
+        self.pk = pk
+        x0, y0, h0 = (lst.ends[pk, i] for i in range(3))
+        xs, ys, hs, ws = [], [], [], []
+        last = np.full(nsol, -1)
+        for al, ln in ((sol.a1, sol.l1), (np.zeros(nsol), sol.d), (sol.a2, sol.l2)):
+            valid = ln > pth.EPS_LEN
+            n = np.maximum(1, np.ceil(ln / step - 1e-9)).astype(int)
+            mid = (n + 1) // 2
+            for j, ok in ((mid, valid & (mid != n)), (n, valid)):
+                s = ln * j / n
+                px, py = spiral.points_at(al, ln, s)
+                c, sn = np.cos(h0), np.sin(h0)
+                xs.append(x0 + gk * (c * px - sn * py))
+                ys.append(y0 + gk * (sn * px + c * py))
+                hs.append(h0 + spiral.heading(al, ln, s))
+                ws.append(ok)
+            last = np.where(valid, len(xs) - 1, last)
+            ex, ey = spiral.points_at(al, ln, ln)
+            c, sn = np.cos(h0), np.sin(h0)
+            x0 = np.where(valid, x0 + gk * (c * ex - sn * ey), x0)
+            y0 = np.where(valid, y0 + gk * (sn * ex + c * ey), y0)
+            h0 = np.where(valid, h0 + al, h0)
+        self.x, self.y, self.h = (np.column_stack(v) if nsol else np.zeros((0, 6)) for v in (xs, ys, hs))
+        self.valid = np.column_stack(ws) if nsol else np.zeros((0, 6), bool)
+        self.world_valid = self.valid.copy()  # the word's last key pose is its destination: left out
+        has = last >= 0
+        self.world_valid[np.flatnonzero(has), last[has]] = False
+        self.has_tail = has  #: solutions with some spiral-line-spiral segment (the others are not screened)
+        self.origin = np.zeros(nsol, bool)
+        if leave and nsol:
+            d = np.where(self.valid, origin_pile_distance(self.x, self.y, self.h, model), np.inf).min(axis=1)
+            self.origin = (np.minimum(d, self.pre.origin_min[pk]) < touch - SLACK) & has
+        self._world: dict[tuple, np.ndarray] = {}
+
+    def world_blocked(self, world, ox: float, oy: float, oh: float) -> np.ndarray:
+        """Per solution: some key pose of the word placed at origin ``(ox, oy, oh)`` (its last one left out)
+        puts the footprint, grown by the margin less the slack, outside the fence or on an obstacle."""
+        key = (ox, oy, oh, id(world))
+        hit = self._world.get(key)
+        if hit is not None:
+            return hit
+        pre = self.pre
+        pblock = _blocked(world, *place(pre.x, pre.y, pre.h, ox, oy, oh), pre.owner, pre.n)
+        r, c = np.nonzero(self.world_valid)
+        bad = _blocked(world, *place(self.x[r, c], self.y[r, c], self.h[r, c], ox, oy, oh), r, len(self.x))
+        out = (bad | pblock[self.pk]) & self.has_tail
+        self._world[key] = out
+        return out
+
+    def world_blocked_many(self, world, j: int, ox: np.ndarray, oy: np.ndarray, oh: np.ndarray) -> np.ndarray:
+        """Per origin (R,): :meth:`world_blocked` of solution ``j`` at each origin."""
+        if not self.has_tail[j]:
+            return np.zeros(len(ox), bool)
+        own = self.pre.owner == self.pk[j]
+        px, py, ph = self.pre.x[own], self.pre.y[own], self.pre.h[own]
+        m = self.world_valid[j]
+        lx = np.concatenate([px, self.x[j, m]])
+        ly = np.concatenate([py, self.y[j, m]])
+        lh = np.concatenate([ph, self.h[j, m]])
+        wx, wy, wh = place(lx[None, :], ly[None, :], lh[None, :], ox[:, None], oy[:, None], oh[:, None])
+        return world.poses_surely_blocked(wx, wy, wh, SLACK)
+
+
+def _blocked(world, x: np.ndarray, y: np.ndarray, h: np.ndarray, owner: np.ndarray, n: int) -> np.ndarray:
+    """Per owner (n,): some of its poses puts the footprint (grown by the margin less the slack) outside
+    the fence or on an obstacle; poses whose bit is in the world's safe raster are clear at once."""
+    bad = np.zeros(n, bool)
+    unclear = ~world.bits_clear(x, y) if len(x) else np.zeros(0, bool)
+    if unclear.any():
+        fail = ~world.footprints_ok(x[unclear], y[unclear], h[unclear], SLACK)
+        bad[owner[unclear][fail]] = True
+    return bad

@@ -1,0 +1,233 @@
+"""The transition tables of a bench: which arcs they hold and how they are built (a mixin of the oracle).
+
+``TableBuilder.table(rig_id)`` builds every neighbour arc of the bench for the rig's model (shared by
+the rigs of that model) plus the rig's start and park arcs, and persists it with ``store``. Hole-to-hole
+queries whose relative pose recurs four times or more (regular grids) are answered together
+(:meth:`Oracle._plan_group`); all the others are planned exactly, their candidate lists solved for many
+queries in one vectorised call (:meth:`~.planner.LocalPlanner.tier_lists`) and their words screened
+before sampling (:mod:`.screen`). ``progress(done, total)`` is told the queries answered.
+
+Durations in seconds, lengths in metres.
+"""
+from __future__ import annotations
+
+import collections
+import math
+import time
+
+import numpy as np
+
+from ..instance import Pose, RigModel
+from .api import Endpoint, Transition, TransitionTable
+from . import store
+
+BATCH = 32  #: queries whose candidate lists are solved in one call
+
+
+class TableBuilder:
+    """The table part of :class:`~.oracle.Oracle` (uses its planners, worlds and memo)."""
+
+    # -- tables ----------------------------------------------------------------------------
+    def neighbour_radius(self) -> float:
+        """Neighbour radius (m) of the hole arcs: the parameter, else a multiple of the median spacing."""
+        if self.params.radius is not None:
+            return float(self.params.radius)
+        xy = np.array([(t.x, t.y) for t in self.instance.targets])
+        if len(xy) < 2:
+            return 0.0
+        from sklearn.neighbors import NearestNeighbors
+        d, _ = NearestNeighbors(n_neighbors=2).fit(xy).kneighbors(xy)
+        return float(self.params.radius_factor * np.median(d[:, 1]))
+
+    def hole_arcs(self) -> list[tuple[str, str]]:
+        """Ordered hole pairs (i, j) of the table: within the radius, and each hole's nearest ``min_arcs``."""
+        from sklearn.neighbors import NearestNeighbors
+        ts = self.instance.targets
+        xy = np.array([(t.x, t.y) for t in ts])
+        if len(ts) < 2:
+            return []
+        nn = NearestNeighbors().fit(xy)
+        _, within = nn.radius_neighbors(xy, radius=self.neighbour_radius())
+        k = min(self.params.min_arcs + 1, len(ts))
+        _, nearest = nn.kneighbors(xy, n_neighbors=k)
+        pairs: set[tuple[int, int]] = set()
+        for i in range(len(ts)):
+            for j in list(within[i]) + list(nearest[i]):
+                if i != j:
+                    pairs.add((i, int(j)))
+                    pairs.add((int(j), i))
+        return [(ts[i].id, ts[j].id) for i, j in sorted(pairs)]
+
+    def _nearest_holes(self, pose: Pose, n: int) -> list[str]:
+        ts = self.instance.targets
+        d = np.array([math.hypot(t.x - pose.x, t.y - pose.y) for t in ts])
+        return [ts[k].id for k in np.argsort(d, kind="stable")[:n]]
+
+    def fan(self, rig_id: str, origin: Endpoint) -> list[Transition]:
+        """The transitions of the table's arcs out of one endpoint (planned directly, no full table)."""
+        model = self.model_of(rig_id)
+        rig = self.instance.rig(rig_id)
+        if origin.is_hole:
+            dests = [j for i, j in self.hole_arcs() if i == origin.ref]
+            eps = [e for j in dests for e in self.hole_endpoints(j)]
+            if origin.ref in self._nearest_holes(rig.park, self.params.park_holes):
+                eps.append(Endpoint.park(rig_id))
+        else:
+            eps = [e for t in self._nearest_holes(rig.start, self.params.start_holes) for e in self.hole_endpoints(t)]
+            eps.append(Endpoint.park(rig_id))
+        out = [self._plan(model, origin, e, frozenset(), self.params.table_max_tier, self.params.table_max_checks)
+               for e in eps]
+        return [t for t in out if t is not None]
+
+    def table(self, rig_id: str) -> TransitionTable:
+        """Transitions for the rig's model between neighbour holes, plus its start and park arcs.
+
+        The hole part is built once per rig model (memory) and, with ``cache_dir``, read
+        from / written to disk; ``stats`` tells the counts and whether it came from a cache.
+        """
+        if rig_id in self._tables:
+            return self._tables[rig_id]
+        model = self.model_of(rig_id)
+        t0 = time.perf_counter()
+        hole_part = self._hole_tables.get(model.name)
+        from_disk = 0.0
+        rig_pairs = self._rig_pairs(rig_id)
+        self._done, self._total, self._told = 0, len(rig_pairs), time.perf_counter()
+        if hole_part is None:
+            hole_part = store.load_hole_part(self, model) if self.cache_dir else None
+            if hole_part is None:
+                hole_part = self._build_hole_part(model)
+                if self.cache_dir:
+                    store.save_hole_part(self, model, hole_part)
+            else:
+                from_disk = 1.0
+            self._hole_tables[model.name] = hole_part
+        rig_part = store.load_rig_part(self, rig_id) if self.cache_dir else None
+        if rig_part is None:
+            rig_part = self._build_rig_part(rig_id, rig_pairs)
+            if self.cache_dir:
+                store.save_rig_part(self, rig_id, rig_part)
+        transitions = dict(hole_part["transitions"])
+        transitions.update(rig_part["transitions"])
+        stats = dict(hole_part["stats"])
+        stats.update(rig_part["stats"])
+        stats["wall_s"] = time.perf_counter() - t0
+        stats["hole_part_from_disk"] = from_disk
+        self._tell(0, final=True)
+        table = TransitionTable(model.name, transitions, dict(hole_part["dwell"]), stats)
+        self._tables[rig_id] = table
+        return table
+
+    def _build_hole_part(self, model: RigModel) -> dict:
+        t0 = time.perf_counter()
+        arcs = self.hole_arcs()
+        eps = {t.id: [e for e in self.hole_endpoints(t.id) if self.endpoint_ok(e, model)]
+               for t in self.instance.targets}
+        # relative poses met four times or more (regular patterns) are planned exactly and cached;
+        # the others (jitter) are answered from the rounded pose's candidates
+        queries = [(a, b, self._relative(a, b)) for i, j in arcs for a in eps[i] for b in eps[j]]
+        self._total += len(queries)
+        rkeys = [self._relkey(goal, True) for _, _, goal in queries]
+        counts = collections.Counter(rkeys)
+        self._repeated |= {k for k, n in counts.items() if n >= 4}
+        transitions: dict = {}
+        tried = pruned = 0
+        # queries of one repeated relative pose (regular patterns) are answered together (one world test
+        # of each candidate for all their origins at once); all the others are planned exactly, in batches
+        groups: dict[tuple, list] = collections.defaultdict(list)
+        singles = []
+        for q, k in zip(queries, rkeys):
+            (groups[k] if k in self._repeated else singles).append(q)
+        p = self.params
+        for members in groups.values():
+            self._plan_group(model, members, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
+            self._tell(len(members))
+        for k in range(0, len(singles), BATCH):
+            chunk = singles[k:k + BATCH]
+            self._plan_batch(model, chunk, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
+            self._tell(len(chunk))
+        for i, j in arcs:
+            found = []
+            for a in eps[i]:
+                for b in eps[j]:
+                    tried += 1
+                    tr = self._plan(model, a, b, frozenset(), self.params.table_max_tier,
+                                    self.params.table_max_checks, self.params.table_exact_fallback)
+                    if tr is not None:
+                        found.append(tr)
+            if found:  # heading pairs far slower than the arc's best are left out of the table
+                cap = min(t.duration_s for t in found) + self.params.table_slack_s
+                for tr in found:
+                    if tr.duration_s <= cap:
+                        transitions[(tr.origin, tr.dest)] = tr
+                    else:
+                        pruned += 1
+                        self._memo.pop((model.name, tr.origin, tr.dest, frozenset()), None)
+        dwell = {e: self.dwell_touches(e, model) for es in eps.values() for e in es}
+        # keep only the local paths some transition was made of (the others were rejected)
+        self._local = {k: lp for k, lp in self._local.items() if lp.used}
+        stats = {"arcs": float(len(arcs)), "pairs_tried": float(tried), "feasible": float(len(transitions)),
+                 "pruned_slow": float(pruned),
+                 "build_s": time.perf_counter() - t0,
+                 "endpoints": float(sum(len(v) for v in eps.values()))}
+        return {"transitions": transitions, "dwell": dwell, "stats": stats}
+
+    def _rig_pairs(self, rig_id: str) -> list[tuple[Endpoint, Endpoint]]:
+        """The start and park arcs of a rig: start to park, start to its nearest holes, nearest holes to park."""
+        rig = self.instance.rig(rig_id)
+        s, p = Endpoint.start(rig_id), Endpoint.park(rig_id)
+        pairs: list[tuple[Endpoint, Endpoint]] = [(s, p)]
+        for tid in self._nearest_holes(rig.start, self.params.start_holes):
+            pairs += [(s, e) for e in self.hole_endpoints(tid)]
+        for tid in self._nearest_holes(rig.park, self.params.park_holes):
+            pairs += [(e, p) for e in self.hole_endpoints(tid)]
+        return pairs
+
+    def _build_rig_part(self, rig_id: str, pairs: list[tuple[Endpoint, Endpoint]]) -> dict:
+        t0 = time.perf_counter()
+        model = self.model_of(rig_id)
+        transitions = {}
+        for a, b in pairs:
+            tr = self._plan(model, a, b, frozenset(), self.params.max_tier)
+            if tr is not None:
+                transitions[(a, b)] = tr
+            self._tell(1)
+        self._local = {k: lp for k, lp in self._local.items() if lp.used}
+        return {"transitions": transitions,
+                "stats": {"rig_pairs_tried": float(len(pairs)), "rig_feasible": float(len(transitions)),
+                          "rig_build_s": time.perf_counter() - t0}}
+
+    def _plan_batch(self, model: RigModel, queries: list[tuple[Endpoint, Endpoint, tuple]], max_tier: int,
+                    max_checks: int, exact_fallback: bool) -> None:
+        """Answer (into the memo) hole-to-hole queries ``(origin, dest, relative goal)`` with no piles to
+        avoid, each planned exactly as :meth:`_plan` plans a pose on the grid, but the candidate lists of a
+        tier solved for all the queries still unanswered in one call."""
+        planner = self.planner(model)
+        todo = [q for q in queries if (model.name, q[0], q[1], frozenset()) not in self._memo and q[0] != q[1]
+                and self.endpoint_ok(q[0], model) and self.endpoint_ok(q[1], model)]
+        self.counters["queries"] += len(todo)
+        for tier in range(1, max_tier + 1):
+            if not todo:
+                break
+            lists = planner.tier_lists([goal for _, _, goal in todo], True, tier)
+            left = []
+            for (a, b, goal), lst in zip(todo, lists):
+                ctx = (model, a, b, self.pose(a), self.pose(b), frozenset(), np.zeros(0, int), (a.ref, b.ref))
+                tr = self._exact_tier(ctx, goal, lst, tier, max_checks, None)
+                if tr is None:
+                    left.append((a, b, goal))
+                else:
+                    self._memo[(model.name, a, b, frozenset())] = (tr, max_tier, max_checks, exact_fallback)
+            todo = left
+        for a, b, _ in todo:
+            self._memo[(model.name, a, b, frozenset())] = (None, max_tier, max_checks, exact_fallback)
+
+    def _tell(self, n: int, final: bool = False) -> None:
+        """Count ``n`` queries done; tell ``progress`` when half a second has passed (or at the end)."""
+        self._done += n
+        if self.progress is None:
+            return
+        now = time.perf_counter()
+        if final or now - self._told >= 0.5:
+            self._told = now
+            self.progress(min(self._done, self._total) if not final else self._total, self._total)

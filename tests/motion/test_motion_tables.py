@@ -1,0 +1,94 @@
+"""The table builder: batched exact planning of irregular benches, the batched candidate lists, the
+progress hook and the cache of a jittered bench."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from dp3_cp.instance import Settings
+from dp3_cp.motion.api import Endpoint
+from dp3_cp.motion.oracle import Oracle, OracleParams
+from dp3_cp.motion.planner import LocalPlanner, PlannerParams
+
+PARAMS = OracleParams(start_holes=1, park_holes=1)
+
+
+@pytest.fixture(scope="module")
+def jittered(pv311, mh):
+    """Two staggered rows of two holes, collars up to 1.5 m off the grid, four headings."""
+    bench = replace(mh.make_bench(pv311, rows=2, per_row=2), settings=Settings(headings=4))
+    rng = np.random.default_rng(11)
+    targets = tuple(replace(t, x=t.x + float(rng.uniform(-1.5, 1.5)), y=t.y + float(rng.uniform(-1.5, 1.5)))
+                    for t in bench.targets)
+    return replace(bench, targets=targets, name="jit-test")
+
+
+def test_jittered_table_is_exact_per_query_planning(jittered, pv311, mh, tmp_path):
+    """Every heading pair of every arc: the table holds exactly what a query planned on its own, exactly
+    (no rounded relative pose, same limits), gives, less the pairs far slower than their arc's best; the
+    same table comes back from the disk cache."""
+    calls = []
+    o = Oracle(jittered, params=PARAMS, cache_dir=tmp_path, progress=lambda d, t: calls.append((d, t)))
+    tab = o.table("R1")
+    exact = Oracle(jittered, params=replace(PARAMS, relpose_step=0.0))
+    model, p = exact.model_of("R1"), exact.params
+    eps = {t.id: [e for e in exact.hole_endpoints(t.id) if exact.endpoint_ok(e, model)] for t in jittered.targets}
+    arcs = exact.hole_arcs()
+    assert len(arcs) >= 8
+    found = 0
+    for i, j in arcs:
+        refs = {(a, b): exact._plan(model, a, b, frozenset(), p.table_max_tier, p.table_max_checks,
+                                    p.table_exact_fallback) for a in eps[i] for b in eps[j]}
+        ok = [r for r in refs.values() if r is not None]
+        cap = min(r.duration_s for r in ok) + p.table_slack_s if ok else math.inf
+        for key, ref in refs.items():
+            got = tab.transitions.get(key)
+            if ref is None or ref.duration_s > cap:
+                assert got is None, key
+                continue
+            found += 1
+            assert got is not None, key
+            assert got.duration_s == pytest.approx(ref.duration_s, abs=1e-9)
+            assert got.family == ref.family and got.touches == ref.touches and got.cusps == ref.cusps
+            assert np.allclose(got.path, ref.path, atol=1e-9)
+    assert found > 30
+    # progress: told while building, counts never go back, the last call says all done
+    assert calls and calls[-1][0] == calls[-1][1] > 0
+    assert all(d1 <= d2 for (d1, _), (d2, _) in zip(calls, calls[1:]))
+    # the disk cache gives the same table back
+    back = Oracle(jittered, params=PARAMS, cache_dir=tmp_path).table("R1")
+    assert back.stats["hole_part_from_disk"] == 1.0 and back.transitions.keys() == tab.transitions.keys()
+    for k in list(tab.transitions)[::7]:
+        t, u = tab.transitions[k], back.transitions[k]
+        assert t.duration_s == u.duration_s and t.touches == u.touches and np.array_equal(t.path, u.path)
+
+
+def test_batched_candidate_lists_are_the_single_ones(pv311):
+    """tier_lists solves many goals in one call; each list is the one the goal gets on its own."""
+    rng = np.random.default_rng(5)
+    goals = [(float(rng.uniform(-30, 30)), float(rng.uniform(-30, 30)), float(rng.choice([0, math.pi / 2, -math.pi])))
+             for _ in range(7)]
+    for leave, tier in ((True, 1), (True, 2), (False, 1)):
+        batch = LocalPlanner(pv311, PlannerParams()).tier_lists(goals, leave, tier)
+        single = LocalPlanner(pv311, PlannerParams())
+        for goal, lst in zip(goals, batch):
+            a, b = lst.all(), single.candidates(goal, leave, tier)
+            assert [(c.family, c.cusps) for c in a] == [(c.family, c.cusps) for c in b]
+            assert np.allclose([c.duration_s for c in a], [c.duration_s for c in b], rtol=0, atol=1e-9)
+            assert all(len(c.segments) == len(d.segments) for c, d in zip(a, b))
+
+
+def test_progress_of_a_regular_bench_and_no_hook(pv311, mh):
+    """A regular bench (its repeated poses answered in groups) tells its progress too; without a hook the
+    oracle builds the same table."""
+    bench = replace(mh.make_bench(pv311, rows=1, per_row=2), settings=Settings(headings=4))
+    calls = []
+    tab = Oracle(bench, params=PARAMS, progress=lambda d, t: calls.append((d, t))).table("R1")
+    plain = Oracle(bench, params=PARAMS).table("R1")
+    assert calls[-1][0] == calls[-1][1] >= len([k for k in tab.transitions if k[0].is_hole])
+    assert plain.transitions.keys() == tab.transitions.keys()
+    assert (Endpoint.start("R1"), Endpoint.park("R1")) in tab.transitions or \
+        any(k[0].kind == "start" for k in tab.transitions)
