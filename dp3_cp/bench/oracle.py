@@ -6,12 +6,13 @@ rig's start/park arcs) and writes it to the folder. Cached: a second fresh
 oracle reads the same tables back. Prints the number of arcs, heading pairs
 tried, feasible transitions, transitions per second, the cold and cached
 times (wall and CPU of this process: the machine may be shared), the peak
-resident memory of the process, and the transitions per candidate family.
+resident memory of the process and the load average, and the transitions per candidate family.
 """
 from __future__ import annotations
 
 import argparse
 import collections
+import os
 import resource
 import tempfile
 import time
@@ -73,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
           f"pairs/s, {feasible / max(cold_wall, 1e-9):.0f} transitions/s (wall)")
     print(f"cached tables: {warm_wall:.2f} s wall, {warm_cpu:.2f} s CPU ({len(files)} files, {size_mib:.1f} MiB); "
           f"same keys as cold: {same}")
-    print(f"peak memory (resident, whole process): {peak_mib:.0f} MiB")
+    print(f"peak memory (resident, whole process): {peak_mib:.0f} MiB; load average {os.getloadavg()[0]:.1f}")
     if args.families:
         fam = collections.Counter(t.family for tab in tables.values() for t in tab.transitions.values())
         for name, n in fam.most_common():
