@@ -19,7 +19,7 @@ from nbclient import NotebookClient
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 NAMES = ("01_quickstart", "02_cp_vs_search", "03_online_execution", "04_real_drill_plan")
 #: notebooks whose default run is the short one (FULL_STUDY = False) and that leave no temporary folder
-SHORT_BY_DEFAULT = ("01_quickstart", "02_cp_vs_search", "03_online_execution")
+SHORT_BY_DEFAULT = NAMES
 TIMEOUT_S = 900  #: per cell; quick mode cells take seconds to a minute on a loaded 2-core box
 
 
