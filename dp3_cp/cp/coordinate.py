@@ -137,7 +137,7 @@ class Steps:
 
 def route_headings(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer: Prefer,
                    pile_time: Mapping[str, float] | None = None, deadline: float | None = None,
-                   ask_preferred: bool = False, asks: float = ASKS_PER_HOLE
+                   ask_preferred: bool = False, asks: float = math.inf
                    ) -> tuple[list[Option], Option | None] | None:
     """Options along ``seq`` (start leg first) and the park option, by depth-first search over the
     headings of each hole in the order ``prefer(position, hole)`` gives.
@@ -173,7 +173,6 @@ def route_headings(instance: Instance, steps: Steps, rig: str, seq: list[str], p
             opts = steps.options(rig, here, park, piles)
             if opts:
                 return min(opts, key=lambda o: o.duration_u)
-        for piles in (everything - {here.ref}, early):
             got = ask(here, park, piles)
             if got is not None:
                 return got

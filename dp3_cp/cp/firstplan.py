@@ -40,7 +40,7 @@ COORDINATE_SHARE = 0.15  #: ... and one coordination of a routing's routes
 ROUTING_SHARE = 0.3  #: share of the time left after the tables for the first routing rounds (then the
 #: serpentines with ``SERPENTINE_SHARE`` of what is left, then routing rounds again)
 SERPENTINE_SHARE = 0.65
-QUICK_SHARE = 0.15  #: share of the time the serpentines may take first, realised or timed by precedences
+QUICK_SHARE = 0.4  #: share of the time the serpentines may take first, realised or timed by precedences
 SERPENTINE_HOLES = 150  #: larger benches try the reverse-out serpentines (timed by precedences) only
 
 
@@ -131,6 +131,9 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             (ra, ha), (rb, hb) = out.conflict if rnd % 2 == 0 else out.conflict[::-1]
             if ha and ra != rb and instance.may_drill(rb, ha) and router.ban(ra, ha):
                 moved.append(f"{ha} to {rb}")
+            elif not ha and seqs.get(ra):  # a start or park stand or a park leg: that rig ends elsewhere
+                router.forbid_leg(ra, seqs[ra][-1], park=True)
+                moved.append(f"{ra} to park from another hole than {seqs[ra][-1]}")
         stuck = [f"rigs block each other: {'; '.join(out.cycle[:3])}"]
         if log:
             log(f"coordination: {stuck[0]}; " + (f"giving {', '.join(moved)}" if moved else "routing again"))
