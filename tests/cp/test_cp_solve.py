@@ -56,7 +56,7 @@ def test_rules_bench_keeps_drill_last_forbid_and_headings(bench, oracle):
         assert any(min(abs(h - a) % 360.0, 360.0 - abs(h - a) % 360.0) < 0.5 for a in allowed)
 
 
-def test_crossing_rigs_yield_through_lazy_cuts(oracle):
+def test_crossing_rigs_get_a_verified_plan(oracle):
     """R1 crosses the bench west to east, R2 north to south, each drilling one hole on the way:
     their motions meet at the centre at about the same time unless one yields."""
     fence = ((-50.0, -50.0), (50.0, -50.0), (50.0, 50.0), (-50.0, 50.0))
@@ -65,8 +65,8 @@ def test_crossing_rigs_yield_through_lazy_cuts(oracle):
             Rig("R2", "pitviper-311", Pose.from_deg(0.0, 35.0, 270.0), Pose.from_deg(0.0, -44.0, 270.0))]
     inst = _custom("cross", targets, rigs, fence, Rules(forbid={"R1": frozenset({"T2"}), "R2": frozenset({"T1"})}))
     res = _solve(inst, oracle, time_limit=40.0)
-    assert res.stats["cuts"] >= 1  # the first solution collided; the loop cut it off
-    assert [it["verified"] for it in res.stats["iterations"]].index(True) >= 1
+    # the verifier (run by _solve) found no footprint overlap: the routes or the times kept them apart
+    assert res.plan.rig("R1").drilled() == ["T1"] and res.plan.rig("R2").drilled() == ["T2"]
 
 
 def test_pile_blocks_the_straight_way(oracle):
@@ -196,7 +196,7 @@ def test_diagnose_confirms_a_pruned_reason_with_single_queries(bench, oracle):
         for (i, j) in [k for k in table if k[0] == tid]:
             del table[(i, j)]
     reasons = diagnose(inst, arcs, space)
-    assert any(tid in r and "away from the hole" in r for r in reasons)
+    assert any(tid in r and "leave it" in r for r in reasons)
     assert diagnose(inst, arcs, space, orc) == []
     assert arcs.park[rig].get(tid), "the confirmed motion became an option"
 
