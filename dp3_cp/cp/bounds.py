@@ -106,17 +106,7 @@ def assignment_bound(instance: Instance, *, time_limit: float = 2.0, workers: in
         if not lits:
             return Bound(0.0, RELAXATION, infeasible=True)
         m.add_exactly_one(lits)
-    m.minimize(T)
-    solver = cp_model.CpSolver()
-    solver.parameters.max_time_in_seconds = max(0.1, time_limit)
-    solver.parameters.num_workers = max(1, workers)
-    solver.parameters.random_seed = seed
-    status = solver.solve(m)
-    if status == cp_model.INFEASIBLE:
-        return Bound(0.0, RELAXATION, infeasible=True)
-    if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-        return Bound(scaling.seconds(math.floor(solver.best_objective_bound)), RELAXATION)
-    return Bound(scaling.seconds(max(0, math.floor(solver.best_objective_bound))), RELAXATION)
+    return _proven(m, T, RELAXATION, time_limit, workers, seed)
 
 
 K_NEAREST = 6  #: the routing relaxation's hole-to-hole arcs: each hole's nearest holes, both ways
@@ -210,6 +200,11 @@ def routing_bound(instance: Instance, *, time_limit: float = 2.0, workers: int =
         m.add(sum(f for f in fin if f is not None) == sum(f for f in fout if f is not None))
     for r in rigs:
         m.add(T >= sum(c * lit for c, lit in load[r]))
+    return _proven(m, T, ROUTING_RELAXATION, time_limit, workers, seed)
+
+
+def _proven(m: cp_model.CpModel, T, relaxation: str, time_limit: float, workers: int, seed: int) -> Bound:
+    """Minimise ``T`` in ``m`` within ``time_limit`` (s): CP-SAT's proven objective bound, rounded down."""
     m.minimize(T)
     solver = cp_model.CpSolver()
     solver.parameters.max_time_in_seconds = max(0.1, time_limit)
@@ -217,5 +212,5 @@ def routing_bound(instance: Instance, *, time_limit: float = 2.0, workers: int =
     solver.parameters.random_seed = seed
     status = solver.solve(m)
     if status == cp_model.INFEASIBLE:
-        return Bound(0.0, ROUTING_RELAXATION, infeasible=True)
-    return Bound(scaling.seconds(max(0, math.floor(solver.best_objective_bound))), ROUTING_RELAXATION)
+        return Bound(0.0, relaxation, infeasible=True)
+    return Bound(scaling.seconds(max(0, math.floor(solver.best_objective_bound))), relaxation)
