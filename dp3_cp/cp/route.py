@@ -100,8 +100,9 @@ class Router:
         self.of_hole: dict[str, list[int]] = {}
         for k, (tid, _) in enumerate(self.nodes):
             self.of_hole.setdefault(tid, []).append(k)
-        self.forbidden: set[tuple[str, str, str]] = set()
+        self.forbidden: set[tuple[str, str, str]] = set()  #: (rig group, hole i, hole j) pairs no motion joins
         self.banned: set[tuple[str, str]] = set()  #: (rig, hole) the routing may no longer pair
+        self.forbidden_legs: set[tuple[str, str, str]] = set()  #: (rig, "start" or "park", hole)
         self.cost_s: dict[tuple[str, str, str], float] = {}
         self._matrix: dict[str, np.ndarray] = {}
 
@@ -127,7 +128,7 @@ class Router:
 
     def forbid_leg(self, rig: str, hole: str, park: bool) -> None:
         """Forbid rig ``rig``'s start leg to ``hole`` (its park leg from it with ``park``)."""
-        self.forbidden.add((rig, "park" if park else "start", hole))
+        self.forbidden_legs.add((rig, "park" if park else "start", hole))
         self._matrix.pop(self.arcs.group_of[rig], None)
 
     def ban(self, rig: str, hole: str) -> bool:
@@ -197,7 +198,7 @@ class Router:
                 c = scaling.up((over if over is not None else cost(o)) + dwell[v])
                 m[u, v] = min(m[u, v], c)
         for (g, i, j) in self.forbidden:
-            if g == group and i not in ("start", "park"):
+            if g == group:
                 m[np.ix_(self.of_hole.get(i, []), self.of_hole.get(j, []))] = big
         for r in rigs:
             s, e = self.start_node[r], self.end_node[r]
@@ -217,7 +218,7 @@ class Router:
                     u = index.get((i, o.origin.heading))
                     if u is not None:
                         m[u, e] = min(m[u, e], scaling.up(o.transition.duration_s + PARK_TOUCH_S * len(o.touches)))
-            for (q, kind, h) in self.forbidden:
+            for (q, kind, h) in self.forbidden_legs:
                 if q == r and kind == "start":
                     m[s, self.of_hole.get(h, [])] = big
                 elif q == r and kind == "park":
