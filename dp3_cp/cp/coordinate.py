@@ -96,6 +96,9 @@ class Steps:
         self.asked: dict[tuple, Option | None] = {}
         self.answers: dict[tuple, list[tuple[frozenset[str], Option | None]]] = {}  # (rig, o, d) -> asked
         self.deepest: dict[str, int] = {}  #: rig -> the furthest position its heading search reached
+        #: rig -> every position of its route where :func:`route_dp` found no motion around its piles
+        #: (p: from hole p-1 to hole p; 0 the start leg; the route's length the park leg)
+        self.stuck: dict[str, list[int]] = {}
         self.failed: str | None = None  #: the last rig for which :func:`coordinate` found no route
 
     def _scope(self, rig: str, o: Endpoint, d: Endpoint) -> str:
@@ -224,6 +227,7 @@ def route_headings(instance: Instance, steps: Steps, rig: str, seq: list[str], p
 
 
 OTHER_TOUCH_S = 20.0  #: the heading DP's cost (s) per pile of another rig a motion touches (a precedence)
+BLOCKED_S = 1e6  #: ... and per step with no motion around the piles (followed on only to find the next such step)
 
 
 def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer: Prefer,
@@ -233,8 +237,10 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     the rig drilled before it, nor one of ``avoid`` (other rigs' holes to keep clear of); a touched
     pile of another rig costs ``OTHER_TOUCH_S``. Exact for the rig's own piles where a search over
     headings is exponential. Hole pairs and legs the tables do not hold are asked of the oracle
-    (two queries for each such pair, the preferred headings first, and ``asks`` more). None when no chain exists:
-    ``steps.deepest[rig]`` is then the position where every chain ended."""
+    (two queries for each such pair, the preferred headings first, and ``asks`` more; the park leg around
+    the piles is always asked when the tables hold none). None when no chain exists:
+    ``steps.deepest[rig]`` is then the position where every chain ended, ``steps.stuck[rig]`` every
+    position where no motion avoids the piles (the chain is followed through them to find the next)."""
     arcs = steps.arcs
     heads = arcs.headings
     if not seq:
@@ -251,13 +257,14 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     far += (seq[0] not in arcs.start[rig]) + (seq[-1] not in arcs.park[rig])
     left = [asks + 2 * far]
 
-    def asked(o: Endpoint, d: Endpoint, drilled: frozenset[str]) -> Option | None:
+    def asked(o: Endpoint, d: Endpoint, drilled: frozenset[str], free: bool = False) -> Option | None:
         piles = drilled | avoid
-        if left[0] <= 0 and not steps.known(rig, o, d, piles):
+        if left[0] <= 0 and not free and not steps.known(rig, o, d, piles):
             return None
         left[0] -= 1
         return steps.ask(rig, o, d, piles)
 
+    stuck_at: list[int] = []
     # states: heading of the current hole -> (cost, option into it, previous state's heading)
     start = Endpoint.start(rig)
     opts = steps.options(rig, start, Endpoint.hole(seq[0], 0), avoid - {seq[0]})
@@ -296,6 +303,13 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
                 if nxt:
                     break
         nxt = {b: v for b, v in nxt.items() if v[0] < math.inf}
+        if not nxt and prev:  # no motion around the piles here: noted, the chain goes on through the piles
+            stuck_at.append(p)
+            for a, (ca, _, _) in prev.items():
+                for o in steps.options(rig, Endpoint.hole(i, a), Endpoint.hole(j, 0), frozenset()):
+                    c = ca + o.transition.duration_s + BLOCKED_S
+                    if c < nxt.get(o.dest.heading, (math.inf,))[0]:
+                        nxt[o.dest.heading] = (c, o, a)
         layers.append(nxt)
     last = layers[-1] if len(layers) == len(seq) else {}
     drilled = frozenset(seq[:-1])
@@ -308,12 +322,15 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
                 ends.append((ca + c, a, o))
     if not ends and last:
         for a in sorted(last, key=lambda h: last[h][0])[:2]:
-            o = asked(Endpoint.hole(seq[-1], a), park, drilled)
+            o = asked(Endpoint.hole(seq[-1], a), park, drilled, free=True)  # one leg: always asked
             if o is not None and cost(o, drilled) < math.inf:
                 ends.append((last[a][0] + cost(o, drilled), a, o))
                 break
     if not ends:  # the first empty layer is where every chain ended (len(seq): at the park leg)
-        steps.deepest[rig] = next((p for p, layer in enumerate(layers) if not layer), len(seq))
+        stuck_at.append(next((p for p, layer in enumerate(layers) if not layer), len(seq)))
+    if stuck_at:
+        steps.deepest[rig] = stuck_at[0]
+        steps.stuck[rig] = stuck_at
         return None
     total, b, park_opt = min(ends, key=lambda e: e[0])
     chain: list[Option] = []
@@ -365,8 +382,9 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
         routes[r] = (list(seq), found[0], found[1])
         return True
 
-    if not all(route(r.id) for r in instance.rigs):
-        return None
+    steps.stuck = {}
+    if not all([route(r.id) for r in instance.rigs] if dp else (route(r.id) for r in instance.rigs)):
+        return None  # with ``dp`` every rig routed, so that ``steps.stuck`` names every place at once
     tried: set[tuple[str, str]] = set()
     batches = 0
     for _ in range(REPAIRS + 1):

@@ -1,9 +1,8 @@
 """The first verified plan: routing (:mod:`.route`) and coordination (:mod:`.coordinate`) in a
 lazy loop, the serpentine constructions as extra warm starts.
 
-First the serpentine constructions of a bench with rows, as they are or timed
-by precedences (a fraction of a second where they fit). Then solve, check,
-add, re-solve: the routing's routes go to the coordination; when a
+Solve, check, add, re-solve (after ``FIRST_ROUNDS`` rounds, the serpentine
+constructions of a bench with rows, as they are or timed by precedences): the routing's routes go to the coordination; when a
 rig's heading search finds no motion along its route (the oracle has none for
 a hole pair the routing estimated, or none around the rig's own piles), that
 hole pair is forbidden to the routing; when the routes and piles block each
@@ -34,6 +33,7 @@ from .timing import time_routes
 from .space import Space
 
 ROUNDS = 30  #: routing rounds at most before giving up on a first plan
+FIRST_ROUNDS = 0  #: routing rounds before the serpentines are tried
 FAST_ROUNDS = 12  #: ... of which the first ones route along the tables' motions only (no oracle queries)
 ROUTE_SHARE = 0.15  #: share of the time left that the first routing may take
 COORDINATE_SHARE = 0.15  #: ... and one coordination of a routing's routes
@@ -41,6 +41,7 @@ ROUTING_SHARE = 0.3  #: share of the time left after the tables for the first ro
 #: serpentines with ``SERPENTINE_SHARE`` of what is left, then routing rounds again)
 SERPENTINE_SHARE = 0.65
 QUICK_SHARE = 0.4  #: share of the time the serpentines may take first, realised or timed by precedences
+QUICK_S, QUICK_PER_HOLE_S = 4.0, 0.25  #: ... and at most this long (s, and s per hole): the routing's turn
 SERPENTINE_HOLES = 150  #: larger benches try the reverse-out serpentines (timed by precedences) only
 
 
@@ -53,13 +54,19 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     size = len(instance.settings.heading_grid_deg())
     stuck: list[str] = []
     initial = None
-    _serpentines(instance, oracle, arcs, space, inc, verify,
-                 time.monotonic() + QUICK_SHARE * (deadline - time.monotonic()), quick=True)
-    if inc.best is not None:
-        return []
-    phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
+    phase_end = math.inf
     warm_done = False
     for rnd in range(ROUNDS):
+        if rnd == FIRST_ROUNDS:  # the serpentines as they are, then routing again
+            t_quick = time.monotonic()
+            _serpentines(instance, oracle, arcs, space, inc, verify, t_quick + min(
+                QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets)), quick=True)
+            if log:
+                log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
+                    + ("a verified plan" if inc.best is not None else "none verified"))
+            if inc.best is not None:
+                return []
+            phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
         left = deadline - time.monotonic()
         if left < 1.0:
             break
@@ -74,9 +81,14 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         routes = router.solve(budget, initial=initial, seed=seed + rnd)
         inc.iterations += 1
         if routes is None:
-            stuck.append("the routing found no allocation of the holes to the rigs with the motions known "
-                         "(forbid and drill-last rules, holes no rig reaches)")
-            break
+            stuck = ["the routing found no allocation of the holes to the rigs with the motions known "
+                     "(forbid and drill-last rules, holes no rig reaches)"]
+            if not router.relax():
+                break
+            if log:
+                log("routing: no allocation with the repairs so far; they are forgotten, routing afresh")
+            initial = None
+            continue
         if log:
             log(f"{time.monotonic() - inc.t0:6.1f} s  routing round {rnd + 1}: makespan estimate "
                 f"{routes.makespan_s:.0f} s, {len(routes.far)} hole pairs beyond the motion tables")
@@ -128,12 +140,15 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
                 router.ban(owner[hole], hole)
                 moved.append(f"{hole} to {rig}")
         if not moved and len(out.conflict) == 2:  # two items no order fits: one rig takes both holes
-            (ra, ha), (rb, hb) = out.conflict if rnd % 2 == 0 else out.conflict[::-1]
-            if ha and ra != rb and instance.may_drill(rb, ha) and router.ban(ra, ha):
-                moved.append(f"{ha} to {rb}")
-            elif not ha and seqs.get(ra):  # a start or park stand or a park leg: that rig ends elsewhere
-                router.forbid_leg(ra, seqs[ra][-1], park=True)
-                moved.append(f"{ra} to park from another hole than {seqs[ra][-1]}")
+            pair = out.conflict if rnd % 2 == 0 else out.conflict[::-1]
+            for (ra, ha), (rb, _) in (pair, pair[::-1]):  # the preferred way first, else the other
+                if ha and ra != rb and instance.may_drill(rb, ha) and router.ban(ra, ha):
+                    moved.append(f"{ha} to {rb}")
+                elif not ha and seqs.get(ra):  # a start or park stand or a park leg: that rig ends elsewhere
+                    router.forbid_leg(ra, seqs[ra][-1], park=True)
+                    moved.append(f"{ra} to park from another hole than {seqs[ra][-1]}")
+                if moved:
+                    break
         stuck = [f"rigs block each other: {'; '.join(out.cycle[:3])}"]
         if log:
             log(f"coordination: {stuck[0]}; " + (f"giving {', '.join(moved)}" if moved else "routing again"))

@@ -140,6 +140,15 @@ class Router:
         self.banned.add((rig, hole))
         return True
 
+    def relax(self) -> bool:
+        """Forget every repair (forbidden pairs and legs, bans); whether there was any."""
+        had = bool(self.forbidden or self.forbidden_legs or self.banned)
+        self.forbidden.clear()
+        self.forbidden_legs.clear()
+        self.banned.clear()
+        self._matrix.clear()
+        return had
+
     def set_cost(self, group: str, i: str, j: str, seconds: float) -> None:
         self.cost_s[(group, i, j)] = seconds
         self._matrix.pop(group, None)

@@ -184,8 +184,13 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
                     for x, lab in zip(on_cycle, err.cycle)]
             slack = {(span[it].rig, hole): nowait[dep_of[hole]] + drill_off[hole] - nowait[span[it].v] - span[it].b
                      for it, hole in piles}
-            return Timed(None, _ttc(nowait, dur), None, len(groups), 0, text, sorted(slack, key=slack.get),
-                         sorted(late, key=late.get), fixed_cycle=True)
+            blocking = sorted(slack, key=slack.get)
+            # the most backward pile of the cycle as a conflict: the touching item's rig and the hole it
+            # drives to or stands on ("" a park leg or stand), and the pile's rig and hole
+            it, hole = min(piles, key=lambda x: slack[(span[x[0]].rig, x[1])]) if piles else (None, "")
+            conflict = [(span[it].rig, hole_at.get(it, "")), (dep_of[hole][0], hole)] if it is not None else []
+            return Timed(None, _ttc(nowait, dur), None, len(groups), 0, text, blocking,
+                         sorted(late, key=late.get), fixed_cycle=True, conflict=conflict)
     pieces_of = list(groups.values())
     prefer: set[int] = set()  # pairs whose way is turned against the times (after a dead end)
     flips = 0
