@@ -7,6 +7,8 @@ oracle reads the same tables back. Prints the number of arcs, heading pairs
 tried, feasible transitions, transitions per second, the cold and cached
 times (wall and CPU of this process: the machine may be shared), the peak
 resident memory of the process and the load average, and the transitions per candidate family.
+``--workers K``: the cold tables built again on K processes, side by side (the ratio, and whether the
+tables are the same).
 """
 from __future__ import annotations
 
@@ -26,6 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("instance", help="dp3-instance/1 file")
     p.add_argument("--cache", help="cache folder to use (default: a fresh temporary folder, removed after)")
     p.add_argument("--families", action="store_true", help="also print the transitions per candidate family")
+    p.add_argument("--workers", type=int, default=1, metavar="K",
+                   help="also build the cold tables on K processes, side by side with one (ratio, same tables)")
     p.set_defaults(func=run)
 
 
@@ -51,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
         warm, warm_wall, warm_cpu = _tables(warm_oracle)
         files = sorted(cache.glob(f"{instance.name}-*.npz"))
         size_mib = sum(f.stat().st_size for f in files) / 2 ** 20
+    par = None
+    if args.workers > 1:
+        par = _tables(Oracle(instance, workers=args.workers))
     models = {t.model_name for t in tables.values()}
     first = {}
     for rid, t in tables.items():
@@ -74,6 +81,13 @@ def run(args: argparse.Namespace) -> int:
           f"pairs/s, {feasible / max(cold_wall, 1e-9):.0f} transitions/s (wall)")
     print(f"cached tables: {warm_wall:.2f} s wall, {warm_cpu:.2f} s CPU ({len(files)} files, {size_mib:.1f} MiB); "
           f"same keys as cold: {same}")
+    if par is not None:
+        ptab, pwall, _ = par
+        same_par = all(ptab[r].transitions.keys() == tables[r].transitions.keys() for r in tables)
+        worst = max((abs(ptab[r].transitions[k].duration_s - t.duration_s) for r in tables
+                     for k, t in tables[r].transitions.items() if k in ptab[r].transitions), default=0.0)
+        print(f"cold tables on {args.workers} processes: {pwall:.2f} s wall, {pwall / max(cold_wall, 1e-9):.2f}x "
+              f"the time on one; same transitions: {same_par}, largest duration difference {worst:.2g} s")
     print(f"peak memory (resident, whole process): {peak_mib:.0f} MiB; load average {os.getloadavg()[0]:.1f}")
     if args.families:
         fam = collections.Counter(t.family for tab in tables.values() for t in tab.transitions.values())

@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("instance", help="instance file (dp3-instance/1)")
     p.add_argument("--solver", choices=sorted(SOLVERS), default="cp", help="solver (default cp)")
     p.add_argument("--time-limit", type=float, default=60.0, metavar="S", help="wall-time limit in s (default 60)")
-    p.add_argument("--workers", type=int, default=2, metavar="N", help="CP-SAT worker threads (default 2)")
+    p.add_argument("--workers", type=int, default=2, metavar="N", help="CP-SAT worker threads, and processes that build the motion tables (default 2)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan (dp3-plan/1) here")
     p.add_argument("--plot", metavar="FILE.png", help="draw the plan over the bench to this image")
@@ -118,9 +118,9 @@ def _run(args: argparse.Namespace, out, pic, log_file: IO[str] | None) -> int:
     from ..motion.oracle import Oracle
 
     if status is not None and accepts(Oracle, "progress"):
-        extra["oracle"] = Oracle(inst, cache_dir=args.cache_dir, progress=status.tables)
+        extra["oracle"] = Oracle(inst, cache_dir=args.cache_dir, progress=status.tables, workers=args.workers)
     elif args.cache_dir:
-        extra["oracle"] = Oracle(inst, cache_dir=args.cache_dir)
+        extra["oracle"] = Oracle(inst, cache_dir=args.cache_dir, workers=args.workers)
     if status is not None and accepts(solver, "progress"):
         extra["progress"] = status
     elif status is not None:

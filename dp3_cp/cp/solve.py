@@ -38,16 +38,14 @@ MAX_OPTIONS = 60_000  #: hole-to-hole options kept in the model (the fastest per
 Progress = Callable[[dict], None]
 
 
-def _oracle(instance: Instance, progress: Progress | None) -> MotionOracle:
-    """The default oracle, reporting its table building to ``progress`` when it can."""
+def _oracle(instance: Instance, progress: Progress | None, workers: int) -> MotionOracle:
+    """The default oracle (its tables built on ``workers`` processes), reporting its table building to
+    ``progress`` when given."""
     from ..motion.oracle import Oracle
     if progress is None:
-        return Oracle(instance)
-    try:
-        return Oracle(instance, progress=lambda done, total: progress({"stage": "tables", "done": done,
-                                                                      "total": total}))
-    except TypeError:  # an oracle without a progress hook
-        return Oracle(instance)
+        return Oracle(instance, workers=workers)
+    return Oracle(instance, workers=workers, progress=lambda done, total: progress(
+        {"stage": "tables", "done": done, "total": total}))
 
 
 def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, seed: int = 0,
@@ -73,7 +71,7 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     if problems:
         return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0,
                       diagnosis=[str(p) for p in problems])
-    oracle = oracle or _oracle(instance, progress)
+    oracle = oracle or _oracle(instance, progress, workers)
     arcs = build_arcs(instance, oracle)
     space = build_space(instance, oracle, arcs)
     t_tables = time.monotonic() - t0

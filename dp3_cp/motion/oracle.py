@@ -113,11 +113,13 @@ class Oracle(TableBuilder):
 
     def __init__(self, instance: Instance, *, cache_dir: str | Path | None = None,
                  params: OracleParams | None = None, planner_params: PlannerParams | None = None,
-                 progress: Callable[[int, int], None] | None = None):
+                 progress: Callable[[int, int], None] | None = None, workers: int = 1):
         """``progress``: called as ``progress(done, total)`` (queries of the table being built) at least every
-        half second of building and once when a table is complete."""
+        half second of building and once when a table is complete. ``workers``: processes that build
+        the tables (the same tables as one)."""
         self.instance = instance
         self.progress = progress
+        self.workers = max(1, int(workers))
         self.params = params or OracleParams()
         if not 0 < self.params.step <= 0.5:
             raise ValueError(f"step must be in (0, 0.5] m, got {self.params.step}")

@@ -5,7 +5,9 @@ the rigs of that model) plus the rig's start and park arcs, and persists it with
 queries whose relative pose recurs four times or more (regular grids) are answered together
 (:meth:`Oracle._plan_group`); all the others are planned exactly, their candidate lists solved for many
 queries in one vectorised call (:meth:`~.planner.LocalPlanner.tier_lists`) and their words screened
-before sampling (:mod:`.screen`). ``progress(done, total)`` is told the queries answered.
+before sampling (:mod:`.screen`); with ``workers`` > 1 the exact queries and the start and park legs are
+spread over that many forked processes (:meth:`TableBuilder._fan_out`). ``progress(done, total)`` is
+told the queries answered.
 
 Durations in seconds, lengths in metres.
 """
@@ -13,7 +15,9 @@ from __future__ import annotations
 
 import collections
 import math
+import multiprocessing
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
 
@@ -22,6 +26,35 @@ from .api import Endpoint, Transition, TransitionTable
 from . import store
 
 BATCH = 32  #: queries whose candidate lists are solved in one call
+CHUNK = 4 * BATCH  #: queries a worker process answers per task (``workers`` > 1) at most
+MIN_FAN_OUT = 64  #: ... and fewer queries than this are answered in the calling process
+
+#: the oracle a forked worker process inherited (set while a pool of them runs): nothing is pickled
+#: but the queries out and their memo entries back
+_SHARED: "TableBuilder | None" = None
+
+
+def _answer_chunk(job: tuple[str, str, list]) -> tuple[list, dict[str, int]]:
+    """In a worker process: answer a chunk of table queries on the inherited oracle; their memo
+    entries and the counters they added. ``job``: ("holes", model name, [(origin, dest, goal)]),
+    ("groups", model name, [[(origin, dest, goal)] of one relative pose]) or ("legs", model name,
+    [(origin, dest)])."""
+    kind, model_name, chunk = job
+    o = _SHARED
+    model = o.instance.models[model_name]
+    p = o.params
+    before = dict(o.counters)
+    if kind == "holes":
+        o._plan_batch(model, chunk, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
+    elif kind == "groups":
+        for members in chunk:
+            o._plan_group(model, members, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
+        chunk = [q for members in chunk for q in members]
+    else:
+        for a, b in chunk:
+            o._plan(model, a, b, frozenset(), p.max_tier)
+    keys = [(model.name, q[0], q[1], frozenset()) for q in chunk]
+    return [(k, o._memo[k]) for k in keys if k in o._memo], {k: o.counters[k] - before[k] for k in before}
 
 
 class TableBuilder:
@@ -139,13 +172,15 @@ class TableBuilder:
         for q, k in zip(queries, rkeys):
             (groups[k] if k in self._repeated else singles).append(q)
         p = self.params
-        for members in groups.values():
-            self._plan_group(model, members, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
-            self._tell(len(members))
-        for k in range(0, len(singles), BATCH):
-            chunk = singles[k:k + BATCH]
-            self._plan_batch(model, chunk, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
-            self._tell(len(chunk))
+        if not self._fan_out("groups", model, list(groups.values())):
+            for members in groups.values():
+                self._plan_group(model, members, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
+                self._tell(len(members))
+        if not self._fan_out("holes", model, singles):
+            for k in range(0, len(singles), BATCH):
+                chunk = singles[k:k + BATCH]
+                self._plan_batch(model, chunk, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
+                self._tell(len(chunk))
         for i, j in arcs:
             found = []
             for a in eps[i]:
@@ -187,11 +222,13 @@ class TableBuilder:
         t0 = time.perf_counter()
         model = self.model_of(rig_id)
         transitions = {}
+        told = self._fan_out("legs", model, [(a, b) for a, b in pairs])
         for a, b in pairs:
             tr = self._plan(model, a, b, frozenset(), self.params.max_tier)
             if tr is not None:
                 transitions[(a, b)] = tr
-            self._tell(1)
+            if not told:
+                self._tell(1)
         self._local = {k: lp for k, lp in self._local.items() if lp.used}
         return {"transitions": transitions,
                 "stats": {"rig_pairs_tried": float(len(pairs)), "rig_feasible": float(len(transitions)),
@@ -221,6 +258,40 @@ class TableBuilder:
             todo = left
         for a, b, _ in todo:
             self._memo[(model.name, a, b, frozenset())] = (None, max_tier, max_checks, exact_fallback)
+
+    def _fan_out(self, kind: str, model: RigModel, queries: list) -> bool:
+        """Answer ``queries`` (see :func:`_answer_chunk`) into the memo on ``self.workers`` forked
+        processes, in chunks of at most ``CHUNK``; False (nothing done) when there are too few, one worker, or
+        no fork (another platform, or a daemon process such as a Dask worker).
+
+        Each query's answer depends on the query alone (the planner and the collision checks are
+        deterministic and their caches are keyed by the pose), so the tables are those of a serial
+        build. The standard library's process pool is used: the queries are small, the oracle is
+        inherited at the fork instead of being sent."""
+        global _SHARED
+        size = (lambda q: len(q)) if kind == "groups" else (lambda q: 1)
+        total = sum(map(size, queries))
+        if self.workers < 2 or total < MIN_FAN_OUT or multiprocessing.current_process().daemon \
+                or "fork" not in multiprocessing.get_all_start_methods():
+            return False
+        chunks: list[list] = [[]]
+        for q in queries:  # about CHUNK queries each, at least 4 chunks per worker
+            if chunks[-1] and sum(map(size, chunks[-1])) >= min(CHUNK, total / (4 * self.workers)):
+                chunks.append([])
+            chunks[-1].append(q)
+        _SHARED = self
+        try:
+            with ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork")) as pool:
+                futures = {pool.submit(_answer_chunk, (kind, model.name, c)): sum(map(size, c)) for c in chunks}
+                for fut in as_completed(futures):
+                    entries, counts = fut.result()
+                    self._memo.update(entries)
+                    for k, v in counts.items():
+                        self.counters[k] = self.counters.get(k, 0) + v
+                    self._tell(futures[fut])
+        finally:
+            _SHARED = None
+        return True
 
     def _tell(self, n: int, final: bool = False) -> None:
         """Count ``n`` queries done; tell ``progress`` when half a second has passed (or at the end)."""

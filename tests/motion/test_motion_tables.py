@@ -92,3 +92,34 @@ def test_progress_of_a_regular_bench_and_no_hook(pv311, mh):
     assert plain.transitions.keys() == tab.transitions.keys()
     assert (Endpoint.start("R1"), Endpoint.park("R1")) in tab.transitions or \
         any(k[0].kind == "start" for k in tab.transitions)
+
+
+def test_tables_on_two_processes_are_those_of_one(pv311, mh, monkeypatch):
+    """``workers=2``: the exact queries of a jittered bench, the grouped ones of its regular part and the
+    start and park legs answered in two forked processes give the very tables of one process, and
+    the progress hook still ends at all done."""
+    import dp3_cp.motion.tables as tables
+    monkeypatch.setattr(tables, "MIN_FAN_OUT", 8)  # a small bench still fans out
+    bench = replace(mh.make_bench(pv311, rows=2, per_row=4), settings=Settings(headings=4), name="fan-test")
+    bench = replace(bench, targets=tuple(  # two holes off the grid: grouped and single queries both
+        replace(t, x=t.x + 0.37 * (k % 2 or -1), y=t.y + 0.23) if k in (0, 5) else t
+        for k, t in enumerate(bench.targets)))
+    fanned = []
+    real = tables.TableBuilder._fan_out
+
+    def spy(self, kind, model, queries):
+        done = real(self, kind, model, queries)
+        fanned.append((kind, done))
+        return done
+    monkeypatch.setattr(tables.TableBuilder, "_fan_out", spy)
+    calls = []
+    two = Oracle(bench, params=PARAMS, workers=2, progress=lambda d, t: calls.append((d, t))).table("R1")
+    assert {k for k, done in fanned if done} == {"holes", "groups", "legs"}
+    fanned.clear()
+    one = Oracle(bench, params=PARAMS).table("R1")
+    assert not any(done for _, done in fanned)
+    assert two.transitions.keys() == one.transitions.keys() and len(one.transitions) > 30
+    for k, t in one.transitions.items():
+        u = two.transitions[k]
+        assert u.duration_s == t.duration_s and u.touches == t.touches and np.array_equal(u.path, t.path)
+    assert calls[-1][0] == calls[-1][1] > 0
