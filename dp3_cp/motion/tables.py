@@ -171,6 +171,7 @@ class TableBuilder:
         singles = []
         for q, k in zip(queries, rkeys):
             (groups[k] if k in self._repeated else singles).append(q)
+        singles.sort(key=lambda q: self._relkey(q[2], True))  # near poses in one worker chunk (its caches)
         p = self.params
         if not self._fan_out("groups", model, list(groups.values())):
             for members in groups.values():
