@@ -5,7 +5,8 @@
 - ``drill_last``: that many holes, chosen at random, are drilled last;
 - ``forbid``: one rig (at random; the bench needs two or more) must not drill a
   region of that many holes (the nearest holes around a random hole);
-- ``headings``: that many holes may only be drilled at two grid headings,
+- ``headings``: that many holes (none of the drill-last ones: drilled after all their neighbours, a
+  hole limited to two headings along its row has no way out past their piles) may only be drilled at two grid headings,
   opposite ones when both fit, from those where the footprint fits
   (:func:`dp3_cp.check.feasible_headings`).
 
@@ -73,7 +74,8 @@ def auto_rules(p: GeneratorParams, inst: Instance) -> dict[str, Any]:
     n = p.auto_rules.get("headings", 0)
     if n:
         fits = feasible_headings(inst)
-        able = [k for k, t in enumerate(ids) if fits[t]]
+        last = set(out.get("drill_last", []))  # a drill-last hole limited to two headings is often boxed in
+        able = [k for k, t in enumerate(ids) if fits[t] and t not in last]
         heads: dict[str, list[float]] = {}
         for k in sorted(rng.choice(able, min(n, len(able)), replace=False)):
             ok = list(fits[ids[k]])

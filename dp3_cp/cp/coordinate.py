@@ -320,8 +320,8 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
             c = cost(o, drilled)
             if c < math.inf:
                 ends.append((ca + c, a, o))
-    if not ends and last:
-        for a in sorted(last, key=lambda h: last[h][0])[:2]:
+    if not ends and last:  # every heading reached, the cheapest first (one leg: a few queries)
+        for a in sorted(last, key=lambda h: last[h][0]):
             o = asked(Endpoint.hole(seq[-1], a), park, drilled, free=True)  # one leg: always asked
             if o is not None and cost(o, drilled) < math.inf:
                 ends.append((last[a][0] + cost(o, drilled), a, o))

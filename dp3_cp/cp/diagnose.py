@@ -15,6 +15,7 @@ from .space import Space
 
 
 CONFIRM_NEIGHBOURS = 3  #: nearest holes asked (every heading pair) before a hole is declared unreachable
+BOXED_LAST_MAX = 3  #: drill-last holes checked for a way out (more: not checked)
 
 
 def _nearest(instance: Instance, x: float, y: float, keep: Callable) -> list:
@@ -73,6 +74,7 @@ def diagnose(instance: Instance, arcs: Arcs, space: Space, oracle: MotionOracle 
             reasons.append(f"hole {t.id}: no rig can drive onto it at any heading (check the geofence, obstacles and rules around it)")
         if not out and (oracle is None or not _confirm(instance, oracle, arcs, t.id, onto=False)):
             reasons.append(f"hole {t.id}: no rig can leave it at any heading once drilled (check the room around it)")
+    reasons += _boxed_in_last(instance, oracle, arcs)
     for rig in instance.rigs:
         if not any(arcs.park[rig.id].values()) and arcs.direct[rig.id] is None \
                 and not _same_pose(rig.start, rig.park) and not _park_confirmed(instance, oracle, arcs, rig.id):
@@ -99,3 +101,32 @@ def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs,
     return False
 
 
+
+
+def _boxed_in_last(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) -> list[str]:
+    """The drill-last holes no rig can leave once every other hole is drilled: from none of their
+    headings does a rig allowed to drill them find a motion to its park pose (or, with a few
+    drill-last holes, to another of them) around the piles of all the holes not drilled last (each of
+    those is a pile by then or has a rig standing on it). Single oracle queries, the first one found
+    ends the search of a hole."""
+    last = list(instance.rules.drill_last)
+    if oracle is None or not last or len(last) > BOXED_LAST_MAX:
+        return []
+    piles = frozenset(t.id for t in instance.targets) - set(last)
+    out = []
+    for h in last:
+        rigs = [r.id for r in instance.rigs if instance.may_drill(r.id, h)]
+        found = False
+        for r in rigs:
+            dests = [Endpoint.park(r)] + [Endpoint.hole(g, b) for g in last if g != h and instance.may_drill(r, g)
+                                          for b in arcs.headings[g]]
+            found = any(oracle.transition(r, Endpoint.hole(h, a), d, piles) is not None
+                        for a in arcs.headings[h] for d in dests)
+            if found:
+                break
+        if rigs and not found:
+            heads = ", ".join(f"{instance.settings.heading_grid_deg()[a]:g}" for a in arcs.headings[h])
+            out.append(f"hole {h}: it must be drilled last (rules.drill_last), but from none of its headings "
+                       f"({heads} deg) can a rig leave it for its park pose around the piles of the holes drilled "
+                       "before it (free a way out: another drill-last hole, other headings, or move the park pose)")
+    return out
