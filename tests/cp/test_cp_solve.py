@@ -85,6 +85,20 @@ def test_pile_blocks_the_straight_way(oracle):
     assert min(math.hypot(x - k.x, y - k.y) for x, y in move.path[:, 1:3]) > 1.0
 
 
+def test_boxed_in_drill_last_hole_is_named(oracle):
+    """Two staggered rows; the middle hole of the first is drilled last and only along its row: once
+    its neighbours are piles no rig can back out of it, and the diagnosis says so (exit 3's reason)
+    instead of a search that cannot succeed. (The rules bench, drill-last holes with a way out, is
+    solved above.)"""
+    ts = [Target(f"T{r}{c}", c * 17.0 + (8.5 if r else 0.0), r * 14.5, 15.0) for r in range(2) for c in range(3)]
+    fence = ((-16.0, -16.0), (100.0, -16.0), (100.0, 40.0), (-16.0, 40.0))
+    rigs = [Rig("R1", "pitviper-311", Pose.from_deg(78.0, 20.0, 270.0), Pose.from_deg(85.0, -2.0, 90.0))]
+    inst = _custom("boxed", ts, rigs, fence, Rules(drill_last=("T01",), headings={"T01": (0.0, 180.0)}))
+    res = solve_cp(inst, time_limit=30.0, oracle=oracle(inst))
+    assert res.status == INFEASIBLE and res.plan is None
+    assert any(d.startswith("hole T01: it must be drilled last") for d in res.diagnosis), res.diagnosis
+
+
 def test_infeasible_bench_exits_3_naming_the_hole(capsys, root):
     code = dp3_main(["solve", str(root / "instances" / "tiny_infeasible.json"), "--time-limit", "5", "-q"])
     assert code == 3
