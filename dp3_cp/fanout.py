@@ -142,7 +142,9 @@ def _client(scheduler: str | None, workers: int):
     with warnings.catch_warnings():  # the scheduler's HTTP port (health checks) moving off a busy 8787
         warnings.filterwarnings("ignore", message="Port .* is already in use")
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
+    # CRITICAL: a worker's heartbeat failing while the cluster closes is logged as an ERROR with a
+    # traceback (seen at the end of a 34-minute map); task failures come back through the futures
     return Client(cluster), cluster
 
 
