@@ -16,6 +16,7 @@ from .space import Space
 
 CONFIRM_NEIGHBOURS = 3  #: nearest holes asked (every heading pair) before a hole is declared unreachable
 BOXED_LAST_MAX = 3  #: drill-last holes checked for a way out (more: not checked)
+BOXED_QUERIES = 16  #: oracle queries per drill-last hole at most (not settled by then: not reported)
 
 
 def _nearest(instance: Instance, x: float, y: float, keep: Callable) -> list:
@@ -108,7 +109,8 @@ def _boxed_in_last(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) 
     headings does a rig allowed to drill them find a motion to its park pose (or, with a few
     drill-last holes, to another of them) around the piles of all the holes not drilled last (each of
     those is a pile by then or has a rig standing on it). Single oracle queries, the first one found
-    ends the search of a hole."""
+    ends the search of a hole; a table motion clear of the piles settles it first, and a hole not
+    settled within ``BOXED_QUERIES`` queries is not reported."""
     last = list(instance.rules.drill_last)
     if oracle is None or not last or len(last) > BOXED_LAST_MAX:
         return []
@@ -116,12 +118,23 @@ def _boxed_in_last(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) 
     out = []
     for h in last:
         rigs = [r.id for r in instance.rigs if instance.may_drill(r.id, h)]
-        found = False
-        for r in rigs:
+        # a table motion to the park pose clear of those piles settles it without a query
+        found = any(not (o.touches & piles) for r in rigs for o in arcs.park[r].get(h, []))
+        asked = 0
+        for r in rigs if not found else ():
+            if asked >= BOXED_QUERIES:
+                found = True  # not settled within the queries allowed: not reported
+                break
             dests = [Endpoint.park(r)] + [Endpoint.hole(g, b) for g in last if g != h and instance.may_drill(r, g)
                                           for b in arcs.headings[g]]
-            found = any(oracle.transition(r, Endpoint.hole(h, a), d, piles) is not None
-                        for a in arcs.headings[h] for d in dests)
+            for a in arcs.headings[h]:
+                for d in dests:
+                    asked += 1
+                    found = oracle.transition(r, Endpoint.hole(h, a), d, piles) is not None
+                    if found or asked >= BOXED_QUERIES:
+                        break
+                if found or asked >= BOXED_QUERIES:
+                    break
             if found:
                 break
         if rigs and not found:

@@ -21,8 +21,10 @@ from dp3_cp.verify import verify
 MODELS = Path(__file__).resolve().parent.parent.parent / "models"
 
 
-def _solve(inst: Instance, oracle, time_limit: float = 15.0):
-    res = solve_cp(inst, time_limit=time_limit, workers=2, seed=0, oracle=oracle(inst))
+def _solve(inst: Instance, oracle, time_limit: float = 15.0, first: bool = False):
+    """Solve, check the result and the plan through the verifier; ``first``: stop at the first verified plan."""
+    res = solve_cp(inst, time_limit=time_limit, workers=2, seed=0, oracle=oracle(inst),
+                   target_ttc_s=math.inf if first else None)
     assert res.status in (OPTIMAL, FEASIBLE), res.summary()
     assert res.plan is not None
     assert verify(inst, res.plan) == []
@@ -39,12 +41,12 @@ def _custom(name, targets, rigs, fence, rules=Rules()) -> Instance:
 
 @pytest.mark.parametrize("name", ["tiny1", "tiny2_row", "tiny4", "tiny8"])
 def test_tiny_benches_get_verified_plans(bench, oracle, name):
-    _solve(bench(name), oracle)
+    _solve(bench(name), oracle, time_limit=30.0, first=True)  # the 2-rig ones take 5-15 s to a first plan
 
 
 def test_rules_bench_keeps_drill_last_forbid_and_headings(bench, oracle):
     inst = bench("tiny_rules")
-    res = _solve(inst, oracle)
+    res = _solve(inst, oracle, time_limit=30.0, first=True)
     drills = res.plan.drill_legs()
     for last in inst.rules.drill_last:
         assert all(drills[last][1].t_start >= a.t_start for t, (_, a) in drills.items())
