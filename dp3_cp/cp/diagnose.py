@@ -16,7 +16,7 @@ from .space import Space
 
 CONFIRM_NEIGHBOURS = 3  #: nearest holes asked (every heading pair) before a hole is declared unreachable
 BOXED_LAST_MAX = 3  #: drill-last holes checked for a way out (more: not checked)
-BOXED_QUERIES = 16  #: oracle queries per drill-last hole at most (not settled by then: not reported)
+BOXED_QUERIES = 16  #: oracle queries per drill-last hole at most (more needed: not checked, not reported)
 
 
 def _nearest(instance: Instance, x: float, y: float, keep: Callable) -> list:
@@ -102,43 +102,31 @@ def _park_confirmed(instance: Instance, oracle: MotionOracle | None, arcs: Arcs,
     return False
 
 
-
-
 def _boxed_in_last(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) -> list[str]:
     """The drill-last holes no rig can leave once every other hole is drilled: from none of their
     headings does a rig allowed to drill them find a motion to its park pose (or, with a few
     drill-last holes, to another of them) around the piles of all the holes not drilled last (each of
     those is a pile by then or has a rig standing on it). Single oracle queries, the first one found
-    ends the search of a hole; a table motion clear of the piles settles it first, and a hole not
-    settled within ``BOXED_QUERIES`` queries is not reported."""
+    ends the search of a hole; a table motion clear of the piles settles it first, and a hole that
+    would take more than ``BOXED_QUERIES`` queries is not checked (not reported)."""
     last = list(instance.rules.drill_last)
     if oracle is None or not last or len(last) > BOXED_LAST_MAX:
         return []
     piles = frozenset(t.id for t in instance.targets) - set(last)
+    grid = instance.settings.heading_grid_deg()
     out = []
     for h in last:
         rigs = [r.id for r in instance.rigs if instance.may_drill(r.id, h)]
-        # a table motion to the park pose clear of those piles settles it without a query
-        found = any(not (o.touches & piles) for r in rigs for o in arcs.park[r].get(h, []))
-        asked = 0
-        for r in rigs if not found else ():
-            if asked >= BOXED_QUERIES:
-                found = True  # not settled within the queries allowed: not reported
-                break
-            dests = [Endpoint.park(r)] + [Endpoint.hole(g, b) for g in last if g != h and instance.may_drill(r, g)
-                                          for b in arcs.headings[g]]
-            for a in arcs.headings[h]:
-                for d in dests:
-                    asked += 1
-                    found = oracle.transition(r, Endpoint.hole(h, a), d, piles) is not None
-                    if found or asked >= BOXED_QUERIES:
-                        break
-                if found or asked >= BOXED_QUERIES:
-                    break
-            if found:
-                break
+        queries = [(r, a, d) for r in rigs for a in arcs.headings[h]
+                   for d in [Endpoint.park(r)] + [Endpoint.hole(g, b) for g in last
+                                                  if g != h and instance.may_drill(r, g) for b in arcs.headings[g]]]
+        # settled by a table motion to the park pose clear of those piles, else by the queries (too
+        # many of them: not settled, not reported)
+        found = any(not (o.touches & piles) for r in rigs for o in arcs.park[r].get(h, [])) \
+            or len(queries) > BOXED_QUERIES \
+            or any(oracle.transition(r, Endpoint.hole(h, a), d, piles) is not None for r, a, d in queries)
         if rigs and not found:
-            heads = ", ".join(f"{instance.settings.heading_grid_deg()[a]:g}" for a in arcs.headings[h])
+            heads = ", ".join(f"{grid[a]:g}" for a in arcs.headings[h])
             out.append(f"hole {h}: it must be drilled last (rules.drill_last), but from none of its headings "
                        f"({heads} deg) can a rig leave it for its park pose around the piles of the holes drilled "
                        "before it (free a way out: another drill-last hole, other headings, or move the park pose)")

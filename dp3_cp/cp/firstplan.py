@@ -1,8 +1,9 @@
 """The first verified plan: routing (:mod:`.route`) and coordination (:mod:`.coordinate`) in a
 lazy loop, the serpentine constructions as extra warm starts.
 
-Solve, check, add, re-solve (after ``FIRST_ROUNDS`` rounds, the serpentine
-constructions of a bench with rows, as they are or timed by precedences): the routing's routes go to the coordination; when a
+First the serpentine constructions of a bench with rows, as they are or timed
+by precedences (at most ``QUICK_S`` + ``QUICK_PER_HOLE_S`` per hole). Then solve, check,
+add, re-solve: the routing's routes go to the coordination; when a
 rig's heading search finds no motion along its route (the oracle has none for
 a hole pair the routing estimated, or none around the rig's own piles), that
 hole pair is forbidden to the routing; when the routes and piles block each
@@ -33,7 +34,6 @@ from .timing import time_routes
 from .space import Space
 
 ROUNDS = 30  #: routing rounds at most before giving up on a first plan
-FIRST_ROUNDS = 0  #: routing rounds before the serpentines are tried
 FAST_ROUNDS = 12  #: ... of which the first ones route along the tables' motions only (no oracle queries)
 ROUTE_SHARE = 0.15  #: share of the time left that the first routing may take
 COORDINATE_SHARE = 0.15  #: ... and one coordination of a routing's routes
@@ -54,19 +54,17 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     size = len(instance.settings.heading_grid_deg())
     stuck: list[str] = []
     initial = None
-    phase_end = math.inf
+    t_quick = time.monotonic()
+    _serpentines(instance, oracle, arcs, space, inc, verify, t_quick + min(
+        QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets)), quick=True)
+    if log:
+        log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
+            + ("a verified plan" if inc.best is not None else "none verified"))
+    if inc.best is not None:
+        return []
+    phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
     warm_done = False
     for rnd in range(ROUNDS):
-        if rnd == FIRST_ROUNDS:  # the serpentines as they are, then routing again
-            t_quick = time.monotonic()
-            _serpentines(instance, oracle, arcs, space, inc, verify, t_quick + min(
-                QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets)), quick=True)
-            if log:
-                log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
-                    + ("a verified plan" if inc.best is not None else "none verified"))
-            if inc.best is not None:
-                return []
-            phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
         left = deadline - time.monotonic()
         if left < 1.0:
             break

@@ -34,16 +34,16 @@ MIN_FAN_OUT = 64  #: ... and fewer queries than this are answered in the calling
 _SHARED: "TableBuilder | None" = None
 
 
-def _answer_chunk(job: tuple[str, str, list]) -> tuple[list, dict[str, int]]:
-    """In a worker process: answer a chunk of table queries on the inherited oracle; their memo
-    entries and the counters they added. ``job``: ("holes", model name, [(origin, dest, goal)]),
-    ("groups", model name, [[(origin, dest, goal)] of one relative pose]) or ("legs", model name,
-    [(origin, dest)])."""
-    kind, model_name, chunk = job
-    o = _SHARED
-    model = o.instance.models[model_name]
+def _size(kind: str):
+    """Queries in one item of a ``kind`` list (a group holds several)."""
+    return len if kind == "groups" else (lambda q: 1)
+
+
+def _answer(o: "TableBuilder", kind: str, model: RigModel, chunk: list) -> list:
+    """Answer a chunk of table queries into ``o``'s memo; the (origin, dest, ...) queries it held.
+    ``kind``: "holes" ([(origin, dest, goal)], planned exactly in one batch), "groups" ([[(origin, dest,
+    goal)] of one relative pose]) or "legs" ([(origin, dest)], start and park legs)."""
     p = o.params
-    before = dict(o.counters)
     if kind == "holes":
         o._plan_batch(model, chunk, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
     elif kind == "groups":
@@ -53,7 +53,17 @@ def _answer_chunk(job: tuple[str, str, list]) -> tuple[list, dict[str, int]]:
     else:
         for a, b in chunk:
             o._plan(model, a, b, frozenset(), p.max_tier)
-    keys = [(model.name, q[0], q[1], frozenset()) for q in chunk]
+    return chunk
+
+
+def _answer_chunk(job: tuple[str, str, list]) -> tuple[list, dict[str, int]]:
+    """In a worker process: :func:`_answer` on the inherited oracle; the chunk's memo entries and the
+    counters it added."""
+    kind, model_name, chunk = job
+    o = _SHARED
+    model = o.instance.models[model_name]
+    before = dict(o.counters)
+    keys = [(model.name, q[0], q[1], frozenset()) for q in _answer(o, kind, model, chunk)]
     return [(k, o._memo[k]) for k in keys if k in o._memo], {k: o.counters[k] - before[k] for k in before}
 
 
@@ -172,16 +182,8 @@ class TableBuilder:
         for q, k in zip(queries, rkeys):
             (groups[k] if k in self._repeated else singles).append(q)
         singles.sort(key=lambda q: self._relkey(q[2], True))  # near poses in one worker chunk (its caches)
-        p = self.params
-        if not self._fan_out("groups", model, list(groups.values())):
-            for members in groups.values():
-                self._plan_group(model, members, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
-                self._tell(len(members))
-        if not self._fan_out("holes", model, singles):
-            for k in range(0, len(singles), BATCH):
-                chunk = singles[k:k + BATCH]
-                self._plan_batch(model, chunk, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
-                self._tell(len(chunk))
+        self._answer_all("groups", model, list(groups.values()))
+        self._answer_all("holes", model, singles)
         for i, j in arcs:
             found = []
             for a in eps[i]:
@@ -223,13 +225,11 @@ class TableBuilder:
         t0 = time.perf_counter()
         model = self.model_of(rig_id)
         transitions = {}
-        told = self._fan_out("legs", model, [(a, b) for a, b in pairs])
-        for a, b in pairs:
+        self._answer_all("legs", model, list(pairs))
+        for a, b in pairs:  # answered: read from the memo
             tr = self._plan(model, a, b, frozenset(), self.params.max_tier)
             if tr is not None:
                 transitions[(a, b)] = tr
-            if not told:
-                self._tell(1)
         self._local = {k: lp for k, lp in self._local.items() if lp.used}
         return {"transitions": transitions,
                 "stats": {"rig_pairs_tried": float(len(pairs)), "rig_feasible": float(len(transitions)),
@@ -260,6 +260,18 @@ class TableBuilder:
         for a, b, _ in todo:
             self._memo[(model.name, a, b, frozenset())] = (None, max_tier, max_checks, exact_fallback)
 
+    def _answer_all(self, kind: str, model: RigModel, queries: list) -> None:
+        """Answer ``queries`` (see :func:`_answer`) into the memo, on worker processes when
+        :meth:`_fan_out` takes them, else here: batches of ``BATCH`` exact queries, one group or leg at a
+        time; ``progress`` told as they are answered."""
+        if self._fan_out(kind, model, queries):
+            return
+        step = BATCH if kind == "holes" else 1
+        for k in range(0, len(queries), step):
+            chunk = queries[k:k + step]
+            _answer(self, kind, model, chunk)
+            self._tell(sum(map(_size(kind), chunk)))
+
     def _fan_out(self, kind: str, model: RigModel, queries: list) -> bool:
         """Answer ``queries`` (see :func:`_answer_chunk`) into the memo on ``self.workers`` forked
         processes, in chunks of at most ``CHUNK``; False (nothing done) when there are too few, one worker, or
@@ -270,7 +282,7 @@ class TableBuilder:
         build. The standard library's process pool is used: the queries are small, the oracle is
         inherited at the fork instead of being sent."""
         global _SHARED
-        size = (lambda q: len(q)) if kind == "groups" else (lambda q: 1)
+        size = _size(kind)
         total = sum(map(size, queries))
         if self.workers < 2 or total < MIN_FAN_OUT or multiprocessing.current_process().daemon \
                 or "fork" not in multiprocessing.get_all_start_methods():
