@@ -32,6 +32,7 @@ from .firstplan import first_plan
 from .space import build_space
 
 SOLVER_NAME = "cp-sat"
+TABLE_SHARE = 0.5  #: share of the time limit the hole-to-hole tables may take (then they are cut short)
 MAX_OPTIONS = 60_000  #: hole-to-hole options kept in the model (the fastest per arc and origin heading)
 #: events for ``progress``: {"stage": "tables", "done", "total"} and {"stage": "search", "elapsed_s",
 #: "ttc_s", "bound_s", "improved_at_s"}
@@ -72,11 +73,17 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
         return Result(SOLVER_NAME, INFEASIBLE, None, None, None, time.monotonic() - t0,
                       diagnosis=[str(p) for p in problems])
     oracle = oracle or _oracle(instance, progress, workers)
+    if hasattr(oracle, "table_deadline"):
+        oracle.table_deadline = t0 + TABLE_SHARE * time_limit
     arcs = build_arcs(instance, oracle)
     space = build_space(instance, oracle, arcs)
     t_tables = time.monotonic() - t0
+    cut = oracle.unanswered() if hasattr(oracle, "unanswered") else 0
+    cut_note = (f"the motion tables were cut short at {TABLE_SHARE:.0%} of the time limit ({cut} hole-to-hole "
+                "queries unanswered; the plan uses the motions answered); a longer time limit, or --cache-dir "
+                "DIR (a cut table is kept there and the next run goes on building it), gives the planner all")
     if log:
-        log(f"motion tables: {arcs.count()} motions in {t_tables:.1f} s")
+        log(f"motion tables: {arcs.count()} motions in {t_tables:.1f} s" + (f"; {cut_note}" if cut else ""))
     if time.monotonic() > deadline and initial is None:
         return Result(SOLVER_NAME, NO_PLAN, None, None, None, time.monotonic() - t0, stats={"tables_s": t_tables},
                       diagnosis=[f"the motion tables alone took {t_tables:.0f} s of the {time_limit:g} s time limit; "
@@ -104,10 +111,10 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
         improve(instance, oracle, arcs, space, router, inc, verify, deadline, workers=workers, seed=seed)
     wall = time.monotonic() - t0
     stats = {"tables_s": t_tables, "pruned_to": pruned, "relaxation": bound.relaxation,
-             "options": arcs.count(), "stages": inc.stages}
+             "options": arcs.count(), "stages": inc.stages, "tables_unanswered": cut}
     if inc.best is None:
         return Result(SOLVER_NAME, NO_PLAN, None, None, bound.ttc_s, wall, iterations=inc.iterations,
-                      diagnosis=stuck, stats=stats)
+                      diagnosis=list(stuck) + ([cut_note] if cut else []), stats=stats)
     ttc = inc.best.plan.ttc_s
     status = OPTIMAL if ttc <= bound.ttc_s + 1e-6 else FEASIBLE
 

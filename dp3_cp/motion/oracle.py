@@ -143,6 +143,8 @@ class Oracle(TableBuilder):
         self._hole_tables: dict[str, dict] = {}
         self.counters = {"queries": 0, "checks": 0, "local_paths": 0}
         self._done, self._total, self._told = 0, 0, 0.0  #: queries of the table being built (progress)
+        #: no new hole-to-hole table query starts after this (``time.monotonic()`` s; None: never cut)
+        self.table_deadline: float | None = None
 
     # -- endpoints -----------------------------------------------------------------------
     def pose(self, endpoint: Endpoint) -> Pose:

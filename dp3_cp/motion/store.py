@@ -74,7 +74,9 @@ def _word_rows(word: Word) -> np.ndarray:
     return np.array([(sg.gear, sg.alpha, sg.length) for sg in segs], dtype=float).reshape(-1, 3)
 
 
-def _save(path: Path, transitions: dict, dwell: dict | None, stats: dict, target_ids: list[str]) -> None:
+def _save(path: Path, transitions: dict, dwell: dict | None, stats: dict, target_ids: list[str],
+          none: list[tuple[Endpoint, Endpoint]] = ()) -> None:
+    """Write a part; ``none``: the queries answered with no motion, of a part cut short (to resume it)."""
     index = {t: k for k, t in enumerate(target_ids)}
     trs = list(transitions.values())
     eps: dict[Endpoint, int] = {}
@@ -83,8 +85,9 @@ def _save(path: Path, transitions: dict, dwell: dict | None, stats: dict, target
         eps.setdefault(t.origin, len(eps))
         eps.setdefault(t.dest, len(eps))
         fams.setdefault(t.family, len(fams))
+    none_ix = [[eps.setdefault(a, len(eps)), eps.setdefault(b, len(eps))] for a, b in none]
     meta = {"endpoints": [_ep(e) for e in eps], "families": list(fams),
-            "stats": stats, "dwell": [_ep(e) for e in (dwell or {})]}
+            "stats": stats, "dwell": [_ep(e) for e in (dwell or {})], "none": none_ix}
     rows = [_word_rows(t.__dict__["_src"].word) for t in trs]
     arrays = {
         "origin": np.array([eps[t.origin] for t in trs], dtype=np.int64),
@@ -113,7 +116,7 @@ def _save(path: Path, transitions: dict, dwell: dict | None, stats: dict, target
             os.unlink(tmp)
 
 
-def _load(oracle, model: RigModel, path: Path) -> tuple[dict, dict | None, dict] | None:
+def _load(oracle, model: RigModel, path: Path) -> tuple[dict, dict | None, dict, list] | None:
     if not path.is_file():
         return None
     try:
@@ -125,7 +128,7 @@ def _load(oracle, model: RigModel, path: Path) -> tuple[dict, dict | None, dict]
         return None
 
 
-def _parse(oracle, model: RigModel, meta: dict, arr: dict) -> tuple[dict, dict | None, dict]:
+def _parse(oracle, model: RigModel, meta: dict, arr: dict) -> tuple[dict, dict | None, dict, list]:
     target_ids = _ids(oracle)
     endpoints = [Endpoint(*e) for e in meta["endpoints"]]
     poses = [oracle.pose(e) for e in endpoints]
@@ -165,7 +168,8 @@ def _parse(oracle, model: RigModel, meta: dict, arr: dict) -> tuple[dict, dict |
         do = np.concatenate([[0], np.cumsum(arr["n_dwell"])])
         dwell = {Endpoint(*e): frozenset(target_ids[i] for i in arr["dwell"][do[k]:do[k + 1]])
                  for k, e in enumerate(meta["dwell"])}
-    return transitions, dwell, meta["stats"]
+    none = [(endpoints[a], endpoints[b]) for a, b in meta.get("none", [])]
+    return transitions, dwell, meta["stats"], none
 
 
 def _ids(oracle) -> list[str]:
@@ -173,14 +177,15 @@ def _ids(oracle) -> list[str]:
 
 
 def save_hole_part(oracle, model: RigModel, part: dict) -> None:
-    _save(part_file(oracle, model), part["transitions"], part["dwell"], part["stats"], _ids(oracle))
+    _save(part_file(oracle, model), part["transitions"], part["dwell"], part["stats"], _ids(oracle),
+          part.get("none", ()))
 
 
 def load_hole_part(oracle, model: RigModel) -> dict | None:
     got = _load(oracle, model, part_file(oracle, model))
     if got is None or got[1] is None:
         return None
-    return {"transitions": got[0], "dwell": got[1], "stats": got[2]}
+    return {"transitions": got[0], "dwell": got[1], "stats": got[2], "none": got[3]}
 
 
 def save_rig_part(oracle, rig_id: str, part: dict) -> None:

@@ -9,6 +9,12 @@ before sampling (:mod:`.screen`); with ``workers`` > 1 the exact queries and the
 spread over that many forked processes (:meth:`TableBuilder._fan_out`). ``progress(done, total)`` is
 told the queries answered.
 
+``table_deadline`` (``time.monotonic()`` seconds, None: none) cuts the hole part short: its queries are
+answered in rounds of growing heading change (same heading first, then 45 deg, ...), and no new
+round or chunk starts after the deadline. A cut table holds the answered queries only (a restriction of
+the bench: every motion in it is real); its ``stats["unanswered"]`` counts the rest. With ``cache_dir``
+a cut hole part is kept with its answers (found and not found), and the next build resumes it.
+
 Durations in seconds, lengths in metres.
 """
 from __future__ import annotations
@@ -138,6 +144,9 @@ class TableBuilder:
         self._done, self._total, self._told = 0, len(rig_pairs), time.perf_counter()
         if hole_part is None:
             hole_part = store.load_hole_part(self, model) if self.cache_dir else None
+            if hole_part is not None and hole_part["stats"].get("unanswered", 0) > 0:  # cut short: resume
+                self._resume(model, hole_part)
+                hole_part = None
             if hole_part is None:
                 hole_part = self._build_hole_part(model)
                 if self.cache_dir:
@@ -182,17 +191,28 @@ class TableBuilder:
         for q, k in zip(queries, rkeys):
             (groups[k] if k in self._repeated else singles).append(q)
         singles.sort(key=lambda q: self._relkey(q[2], True))  # near poses in one worker chunk (its caches)
-        self._answer_all("groups", model, list(groups.values()))
-        self._answer_all("holes", model, singles)
+        turn = self._turn
+        for r in sorted({turn(q) for q in queries}):  # smallest heading change first (a deadline cuts the rest)
+            if self._late():
+                break
+            self._answer_all("groups", model, [g for g in groups.values() if turn(g[0]) == r], stop=True)
+            self._answer_all("holes", model, [q for q in singles if turn(q) == r], stop=True)
+        cut = self._late()
+        unanswered, none = 0, []
         for i, j in arcs:
             found = []
             for a in eps[i]:
                 for b in eps[j]:
                     tried += 1
+                    if cut and (model.name, a, b, frozenset()) not in self._memo:
+                        unanswered += 1
+                        continue
                     tr = self._plan(model, a, b, frozenset(), self.params.table_max_tier,
                                     self.params.table_max_checks, self.params.table_exact_fallback)
                     if tr is not None:
                         found.append(tr)
+                    elif cut:
+                        none.append((a, b))
             if found:  # heading pairs far slower than the arc's best are left out of the table
                 cap = min(t.duration_s for t in found) + self.params.table_slack_s
                 for tr in found:
@@ -205,10 +225,33 @@ class TableBuilder:
         # keep only the local paths some transition was made of (the others were rejected)
         self._local = {k: lp for k, lp in self._local.items() if lp.used}
         stats = {"arcs": float(len(arcs)), "pairs_tried": float(tried), "feasible": float(len(transitions)),
-                 "pruned_slow": float(pruned),
+                 "pruned_slow": float(pruned), "unanswered": float(unanswered),
                  "build_s": time.perf_counter() - t0,
                  "endpoints": float(sum(len(v) for v in eps.values()))}
-        return {"transitions": transitions, "dwell": dwell, "stats": stats}
+        return {"transitions": transitions, "dwell": dwell, "stats": stats, "none": none if unanswered else []}
+
+    def _turn(self, query: tuple) -> int:
+        """Heading change of a hole-to-hole query (origin, dest, ...), in grid steps (0: same heading)."""
+        n = len(self.grid)
+        d = (query[1].heading - query[0].heading) % n
+        return min(d, n - d)
+
+    def _late(self) -> bool:
+        """Whether the table deadline has passed."""
+        return self.table_deadline is not None and time.monotonic() >= self.table_deadline
+
+    def _resume(self, model: RigModel, part: dict) -> None:
+        """Put the answers of a cut hole part (read from the cache) into the memo, found and not found."""
+        p = self.params
+        tag = (p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
+        for (a, b), tr in part["transitions"].items():
+            self._memo[(model.name, a, b, frozenset())] = (tr, *tag)
+        for a, b in part["none"]:
+            self._memo[(model.name, a, b, frozenset())] = (None, *tag)
+
+    def unanswered(self) -> int:
+        """Hole-to-hole queries the tables built so far left unanswered (cut by ``table_deadline``)."""
+        return int(sum(part["stats"].get("unanswered", 0) for part in self._hole_tables.values()))
 
     def _rig_pairs(self, rig_id: str) -> list[tuple[Endpoint, Endpoint]]:
         """The start and park arcs of a rig: start to park, start to its nearest holes, nearest holes to park."""
@@ -260,22 +303,25 @@ class TableBuilder:
         for a, b, _ in todo:
             self._memo[(model.name, a, b, frozenset())] = (None, max_tier, max_checks, exact_fallback)
 
-    def _answer_all(self, kind: str, model: RigModel, queries: list) -> None:
+    def _answer_all(self, kind: str, model: RigModel, queries: list, stop: bool = False) -> None:
         """Answer ``queries`` (see :func:`_answer`) into the memo, on worker processes when
         :meth:`_fan_out` takes them, else here: batches of ``BATCH`` exact queries, one group or leg at a
-        time; ``progress`` told as they are answered."""
-        if self._fan_out(kind, model, queries):
+        time; ``progress`` told as they are answered. ``stop``: start nothing after the table deadline."""
+        if self._fan_out(kind, model, queries, stop):
             return
         step = BATCH if kind == "holes" else 1
         for k in range(0, len(queries), step):
+            if stop and self._late():
+                return
             chunk = queries[k:k + step]
             _answer(self, kind, model, chunk)
             self._tell(sum(map(_size(kind), chunk)))
 
-    def _fan_out(self, kind: str, model: RigModel, queries: list) -> bool:
+    def _fan_out(self, kind: str, model: RigModel, queries: list, stop: bool = False) -> bool:
         """Answer ``queries`` (see :func:`_answer_chunk`) into the memo on ``self.workers`` forked
         processes, in chunks of at most ``CHUNK``; False (nothing done) when there are too few, one worker, or
-        no fork (another platform, or a daemon process such as a Dask worker).
+        no fork (another platform, or a daemon process such as a Dask worker). ``stop``: the chunks not
+        started by the table deadline are dropped.
 
         Each query's answer depends on the query alone (the planner and the collision checks are
         deterministic and their caches are keyed by the pose), so the tables are those of a serial
@@ -297,6 +343,11 @@ class TableBuilder:
             with ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork")) as pool:
                 futures = {pool.submit(_answer_chunk, (kind, model.name, c)): sum(map(size, c)) for c in chunks}
                 for fut in as_completed(futures):
+                    if stop and self._late():
+                        for f in futures:
+                            f.cancel()
+                    if fut.cancelled():
+                        continue
                     entries, counts = fut.result()
                     self._memo.update(entries)
                     for k, v in counts.items():

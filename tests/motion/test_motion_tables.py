@@ -1,5 +1,5 @@
 """The table builder: batched exact planning of irregular benches, the batched candidate lists, the
-progress hook and the cache of a jittered bench."""
+progress hook, the cache of a jittered bench and tables cut short by a deadline."""
 from __future__ import annotations
 
 import math
@@ -107,8 +107,8 @@ def test_tables_on_two_processes_are_those_of_one(pv311, mh, monkeypatch):
     fanned = []
     real = tables.TableBuilder._fan_out
 
-    def spy(self, kind, model, queries):
-        done = real(self, kind, model, queries)
+    def spy(self, kind, model, queries, stop=False):
+        done = real(self, kind, model, queries, stop)
         fanned.append((kind, done))
         return done
     monkeypatch.setattr(tables.TableBuilder, "_fan_out", spy)
@@ -123,3 +123,37 @@ def test_tables_on_two_processes_are_those_of_one(pv311, mh, monkeypatch):
         u = two.transitions[k]
         assert u.duration_s == t.duration_s and u.touches == t.touches and np.array_equal(u.path, t.path)
     assert calls[-1][0] == calls[-1][1] > 0
+
+
+def test_table_cut_by_its_deadline_holds_answers_only_and_resumes_from_the_cache(pv311, mh, monkeypatch, tmp_path):
+    """The deadline passes after the first round (same heading at both holes): the cut table holds only
+    motions of that round, counts the rest as unanswered, and from the cache the next build answers the
+    rest and gives the very table of an uncut build."""
+    import time
+
+    import dp3_cp.motion.tables as tables
+    bench = replace(mh.make_bench(pv311, rows=2, per_row=2), settings=Settings(headings=4), name="cut-test")
+    real = tables.TableBuilder._answer_all
+
+    def late_after_first_round(self, kind, model, queries, stop=False):
+        real(self, kind, model, queries, stop)
+        if kind == "holes" and stop:
+            self.table_deadline = time.monotonic() - 1.0
+    monkeypatch.setattr(tables.TableBuilder, "_answer_all", late_after_first_round)
+    cut = Oracle(bench, params=PARAMS, cache_dir=tmp_path)
+    cut.table_deadline = time.monotonic() + 3600.0
+    part = cut.table("R1")
+    monkeypatch.setattr(tables.TableBuilder, "_answer_all", real)
+    holes = {k: t for k, t in part.transitions.items() if k[0].is_hole and k[1].is_hole}
+    assert holes and all(a.heading == b.heading for a, b in holes)
+    uncut = Oracle(bench, params=PARAMS)
+    full = uncut.table("R1")
+    turned = [k for k in full.transitions if k[0].is_hole and k[1].is_hole and k[0].heading != k[1].heading]
+    assert turned and 0 < len(turned) <= cut.unanswered() == part.stats["unanswered"]
+    resumed = Oracle(bench, params=PARAMS, cache_dir=tmp_path)
+    again = resumed.table("R1")
+    assert resumed.unanswered() == 0 and again.stats["hole_part_from_disk"] == 0.0
+    assert again.transitions.keys() == full.transitions.keys()
+    for k, t in full.transitions.items():
+        assert again.transitions[k].duration_s == t.duration_s
+    assert resumed.counters["queries"] < uncut.counters["queries"]  # the first round was not asked again
