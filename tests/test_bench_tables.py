@@ -26,7 +26,7 @@ def test_markdown_and_csv(tmp_path):
 
 def test_bench_solve_writes_a_table_with_a_verified_plan(tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["bench", "solve", "tiny1", "--time-limit", "30", "--out", str(out)]) == 0
+    assert main(["bench", "solve", "tiny1", "--time-limit", "8", "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "solve.csv").open()))
     assert [r["bench"] for r in rows] == ["tiny1"]
     assert rows[0]["status"] in ("FEASIBLE", "OPTIMAL") and float(rows[0]["ttc_s"]) >= float(rows[0]["bound_s"])

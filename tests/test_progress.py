@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import io
+import math
 import os
 import select
 import subprocess
@@ -138,7 +139,7 @@ def test_cli_solve_passes_progress_when_the_solver_takes_it(monkeypatch, capsys,
         return res
 
     monkeypatch.setitem(cli_solve.SOLVERS, "cp", solver)
-    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30"]) == 0
+    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30", "--first"]) == 0
     cap = capsys.readouterr()
     assert isinstance(seen["progress"], SolveStatus)
     assert "motion tables: 4 built in" in cap.err
@@ -150,9 +151,9 @@ def test_cli_solve_without_the_hook_and_quiet(monkeypatch, capsys, instances_dir
     real = cli_solve.SOLVERS["cp"]
     monkeypatch.setitem(cli_solve.SOLVERS, "cp", lambda instance, **kw: real(instance, **kw))
     assert not cli_solve.accepts(cli_solve.SOLVERS["cp"], "progress")
-    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30"]) == 0
+    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30", "--first"]) == 0
     assert capsys.readouterr().err.startswith("solving tiny1 (1 hole, 1 rig) for at most 30 s")
-    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30", "-q"]) == 0
+    assert main(["solve", str(instances_dir / "tiny1.json"), "--time-limit", "30", "--first", "-q"]) == 0
     cap = capsys.readouterr()
     assert cap.err == "" and "status      " in cap.out
 
@@ -163,7 +164,7 @@ def test_simulate_progress_through_a_pipe(tmp_path, instances_dir) -> None:
     from dp3_cp import load_instance, save_plan, solve_cp, verify
 
     inst = load_instance(instances_dir / "tiny1.json")
-    res = solve_cp(inst, time_limit=30)
+    res = solve_cp(inst, time_limit=30, target_ttc_s=math.inf)  # the first verified plan
     assert res.plan is not None and verify(inst, res.plan) == []
     plan = tmp_path / "p.json"
     save_plan(res.plan, plan)
@@ -179,7 +180,7 @@ def test_simulate_progress_through_a_pipe(tmp_path, instances_dir) -> None:
 
 def test_bench_solve_shows_benches_done(tmp_path, capsys, instances_dir) -> None:
     """``dp3 bench solve``: a row per bench on stdout, benches done / total on stderr (off a terminal: lines)."""
-    assert main(["bench", "solve", str(instances_dir / "tiny1.json"), "--time-limit", "20",
+    assert main(["bench", "solve", str(instances_dir / "tiny1.json"), "--time-limit", "6",
                  "--out", str(tmp_path)]) == 0
     cap = capsys.readouterr()
     assert "benches 1/1 done (tiny1: " in cap.err

@@ -66,7 +66,7 @@ def test_crossing_rigs_get_a_verified_plan(oracle):
     rigs = [Rig("R1", "pitviper-311", Pose.from_deg(-35.0, 0.0, 0.0), Pose.from_deg(44.0, 0.0, 0.0)),
             Rig("R2", "pitviper-311", Pose.from_deg(0.0, 35.0, 270.0), Pose.from_deg(0.0, -44.0, 270.0))]
     inst = _custom("cross", targets, rigs, fence, Rules(forbid={"R1": frozenset({"T2"}), "R2": frozenset({"T1"})}))
-    res = _solve(inst, oracle, time_limit=40.0)
+    res = _solve(inst, oracle, time_limit=40.0, first=True)
     # the verifier (run by _solve) found no footprint overlap: the routes or the times kept them apart
     assert res.plan.rig("R1").drilled() == ["T1"] and res.plan.rig("R2").drilled() == ["T2"]
 
@@ -78,7 +78,7 @@ def test_pile_blocks_the_straight_way(oracle):
     targets = [Target("A", 0.0, 0.0, 15.0), Target("K", 16.0, 0.0, 15.0), Target("B", 32.0, 0.0, 15.0)]
     rigs = [Rig("R1", "pitviper-311", Pose.from_deg(-25.0, -15.0, 0.0), Pose.from_deg(60.0, -15.0, 0.0))]
     inst = _custom("pile", targets, rigs, fence, Rules(drill_last=("A", "B")))
-    res = _solve(inst, oracle, time_limit=40.0)
+    res = _solve(inst, oracle, time_limit=40.0, first=True)
     order = res.plan.rig("R1").drilled()
     assert order[0] == "K"
     move = next(m for m in res.plan.rig("R1").moves() if {m.origin, m.dest} == {"A", "B"})
@@ -116,15 +116,13 @@ def test_infeasible_result_carries_the_reason(bench):
 def test_cli_writes_a_plan_that_verifies_and_refuses_to_overwrite(tmp_path, root, capsys):
     out = tmp_path / "plan.json"
     inst_path = str(root / "instances" / "tiny2_row.json")
-    assert dp3_main(["solve", inst_path, "--time-limit", "20", "-o", str(out), "-q"]) == 0
+    # --first: the run ends at its first verified plan, not at the limit
+    assert dp3_main(["solve", inst_path, "--time-limit", "120", "--first", "-o", str(out), "-q"]) == 0
     from dp3_cp.instance import load_instance
-    assert verify(load_instance(inst_path), load_plan(out)) == []
+    plan = load_plan(out)
+    assert verify(load_instance(inst_path), plan) == [] and plan.solver["wall_s"] < 119.0
     assert dp3_main(["solve", inst_path, "--time-limit", "5", "-o", str(out), "-q"]) == 5
     assert dp3_main(["solve", inst_path, "--time-limit", "0", "-q"]) == 2
-    first = tmp_path / "first.json"  # --first: the run ends at its first verified plan, not at the limit
-    assert dp3_main(["solve", inst_path, "--time-limit", "120", "--first", "-o", str(first), "-q"]) == 0
-    plan = load_plan(first)
-    assert verify(load_instance(inst_path), plan) == [] and plan.solver["wall_s"] < 119.0
 
 
 def _crossing() -> Instance:

@@ -4,6 +4,7 @@ DP of the coordination, the bounds, and a whole solve on a bench drawn unlike th
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -92,7 +93,7 @@ def test_heading_dp_names_where_it_is_stuck(bench):
 
 def test_bounds_are_below_a_verified_plan(bench):
     inst = bench("tiny8")
-    res = solve_cp(inst, time_limit=30, oracle=oracle_for(inst))
+    res = solve_cp(inst, time_limit=30, oracle=oracle_for(inst), target_ttc_s=math.inf)  # a first verified plan
     assert res.plan is not None
     assert verify(inst, res.plan) == []
     a = assignment_bound(inst, time_limit=2.0).ttc_s
@@ -131,7 +132,7 @@ def test_rigs_starting_on_both_sides_get_a_verified_plan(tmp_path):
     path = tmp_path / "both.json"
     path.write_text(json.dumps(data))
     inst = load_instance(path)
-    res = solve_cp(inst, time_limit=40, oracle=oracle_for(inst), pool=3)
+    res = solve_cp(inst, time_limit=25, oracle=oracle_for(inst), pool=3)
     assert res.plan is not None, res.diagnosis
     assert verify(inst, res.plan) == []
     assert res.pool and res.pool[0].ttc_s == pytest.approx(res.ttc_s)
