@@ -18,7 +18,7 @@ LIMIT_S = 240.0  #: generous: the run stops at its first verified plan, long bef
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["bench27", "bench53", "bench76", "bench91"])
+@pytest.mark.parametrize("name", ["bench27", "bench76", "bench91"])  # (bench53: drawn as bench76 is)
 def test_first_verified_plan_of_a_bundled_bench(instances_dir, name):
     inst = load_instance(instances_dir / f"{name}.json")
     res = solve_cp(inst, time_limit=LIMIT_S, target_ttc_s=math.inf, oracle=oracle_for(inst))

@@ -57,7 +57,7 @@ def test_serpentine_on_two_rigs_gives_a_verified_plan(two_rows, oracle):
     rz = realise(inst, orc, snake.schedules(inst))
     assert rz.ok
     assert all(v.rule == "rig-overlap" for v in verify(inst, rz.plan))  # only coordination is left
-    res = solve_cp(inst, time_limit=10.0, workers=2, seed=0, oracle=orc)
+    res = solve_cp(inst, time_limit=10.0, workers=2, seed=0, oracle=orc, target_ttc_s=math.inf)
     assert res.plan is not None and res.time_to_first_s is not None
     assert verify(inst, res.plan) == []
     assert res.lower_bound_s <= res.ttc_s
