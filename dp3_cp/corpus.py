@@ -32,7 +32,8 @@ RECIPES: tuple[tuple[str, int], ...] = (
     ("rotated", 5), ("curved", 5), ("l_fence", 5), ("obstacles", 5), ("random", 5), ("rules", 5),
     ("corner_starts", 5), ("side_starts", 4), ("large", 4),
     ("infeasible_forbidden_hole", 1), ("infeasible_park_blocked", 1), ("infeasible_walled_in", 1),
-    ("tiny", 4))  # appended last, so that the benches before keep their draws
+    ("tiny", 4), ("small_rigs", 4))  # new recipes appended last, so that the benches before keep their draws
+SMALL_MODELS = ("smartroc-d65", "smartroc-t45")  #: small-hole rigs (89-165 mm) of the small_rigs benches
 ATTEMPTS = 40  #: draws per bench before giving up
 INDEX = "index.json"
 
@@ -67,6 +68,8 @@ def features(p: GeneratorParams, inst: Instance) -> list[str]:
         out.append("large")
     if p.infeasible:
         out.append(f"infeasible_{p.infeasible}")
+    if set(p.models) & set(SMALL_MODELS):
+        out.append("small_rigs")
     return out
 
 
@@ -97,11 +100,13 @@ def _sides(rng: np.random.Generator, kind: str, rigs: int) -> tuple[tuple[str, .
     return starts, parks
 
 
-def _margins(starts: tuple[str, ...], parks: tuple[str, ...], rng: np.random.Generator) -> Margins:
-    """40 m on every side where poses sit (corners: both sides), 16-20 m elsewhere."""
+def _margins(starts: tuple[str, ...], parks: tuple[str, ...], rng: np.random.Generator, pose_side: float = 40.0,
+             others: tuple[float, ...] = (16.0, 17.0, 18.0, 20.0)) -> Margins:
+    """``pose_side`` m on every side where poses sit (corners: both sides), one of ``others`` elsewhere
+    (Pit Viper sizes by default)."""
     used = set(starts) | set(parks) or {"ends"}
     wide = {part for s in used for part in s.split("-")}
-    m = {side: 40.0 if key in wide else float(rng.choice([16.0, 17.0, 18.0, 20.0]))
+    m = {side: pose_side if key in wide else float(rng.choice(others))
          for side, key in (("x_min", "starts"), ("x_max", "ends"), ("y_min", "first"), ("y_max", "last"))}
     return Margins(**m)
 
@@ -111,8 +116,9 @@ def _draw(rng: np.random.Generator, primary: str, name: str, seed: int) -> Gener
     large = primary == "large"
     infeasible = primary.removeprefix("infeasible_") if primary.startswith("infeasible_") else ""
     tiny = primary == "tiny"
+    small = primary == "small_rigs"
     hpr = (_rows(rng, 150, 400) if large else _rows(rng, 12, 30) if infeasible else _rows(rng, 4, 8) if tiny
-           else _rows(rng, 10, 120))
+           else _rows(rng, 20, 90) if small else _rows(rng, 10, 120))
     n = sum(hpr)
     top = min(6, max(1, n // 8))
     rigs = int(rng.integers(3, 7)) if large else 1 + int(rng.binomial(top - 1, 0.45)) if top > 1 else 1
@@ -166,6 +172,10 @@ def _draw(rng: np.random.Generator, primary: str, name: str, seed: int) -> Gener
         p = replace(p, auto_rules=auto)
     if infeasible == "walled_in":
         p = replace(p, holes_per_row=tuple(max(k, 6) for k in p.holes_per_row))
+    if small:  # a SmartROC-class fleet on a 3-4.5 m pattern of shallow holes; room for its 11-12 m rigs
+        p = replace(p, models=(str(rng.choice(SMALL_MODELS)),), spacing=float(rng.choice([3.5, 4.0, 4.5])),
+                    burden=float(rng.choice([3.0, 3.5, 4.0])), depth=float(rng.choice([6.0, 8.0, 10.0, 12.0])),
+                    rig_gap=6.0, margins=_margins(starts, parks, rng, 24.0, (8.0, 9.0, 10.0)))
     return p
 
 

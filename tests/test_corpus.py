@@ -190,7 +190,7 @@ def test_committed_corpus_matches_its_index():
     assert sorted(e["file"] for e in index) == files and len(files) >= 40
     tags = [t for e in index for t in e["features"]]
     for tag in ("rotated", "curved", "l_fence", "obstacles", "random", "rules", "corner_starts", "side_starts",
-                "many_rigs", "large"):
+                "many_rigs", "large", "small_rigs"):
         assert tags.count(tag) >= 3, tag
     assert 2 <= sum(e["expected"] == "infeasible" for e in index) <= 4
     assert all(1 <= e["rigs"] <= 6 and 4 <= e["holes"] <= 400 for e in index)
