@@ -111,10 +111,15 @@ class TableBar(_Display):
         self._t0: float | None = None
         self.done = 0
         self.total = 0
+        #: queries answered and left unanswered by the tables before this one that were cut short (time limit)
+        self.built = self.left = 0
         self.finished = False
 
     def __call__(self, done: int, total: int) -> None:
         done, total = int(done), int(total)
+        if not self.finished and self._t0 is not None and done < self.done and self.done < self.total:
+            self.built += self.done  # counting again from 0: the table before ended cut short
+            self.left += self.total - self.done
         if self.finished:
             if done >= total:
                 return  # a repeated last report (two sources of the same count)
@@ -149,7 +154,10 @@ class TableBar(_Display):
             return
         self.finished = True
         self._close_bar()
-        self._print(f"{self.label}: {self.total} built in {clock(self.now() - self._t0)}")
+        left = self.left + max(self.total - self.done, 0)
+        built, cut = (self.built + self.done, f" ({left} left unanswered at the time limit's share)") if left \
+            else (self.total, "")
+        self._print(f"{self.label}: {built} built in {clock(self.now() - self._t0)}{cut}")
 
 
 class SolveStatus(_Display):

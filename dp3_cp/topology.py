@@ -23,9 +23,6 @@ import networkx as nx
 import numpy as np
 import shapely
 from shapely.geometry import Polygon
-from sklearn.cluster import KMeans
-from sklearn.metrics import silhouette_score
-from sklearn.neighbors import NearestNeighbors
 
 from .instance import Instance
 
@@ -43,6 +40,7 @@ def neighbour_threshold(points: np.ndarray, factor: float = DEFAULT_NEIGHBOUR_FA
     """A neighbour distance (m): ``factor`` times the median nearest-neighbour distance."""
     if len(points) < 2:
         return 0.0
+    from sklearn.neighbors import NearestNeighbors  # (scikit-learn: imported when used, seconds at start-up)
     nn = NearestNeighbors(n_neighbors=2).fit(points)
     dist, _ = nn.kneighbors(points)
     return float(np.median(dist[:, 1]) * factor)
@@ -63,6 +61,7 @@ def neighbour_graph(ids: Sequence[str], points: np.ndarray, threshold: float | N
         return g
     r = neighbour_threshold(points) if threshold is None else float(threshold)
     g.graph["threshold"] = r
+    from sklearn.neighbors import NearestNeighbors
     nn = NearestNeighbors(radius=r).fit(points)
     _, neigh = nn.radius_neighbors(points)
     for i, js in enumerate(neigh):
@@ -113,6 +112,8 @@ def _axial_features(angles: np.ndarray) -> np.ndarray:
 
 def _cluster_edges(angles: np.ndarray, n_clusters: int | None, seed: int) -> tuple[np.ndarray, np.ndarray, int]:
     """K-means labels and axial centre angles of edge directions; k chosen by silhouette when None."""
+    from sklearn.cluster import KMeans
+    from sklearn.metrics import silhouette_score
     feats = _axial_features(angles)
     distinct = len(np.unique(np.round(feats, 3), axis=0))
     candidates = [n_clusters] if n_clusters is not None else [k for k in (2, 3, 4) if k <= distinct]

@@ -97,6 +97,20 @@ def test_table_bar_repeated_end_and_a_second_build() -> None:
     assert out.getvalue().splitlines()[-1] == "motion tables: 5 built in 3 s"
 
 
+def test_table_bar_of_a_table_cut_short_says_what_it_left() -> None:
+    """The oracle ends a cut table at done < total; the next table (a rig's legs) and the search follow."""
+    clk, out = FakeClock(), io.StringIO()
+    bar = TableBar(stream=out, now=clk)
+    bar(0, 1000)
+    clk.t += 30
+    bar(400, 1000)  # the end of the cut hole part (and the first rig's legs)
+    bar(0, 129)  # the second rig's legs
+    clk.t += 2
+    bar(129, 129)
+    assert out.getvalue().splitlines()[-1] == "motion tables: 529 built in 32 s (600 left unanswered at the " \
+        "time limit's share)"
+
+
 def test_run_status_and_steps_compact() -> None:
     clk, out = FakeClock(), io.StringIO()
     run = RunStatus(planned_ttc_s=7200.0, stream=out, every_s=5.0, now=clk)

@@ -21,7 +21,6 @@ import time
 from pathlib import Path
 
 from ..cli.common import add_force, output_path, help_text
-from ..plotting.compare import plot_first_plan
 from . import tables
 from .tables import machine
 
@@ -97,6 +96,7 @@ def markdown(rows: list[dict], time_limit: float, note: str) -> str:
 def plot(rows: list[dict], time_limit: float, path: Path) -> None:
     """Bar chart of the time to the first verified plan (s) per bench and solver, to ``path``
     (:func:`dp3_cp.plotting.compare.plot_first_plan`)."""
+    from ..plotting.compare import plot_first_plan  # (matplotlib: imported when a plot is asked for)
     _save(lambda ax: plot_first_plan(rows, time_limit, ax=ax), path)
 
 

@@ -30,8 +30,6 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from sklearn.cluster import DBSCAN
-from sklearn.neighbors import NearestNeighbors
 
 STEP_DEG = 0.25  #: resolution of the direction search (degrees)
 GAP = 2.5  #: sub-patterns are separated by gaps of more than this many median hole distances
@@ -53,6 +51,7 @@ def compass(direction_deg: float) -> float:
 
 def _spacing(pts: np.ndarray) -> float:
     """Median nearest-neighbour distance (m)."""
+    from sklearn.neighbors import NearestNeighbors  # (scikit-learn: imported when used, seconds at start-up)
     dist, _ = NearestNeighbors(n_neighbors=2).fit(pts).kneighbors(pts)
     return float(np.median(dist[:, 1]))
 
@@ -79,6 +78,7 @@ def sub_patterns(xy: Sequence[tuple[float, float]], *, min_holes: int = 10) -> l
     pts = np.asarray(xy, dtype=float)
     if len(pts) < max(4, min_holes):
         return []
+    from sklearn.cluster import DBSCAN
     labels = DBSCAN(eps=GAP * _spacing(pts), min_samples=1).fit_predict(pts)
     out = []
     for lab in set(labels.tolist()):

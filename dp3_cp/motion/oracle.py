@@ -140,7 +140,8 @@ class Oracle(TableBuilder):
         self._endpoint_ok: dict[tuple, bool] = {}
         self._hole_poses: dict[Endpoint, Pose] = {}
         self._tables: dict[str, TransitionTable] = {}
-        self._hole_tables: dict[str, dict] = {}
+        self._hole_tables: dict[str, dict] = {}  #: model name -> hole part of its table
+        self._rig_parts: dict[str, dict] = {}  #: rig id -> start and park legs of its table
         self.counters = {"queries": 0, "checks": 0, "local_paths": 0}
         self._done, self._total, self._told = 0, 0, 0.0  #: queries of the table being built (progress)
         #: no new hole-to-hole table query starts after this (``time.monotonic()`` s; None: never cut)

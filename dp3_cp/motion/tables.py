@@ -132,43 +132,62 @@ class TableBuilder:
         """Transitions for the rig's model between neighbour holes, plus its start and park arcs.
 
         The hole part is built once per rig model (memory) and, with ``cache_dir``, read
-        from / written to disk; ``stats`` tells the counts and whether it came from a cache.
+        from / written to disk; before it, the start and park legs of every rig of that model
+        (a plan needs them whatever the table deadline). ``stats`` tells the counts and whether the
+        hole part came from a cache.
         """
         if rig_id in self._tables:
             return self._tables[rig_id]
         model = self.model_of(rig_id)
         t0 = time.perf_counter()
-        hole_part = self._hole_tables.get(model.name)
-        from_disk = 0.0
-        rig_pairs = self._rig_pairs(rig_id)
-        self._done, self._total, self._told = 0, len(rig_pairs), time.perf_counter()
-        if hole_part is None:
-            hole_part = store.load_hole_part(self, model) if self.cache_dir else None
-            if hole_part is not None and hole_part["stats"].get("unanswered", 0) > 0:  # cut short: resume
-                self._resume(model, hole_part)
-                hole_part = None
-            if hole_part is None:
-                hole_part = self._build_hole_part(model)
-                if self.cache_dir:
-                    store.save_hole_part(self, model, hole_part)
-            else:
-                from_disk = 1.0
-            self._hole_tables[model.name] = hole_part
-        rig_part = store.load_rig_part(self, rig_id) if self.cache_dir else None
-        if rig_part is None:
-            rig_part = self._build_rig_part(rig_id, rig_pairs)
-            if self.cache_dir:
-                store.save_rig_part(self, rig_id, rig_part)
+        self._done, self._total, self._told = 0, 0, time.perf_counter()
+        short = 0
+        if model.name not in self._hole_tables:
+            for r in self.instance.rigs:
+                if self.model_of(r.id).name == model.name:
+                    self._rig_part(r.id)
+            part = self._hole_part(model)
+            short = 0 if part["stats"]["hole_part_from_disk"] else int(part["stats"].get("unanswered", 0))
+        hole_part, rig_part = self._hole_tables[model.name], self._rig_part(rig_id)
         transitions = dict(hole_part["transitions"])
         transitions.update(rig_part["transitions"])
         stats = dict(hole_part["stats"])
         stats.update(rig_part["stats"])
         stats["wall_s"] = time.perf_counter() - t0
-        stats["hole_part_from_disk"] = from_disk
-        self._tell(0, final=True)
+        if self._total:
+            self._tell(0, final=True, short=short)
         table = TransitionTable(model.name, transitions, dict(hole_part["dwell"]), stats)
         self._tables[rig_id] = table
         return table
+
+    def _hole_part(self, model: RigModel) -> dict:
+        """The hole part of a model's table: read from the cache, resumed from a cut one there, or built
+        (and written there); kept in memory."""
+        part = store.load_hole_part(self, model) if self.cache_dir else None
+        if part is not None and part["stats"].get("unanswered", 0) > 0:  # cut short by a deadline: resume
+            self._resume(model, part)
+            part = None
+        from_disk = part is not None
+        if part is None:
+            part = self._build_hole_part(model)
+            if self.cache_dir:
+                store.save_hole_part(self, model, part)
+        part["stats"]["hole_part_from_disk"] = float(from_disk)
+        self._hole_tables[model.name] = part
+        return part
+
+    def _rig_part(self, rig_id: str) -> dict:
+        """A rig's start and park legs: read from the cache or built (and written there); kept in memory."""
+        if rig_id not in self._rig_parts:
+            part = store.load_rig_part(self, rig_id) if self.cache_dir else None
+            if part is None:
+                pairs = self._rig_pairs(rig_id)
+                self._total += len(pairs)
+                part = self._build_rig_part(rig_id, pairs)
+                if self.cache_dir:
+                    store.save_rig_part(self, rig_id, part)
+            self._rig_parts[rig_id] = part
+        return self._rig_parts[rig_id]
 
     def _build_hole_part(self, model: RigModel) -> dict:
         t0 = time.perf_counter()
@@ -357,12 +376,13 @@ class TableBuilder:
             _SHARED = None
         return True
 
-    def _tell(self, n: int, final: bool = False) -> None:
-        """Count ``n`` queries done; tell ``progress`` when half a second has passed (or at the end)."""
+    def _tell(self, n: int, final: bool = False, short: int = 0) -> None:
+        """Count ``n`` queries done; tell ``progress`` when half a second has passed (or at the end:
+        all done but the ``short`` left unanswered)."""
         self._done += n
         if self.progress is None:
             return
         now = time.perf_counter()
         if final or now - self._told >= 0.5:
             self._told = now
-            self.progress(min(self._done, self._total) if not final else self._total, self._total)
+            self.progress(min(self._done, self._total) if not final else self._total - short, self._total)
