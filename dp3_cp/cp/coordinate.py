@@ -234,7 +234,8 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
              avoid: frozenset[str] = frozenset(), asks: int = 0) -> tuple[list[Option], Option | None] | None:
     """Options along ``seq`` (start leg first) and the park option: the fastest chain of heading
     choices (dynamic programming over the holes' grid headings) in which no motion touches a pile
-    the rig drilled before it, nor one of ``avoid`` (other rigs' holes to keep clear of); a touched
+    the rig drilled before it (out of a drill-last hole: every hole not drilled last), nor one of ``avoid``
+    (other rigs' holes to keep clear of); a touched
     pile of another rig costs ``OTHER_TOUCH_S``. Exact for the rig's own piles where a search over
     headings is exponential. Hole pairs and legs the tables do not hold are asked of the oracle
     (two queries for each such pair, the preferred headings first, and ``asks`` more; the park leg around
@@ -246,6 +247,9 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     if not seq:
         return [], None
     mine = set(seq)
+    # out of a drill-last hole every other hole is a pile already, whichever rig drilled it
+    lasts = set(instance.rules.drill_last)
+    others_done = frozenset(t.id for t in instance.targets if t.id not in lasts) if lasts & mine else frozenset()
 
     def cost(o: Option, drilled: frozenset[str]) -> float:
         if o.touches & drilled or o.touches & avoid:
@@ -282,7 +286,7 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     layers: list[dict[int, tuple[float, Option, int]]] = [{b: (c, o, -1) for b, (c, o) in state.items()}]
     for p in range(1, len(seq)):
         i, j = seq[p - 1], seq[p]
-        drilled = frozenset(seq[:p]) - {j}
+        drilled = (frozenset(seq[:p]) | (others_done if i in lasts else frozenset())) - {j}
         prev = layers[-1]
         if not prev:
             break
@@ -312,7 +316,7 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
                         nxt[o.dest.heading] = (c, o, a)
         layers.append(nxt)
     last = layers[-1] if len(layers) == len(seq) else {}
-    drilled = frozenset(seq[:-1])
+    drilled = frozenset(seq[:-1]) | (others_done if seq[-1] in lasts else frozenset())
     park = Endpoint.park(rig)
     ends: list[tuple[float, int, Option]] = []
     for a, (ca, _, _) in last.items():

@@ -17,6 +17,7 @@ from .space import Space
 CONFIRM_NEIGHBOURS = 3  #: nearest holes asked (every heading pair) before a hole is declared unreachable
 BOXED_LAST_MAX = 3  #: drill-last holes checked for a way out (more: not checked)
 BOXED_QUERIES = 16  #: oracle queries per drill-last hole at most (more needed: not checked, not reported)
+FINAL_QUERIES = 40  #: oracle queries at most for the final drill-last hole (more needed: not checked)
 
 
 def _nearest(instance: Instance, x: float, y: float, keep: Callable) -> list:
@@ -75,7 +76,8 @@ def diagnose(instance: Instance, arcs: Arcs, space: Space, oracle: MotionOracle 
             reasons.append(f"hole {t.id}: no rig can drive onto it at any heading (check the geofence, obstacles and rules around it)")
         if not out and (oracle is None or not _confirm(instance, oracle, arcs, t.id, onto=False)):
             reasons.append(f"hole {t.id}: no rig can leave it at any heading once drilled (check the room around it)")
-    reasons += _boxed_in_last(instance, oracle, arcs)
+    boxed = _boxed_in_last(instance, oracle, arcs)
+    reasons += boxed or _no_final_hole(instance, oracle, arcs)
     for rig in instance.rigs:
         if not any(arcs.park[rig.id].values()) and arcs.direct[rig.id] is None \
                 and not _same_pose(rig.start, rig.park) and not _park_confirmed(instance, oracle, arcs, rig.id):
@@ -131,3 +133,28 @@ def _boxed_in_last(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) 
                        f"({heads} deg) can a rig leave it for its park pose around the piles of the holes drilled "
                        "before it (free a way out: another drill-last hole, other headings, or move the park pose)")
     return out
+
+
+def _no_final_hole(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) -> list[str]:
+    """The drill-last holes of which none can be the last hole drilled. When the last one is drilled,
+    every other hole is a pile (each ended its drilling before), and its rig goes to park: so from
+    one of them, at an allowed heading, a rig allowed to drill it must reach its park pose around the
+    piles of all the other holes. Single oracle queries (a table motion clear of those piles settles
+    it first); more than ``FINAL_QUERIES`` of them: not checked."""
+    last = list(instance.rules.drill_last)
+    if oracle is None or not last or len(last) > BOXED_LAST_MAX:
+        return []
+    every = frozenset(t.id for t in instance.targets)
+    queries = [(r.id, h, a) for h in last for r in instance.rigs if instance.may_drill(r.id, h)
+               for a in arcs.headings[h]]
+    if not queries or len(queries) > FINAL_QUERIES:
+        return []
+    if any(not (o.touches & (every - {h})) for h in last for r in instance.rigs for o in arcs.park[r.id].get(h, [])):
+        return []
+    if any(oracle.transition(r, Endpoint.hole(h, a), Endpoint.park(r), every - {h}) is not None
+           for r, h, a in queries):
+        return []
+    return [f"holes {', '.join(last)}: they must be drilled last (rules.drill_last), and when the last of them "
+            "is drilled every other hole is a pile: from none of them, at any allowed heading, can a rig that "
+            "may drill it then reach its park pose around those piles (free a way out: fewer drill-last "
+            "holes, other headings, or move a park pose)"]

@@ -118,8 +118,13 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             p = steps.deepest.get(r, 0)
             g = arcs.group_of[r]
             if 0 < p < len(seq):
-                router.forbid(g, seq[p - 1], seq[p])
-                stuck = [f"rig {r}: no motion from hole {seq[p - 1]} to hole {seq[p]} around its own piles"]
+                first = [x for x in exit_blockers(arcs, r, seq[p - 1], frozenset(seq[:p - 1]))
+                         if router.precede(seq[p - 1], x)]
+                if not first:
+                    router.forbid(g, seq[p - 1], seq[p])
+                stuck = [f"rig {r}: no motion from hole {seq[p - 1]} to hole {seq[p]} around its own piles"
+                         + (f" (every way out of {seq[p - 1]} crosses the piles of {', '.join(first)}: "
+                            f"{seq[p - 1]} is drilled first)" if first else "")]
             elif p == 0 and seq:
                 stuck = [f"rig {r}: no motion from its start pose to hole {seq[0]}"]
                 router.forbid_leg(r, seq[0], park=False)
@@ -134,8 +139,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         owner = {h: r for r, seq in seqs.items() for h in seq}
         moved = []
         for rig, hole in blocking[:3]:
-            if hole in owner and owner[hole] != rig and instance.may_drill(rig, hole):
-                router.ban(owner[hole], hole)
+            if hole in owner and owner[hole] != rig and instance.may_drill(rig, hole) and router.ban(owner[hole], hole):
                 moved.append(f"{hole} to {rig}")
         if not moved and len(out.conflict) == 2:  # two items no order fits: one rig takes both holes
             pair = out.conflict if rnd % 2 == 0 else out.conflict[::-1]
@@ -155,6 +159,19 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     if inc.best is None and not warm_done:
         _serpentines(instance, oracle, arcs, space, inc, verify, deadline)
     return [] if inc.best is not None else stuck
+
+
+def exit_blockers(arcs: Arcs, rig: str, hole: str, piles: frozenset[str]) -> list[str]:
+    """Holes among ``piles`` whose piles block every table motion out of ``hole`` (to another hole or to
+    ``rig``'s park pose, at any heading), the fewest that leave one motion free; empty when one is
+    free already."""
+    g = arcs.group_of[rig]
+    hits = [o.touches & piles for (i, j), opts in arcs.hole[g].items() if i == hole and j not in piles
+            for o in opts]
+    hits += [o.touches & piles for o in arcs.park[rig].get(hole, [])]
+    if not hits or not all(hits):
+        return []
+    return sorted(min(hits, key=lambda h: (len(h), sorted(h))))
 
 
 def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Construction, deadline: float) -> bool:

@@ -103,6 +103,8 @@ class Router:
         self.forbidden: set[tuple[str, str, str]] = set()  #: (rig group, hole i, hole j) pairs no motion joins
         self.banned: set[tuple[str, str]] = set()  #: (rig, hole) the routing may no longer pair
         self.forbidden_legs: set[tuple[str, str, str]] = set()  #: (rig, "start" or "park", hole)
+        #: (a, x): hole a is drilled no later than hole x (x's pile would block every way out of a)
+        self.before: set[tuple[str, str]] = set()
         self.cost_s: dict[tuple[str, str, str], float] = {}
         self._matrix: dict[str, np.ndarray] = {}
 
@@ -140,12 +142,21 @@ class Router:
         self.banned.add((rig, hole))
         return True
 
+    def precede(self, a: str, x: str) -> bool:
+        """Route hole ``a`` no later than hole ``x`` (on the time dimension, whichever rigs drill them);
+        False when that was asked before."""
+        if (a, x) in self.before or a == x:
+            return False
+        self.before.add((a, x))
+        return True
+
     def relax(self) -> bool:
-        """Forget every repair (forbidden pairs and legs, bans); whether there was any."""
-        had = bool(self.forbidden or self.forbidden_legs or self.banned)
+        """Forget every repair (forbidden pairs and legs, bans, precedences); whether there was any."""
+        had = bool(self.forbidden or self.forbidden_legs or self.banned or self.before)
         self.forbidden.clear()
         self.forbidden_legs.clear()
         self.banned.clear()
+        self.before.clear()
         self._matrix.clear()
         return had
 
@@ -286,6 +297,10 @@ class Router:
                     routing.VehicleVar(i).RemoveValues(banned)
                 if tid in last:
                     routing.NextVar(i).SetValues(ends + [x for x in last_idx if x != i])
+        for a, x in self.before:
+            for ka in self.of_hole.get(a, []):
+                for kx in self.of_hole.get(x, []):
+                    routing.solver().Add(dim.CumulVar(manager.NodeToIndex(ka)) <= dim.CumulVar(manager.NodeToIndex(kx)))
         params = pywrapcp.DefaultRoutingSearchParameters()
         params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
         params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH

@@ -101,6 +101,17 @@ def test_boxed_in_drill_last_hole_is_named(oracle):
     assert any(d.startswith("hole T01: it must be drilled last") for d in res.diagnosis), res.diagnosis
 
 
+def test_no_drill_last_hole_can_be_the_final_one_is_named(oracle, root):
+    """The first corpus c11: drill-last T034 and T035 beside the fence's notch. Each can be left around the
+    piles of the holes not drilled last, but the one drilled last of the two has the other's pile beside it
+    too, and from neither can a rig then reach its park pose: the diagnosis names both (exit 3's reason)."""
+    from dp3_cp.instance import load_instance
+    inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
+    res = solve_cp(inst, time_limit=60.0, oracle=oracle(inst))
+    assert res.status == INFEASIBLE and res.plan is None
+    assert any("T034, T035" in d and "park pose" in d for d in res.diagnosis), res.diagnosis
+
+
 def test_infeasible_bench_exits_3_naming_the_hole(capsys, root):
     code = dp3_main(["solve", str(root / "instances" / "tiny_infeasible.json"), "--time-limit", "5", "-q"])
     assert code == 3

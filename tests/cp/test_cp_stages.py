@@ -48,6 +48,45 @@ def test_routing_keeps_the_rules(bench):
     assert "T003" not in again.sequences()[owner]
 
 
+def test_routing_keeps_a_precedence_whichever_rigs_drill_the_holes(bench):
+    """``precede(a, x)``: the routing's time at ``a`` is at most its time at ``x`` (on one rig: ``a`` first)."""
+    inst = bench("tiny8")
+    arcs = build_arcs(inst, oracle_for(inst))
+    router = Router(inst, arcs)
+    seqs = router.solve(2.0).sequences()
+    rig, seq = next((r, s) for r, s in seqs.items() if len(s) >= 2)
+    a, x = seq[-1], seq[0]  # the rig's last hole before its first
+    assert router.precede(a, x) and not router.precede(a, x)
+    routes = router.solve(2.0, initial=seqs)
+    assert routes is not None
+    _routes_ok(inst, routes)
+    again = routes.sequences()
+    owner = {h: r for r, s in again.items() for h in s}
+    if owner[a] == owner[x]:
+        assert again[owner[a]].index(a) < again[owner[a]].index(x)
+    assert router.relax() and not router.before
+
+
+def test_heading_dp_leaves_a_drill_last_hole_around_every_other_pile(bench):
+    """Out of a drill-last hole every hole not drilled last is a pile, whichever rig drilled it: the DP's
+    motions out of one touch none of them (the park leg included)."""
+    inst = bench("tiny_rules")
+    o = oracle_for(inst)
+    arcs = build_arcs(inst, o)
+    last = set(inst.rules.drill_last)
+    others = {t.id for t in inst.targets} - last
+    seqs = Router(inst, arcs).solve(2.0).sequences()
+    rig, seq = next((r, s) for r, s in seqs.items() if last & set(s))
+    got = route_dp(inst, Steps(arcs, o, reuse=True), rig, seq, prefer_routed({}, 8))
+    assert got is not None
+    chain, park = got
+    out_of_last = [op for op in chain[1:] + [park] if op.origin.ref in last]
+    assert out_of_last  # (at least the park leg)
+    for op in out_of_last:
+        if op.origin.ref in last:
+            assert not (op.touches & others), op.name
+
+
 def test_routing_reinserts_a_dropped_neighbourhood(bench):
     inst = bench("tiny8")
     arcs = build_arcs(inst, oracle_for(inst))
