@@ -2,7 +2,9 @@
 
 ``auto_rules`` (counts of holes per rule kind, drawn with ``seed + 1000``):
 
-- ``drill_last``: that many holes, chosen at random, are drilled last;
+- ``drill_last``: that many holes, chosen at random among the (at most ``max(3 n, 6)``) holes with a
+  straight way to a park pose clear of the other holes, nearest first (:func:`_open_to_park`; the
+  nearest holes when there are too few), are drilled last;
 - ``forbid``: one rig (at random; the bench needs two or more) must not drill a
   region of that many holes (the nearest holes around a random hole);
 - ``headings``: that many holes (none of the drill-last ones: drilled after all their neighbours, a
@@ -34,6 +36,26 @@ WALL_M = 1.0  #: wall thickness (m)
 WALL_GAP_M = 0.5  #: gap between walls at the corners (m)
 
 
+OPEN_TO_PARK_M = 10.0  #: a drill-last candidate's straight way to a park pose keeps this far from other holes
+
+
+def _open_to_park(inst, xy: np.ndarray) -> tuple[np.ndarray, int]:
+    """Hole indices, those with a straight way to a rig's park pose that passes no other hole closer than
+    ``OPEN_TO_PARK_M`` first (how many: the second value), each group nearest its park pose first. The last hole drilled is left
+    for a park pose with every other hole a pile around it, which a hole deep in the pattern rarely allows."""
+    parks = np.array([[r.park.x, r.park.y] for r in inst.rigs])
+    d = np.hypot(xy[:, None, 0] - parks[None, :, 0], xy[:, None, 1] - parks[None, :, 1])
+    p = parks[d.argmin(axis=1)]  # each hole's nearest park pose
+    seg = p - xy
+    # distance of every hole q to the segment from hole h to its park pose (rows h, columns q)
+    t = np.clip(((xy[None, :, :] - xy[:, None, :]) * seg[:, None, :]).sum(-1)
+                / np.maximum((seg ** 2).sum(-1), 1e-9)[:, None], 0.0, 1.0)
+    gap = np.hypot(*(xy[None, :, :] - xy[:, None, :] - t[..., None] * seg[:, None, :]).transpose(2, 0, 1))
+    np.fill_diagonal(gap, np.inf)
+    is_open = gap.min(axis=1) >= OPEN_TO_PARK_M
+    return np.lexsort((d.min(axis=1), ~is_open)), int(is_open.sum())
+
+
 def merge_rules(a: Mapping[str, Any], b: Mapping[str, Any]) -> dict[str, Any]:
     """Rules ``a`` and ``b`` together: drill_last and forbid lists united, heading limits of ``b`` win."""
     out: dict[str, Any] = {}
@@ -62,7 +84,9 @@ def auto_rules(p: GeneratorParams, inst: Instance) -> dict[str, Any]:
     if n:
         if n >= len(ids):
             raise _fail("auto_rules.drill_last", f"expected fewer than the {len(ids)} holes, got {n}")
-        out["drill_last"] = [ids[k] for k in sorted(rng.choice(len(ids), n, replace=False))]
+        order, n_open = _open_to_park(inst, xy)
+        near = order[:max(3 * n, 6) if n_open < n else min(max(3 * n, 6), n_open)]
+        out["drill_last"] = [ids[k] for k in sorted(near[rng.choice(len(near), n, replace=False)])]
     n = p.auto_rules.get("forbid", 0)
     if n:
         if len(inst.rigs) < 2:
