@@ -231,7 +231,8 @@ BLOCKED_S = 1e6  #: ... and per step with no motion around the piles (followed o
 
 
 def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer: Prefer,
-             avoid: frozenset[str] = frozenset(), asks: int = 0) -> tuple[list[Option], Option | None] | None:
+             avoid: frozenset[str] = frozenset(), asks: int = 0,
+             deadline: float | None = None) -> tuple[list[Option], Option | None] | None:
     """Options along ``seq`` (start leg first) and the park option: the fastest chain of heading
     choices (dynamic programming over the holes' grid headings) in which no motion touches a pile
     the rig drilled before it (out of a drill-last hole: every hole not drilled last), nor one of ``avoid``
@@ -241,7 +242,8 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     (two queries for each such pair, the preferred headings first, and ``asks`` more; the park leg around
     the piles is always asked when the tables hold none). None when no chain exists:
     ``steps.deepest[rig]`` is then the position where every chain ended, ``steps.stuck[rig]`` every
-    position where no motion avoids the piles (the chain is followed through them to find the next)."""
+    position where no motion avoids the piles (the chain is followed through them to find the next).
+    No oracle query is asked after ``deadline`` (``time.monotonic()`` s)."""
     arcs = steps.arcs
     heads = arcs.headings
     if not seq:
@@ -264,6 +266,8 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     def asked(o: Endpoint, d: Endpoint, drilled: frozenset[str], free: bool = False) -> Option | None:
         piles = drilled | avoid
         if left[0] <= 0 and not free and not steps.known(rig, o, d, piles):
+            return None
+        if deadline is not None and time.monotonic() > deadline and not steps.known(rig, o, d, piles):
             return None
         left[0] -= 1
         return steps.ask(rig, o, d, piles)
@@ -374,7 +378,7 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
         pile_time = {h: -math.inf for h in forced[r]}
         if dp:
             found = route_dp(instance, steps, r, seq, prefer[r], frozenset(forced[r]),
-                             asks=int(asks * (len(seq) + 1)))
+                             asks=int(asks * (len(seq) + 1)), deadline=deadline)
         else:
             found = route_headings(instance, steps, r, seq, prefer[r], pile_time, deadline, asks=0.0)
         if found is None and asks > 0 and not dp:  # the tables alone do not do: ask the oracle
