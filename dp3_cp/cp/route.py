@@ -81,7 +81,8 @@ class Router:
 
     ``forbid(group, i, j)`` removes a hole pair for good (the oracle found no motion for a pair the
     routing used off the tables); ``set_cost`` overrides a hole pair's transit (s, e.g. with the
-    motion the realisation really drove)."""
+    motion the realisation really drove); ``ban`` takes a hole from a rig, ``precede(a, x)`` routes hole
+    ``a`` no later than hole ``x``; ``relax`` forgets all of these repairs but the costs."""
 
     def __init__(self, instance: Instance, arcs: Arcs, heading_nodes: bool = False, max_nodes: int = MAX_NODES):
         self.instance, self.arcs = instance, arcs
