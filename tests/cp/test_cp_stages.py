@@ -67,24 +67,21 @@ def test_routing_keeps_a_precedence_whichever_rigs_drill_the_holes(bench):
     assert router.relax() and not router.before
 
 
-def test_heading_dp_leaves_a_drill_last_hole_around_every_other_pile(bench):
-    """Out of a drill-last hole every hole not drilled last is a pile, whichever rig drilled it: the DP's
-    motions out of one touch none of them (the park leg included)."""
-    inst = bench("tiny_rules")
+def test_heading_dp_leaves_a_drill_last_hole_around_every_other_pile(root):
+    """Out of a drill-last hole every hole not drilled last is a pile, whichever rig drilled it. On the
+    first corpus c11 every table motion from drill-last T034 to R1's park pose crosses such a hole; the
+    DP takes none of them (it asks the oracle around those piles, or finds no chain)."""
+    inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
     o = oracle_for(inst)
     arcs = build_arcs(inst, o)
-    last = set(inst.rules.drill_last)
-    others = {t.id for t in inst.targets} - last
-    seqs = Router(inst, arcs).solve(2.0).sequences()
-    rig, seq = next((r, s) for r, s in seqs.items() if last & set(s))
-    got = route_dp(inst, Steps(arcs, o, reuse=True), rig, seq, prefer_routed({}, 8))
-    assert got is not None
-    chain, park = got
-    out_of_last = [op for op in chain[1:] + [park] if op.origin.ref in last]
-    assert out_of_last  # (at least the park leg)
-    for op in out_of_last:
-        if op.origin.ref in last:
-            assert not (op.touches & others), op.name
+    others = {t.id for t in inst.targets} - set(inst.rules.drill_last)
+    assert arcs.park["R1"]["T034"] and all(op.touches & others for op in arcs.park["R1"]["T034"])
+    steps = Steps(arcs, o, reuse=True)
+    got = route_dp(inst, steps, "R1", ["T034"], prefer_routed({}, 8))
+    if got is None:
+        assert steps.stuck["R1"] == [1]  # the park leg
+    else:
+        assert not (got[1].touches & others), got[1].name
 
 
 def test_routing_reinserts_a_dropped_neighbourhood(bench):
