@@ -41,8 +41,9 @@ OPEN_TO_PARK_M = 10.0  #: a drill-last candidate's straight way to a park pose k
 
 def _open_to_park(inst, xy: np.ndarray) -> tuple[np.ndarray, int]:
     """Hole indices, those with a straight way to a rig's park pose that passes no other hole closer than
-    ``OPEN_TO_PARK_M`` first (how many: the second value), each group nearest its park pose first. The last hole drilled is left
-    for a park pose with every other hole a pile around it, which a hole deep in the pattern rarely allows."""
+    ``OPEN_TO_PARK_M`` first (how many: the second value), each group nearest its park pose first. The
+    last hole drilled is left for a park pose with every other hole a pile around it, which a hole deep
+    in the pattern rarely allows."""
     parks = np.array([[r.park.x, r.park.y] for r in inst.rigs])
     d = np.hypot(xy[:, None, 0] - parks[None, :, 0], xy[:, None, 1] - parks[None, :, 1])
     p = parks[d.argmin(axis=1)]  # each hole's nearest park pose
@@ -85,7 +86,8 @@ def auto_rules(p: GeneratorParams, inst: Instance) -> dict[str, Any]:
         if n >= len(ids):
             raise _fail("auto_rules.drill_last", f"expected fewer than the {len(ids)} holes, got {n}")
         order, n_open = _open_to_park(inst, xy)
-        near = order[:max(3 * n, 6) if n_open < n else min(max(3 * n, 6), n_open)]
+        cap = max(3 * n, 6)
+        near = order[:cap if n_open < n else min(cap, n_open)]  # only open ones when there are enough
         out["drill_last"] = [ids[k] for k in sorted(near[rng.choice(len(near), n, replace=False)])]
     n = p.auto_rules.get("forbid", 0)
     if n:

@@ -124,8 +124,7 @@ def _boxed_in_last(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) 
                                                   if g != h and instance.may_drill(r, g) for b in arcs.headings[g]]]
         # settled by a table motion to the park pose clear of those piles, else by the queries (too
         # many of them: not settled, not reported)
-        found = any(not (o.touches & piles) for r in rigs for o in arcs.park[r].get(h, [])) \
-            or len(queries) > BOXED_QUERIES \
+        found = _clear_park_leg(arcs, rigs, h, piles) or len(queries) > BOXED_QUERIES \
             or any(oracle.transition(r, Endpoint.hole(h, a), d, piles) is not None for r, a, d in queries)
         if rigs and not found:
             heads = ", ".join(f"{grid[a]:g}" for a in arcs.headings[h])
@@ -133,6 +132,12 @@ def _boxed_in_last(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) 
                        f"({heads} deg) can a rig leave it for its park pose around the piles of the holes drilled "
                        "before it (free a way out: another drill-last hole, other headings, or move the park pose)")
     return out
+
+
+def _clear_park_leg(arcs: Arcs, rigs: list[str], hole: str, piles: frozenset[str]) -> bool:
+    """Whether the tables hold a motion from ``hole`` to the park pose of one of ``rigs`` touching none of
+    ``piles``."""
+    return any(not (o.touches & piles) for r in rigs for o in arcs.park[r].get(hole, []))
 
 
 def _no_final_hole(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) -> list[str]:
@@ -145,11 +150,11 @@ def _no_final_hole(instance: Instance, oracle: MotionOracle | None, arcs: Arcs) 
     if oracle is None or not last or len(last) > BOXED_LAST_MAX:
         return []
     every = frozenset(t.id for t in instance.targets)
-    queries = [(r.id, h, a) for h in last for r in instance.rigs if instance.may_drill(r.id, h)
-               for a in arcs.headings[h]]
+    rigs = {h: [r.id for r in instance.rigs if instance.may_drill(r.id, h)] for h in last}
+    queries = [(r, h, a) for h in last for r in rigs[h] for a in arcs.headings[h]]
     if not queries or len(queries) > FINAL_QUERIES:
         return []
-    if any(not (o.touches & (every - {h})) for h in last for r in instance.rigs for o in arcs.park[r.id].get(h, [])):
+    if any(_clear_park_leg(arcs, rigs[h], h, every - {h}) for h in last):
         return []
     if any(oracle.transition(r, Endpoint.hole(h, a), Endpoint.park(r), every - {h}) is not None
            for r, h, a in queries):

@@ -147,7 +147,7 @@ class TableBuilder:
                 if self.model_of(r.id).name == model.name:
                     self._rig_part(r.id)
             part = self._hole_part(model)
-            short = 0 if part["stats"]["hole_part_from_disk"] else int(part["stats"].get("unanswered", 0))
+            short = int(part["stats"].get("unanswered", 0))  # (a cut part read from the cache is resumed)
         hole_part, rig_part = self._hole_tables[model.name], self._rig_part(rig_id)
         transitions = dict(hole_part["transitions"])
         transitions.update(rig_part["transitions"])
