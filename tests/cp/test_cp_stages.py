@@ -84,6 +84,18 @@ def test_heading_dp_leaves_a_drill_last_hole_around_every_other_pile(root):
         assert not (got[1].touches & others), got[1].name
 
 
+def test_exit_blockers_name_the_piles_that_close_every_way_out(root):
+    """On the first corpus c11, T036 (headings 90 / 270 deg, beside the fence) can only back out over T024:
+    with T024's pile every table motion out of it is blocked, with another pile or none one is free."""
+    from dp3_cp.cp.firstplan import exit_blockers
+    inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
+    arcs = build_arcs(inst, oracle_for(inst))
+    assert exit_blockers(arcs, "R1", "T036", frozenset({"T024"})) == ["T024"]
+    assert exit_blockers(arcs, "R1", "T036", frozenset({"T024", "T012"})) == ["T024"]
+    assert exit_blockers(arcs, "R1", "T036", frozenset({"T023"})) == []
+    assert exit_blockers(arcs, "R1", "T036", frozenset()) == []
+
+
 def test_routing_reinserts_a_dropped_neighbourhood(bench):
     inst = bench("tiny8")
     arcs = build_arcs(inst, oracle_for(inst))
