@@ -83,6 +83,20 @@ def duration(segments, model: RigModel) -> float:
     return float(t + _cusps(segs) * model.gear_change_s)
 
 
+def measure(segs: tuple[Segment, ...], model: RigModel) -> tuple[float, float, int]:
+    """:func:`duration` (s), :func:`length` (m) and :func:`cusps` of a clean word in one pass."""
+    t = length = 0.0
+    cusps = 0
+    prev = None
+    for sg in segs:
+        t += sg.length / (model.max_speed if sg.gear > 0 else model.reverse_speed)
+        length += sg.length
+        if prev is not None and prev != sg.gear:
+            cusps += 1
+        prev = sg.gear
+    return float(t + cusps * model.gear_change_s), float(length), cusps
+
+
 @lru_cache(maxsize=4096)
 def _spiral_points(alpha: float, length: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points of a spiral at ``n`` equal steps, from the origin at heading 0 (read-only arrays, cached:

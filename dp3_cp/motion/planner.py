@@ -45,6 +45,7 @@ order of generation.
 """
 from __future__ import annotations
 
+import bisect
 import collections
 import math
 from dataclasses import dataclass, field, replace
@@ -214,16 +215,22 @@ def solve_sls(starts: np.ndarray, goal, gears: np.ndarray, kappa_max: float,
     # last two terms depend on the row only through (D, scale pair), shared by the rows of prefixes
     # that end on one heading. Grid points where the second turn exceeds max_turn are masked out.
     cosg, sing, gg = _grid_terms(mt, params.grid_step)
-    valid = np.abs(D[:, None] - grid[None, :]) <= mt
-    keys, inv = np.unique(np.column_stack([D, Q.astype(float)]), axis=0, return_inverse=True)
+    ud, inv_d = np.unique(D, return_inverse=True)  # the distinct (D, scale pair) keys, in (D, Q) order
+    uk, inv = np.unique(inv_d.ravel() * ns + Q, return_inverse=True)
     inv = inv.ravel()
-    uq = keys[:, 1].astype(np.int64)
+    uq = uk % ns
     shared = (kk * sc[uq, 0])[:, None] * gg[None, :] + \
-        (kk * sc[uq, 1])[:, None] * _h_table(keys[:, 0][:, None] - grid[None, :])
-    f = RY[:, None] * cosg[None, :] - RX[:, None] * sing[None, :] - shared[inv]
-    sign = np.sign(f)
-    brk = valid[:, :-1] & valid[:, 1:] & ((sign[:, :-1] * sign[:, 1:] < 0) | (f[:, :-1] == 0.0))
+        (kk * sc[uq, 1])[:, None] * _h_table(ud[uk // ns][:, None] - grid[None, :])
+    f = RY[:, None] * cosg[None, :]
+    f -= RX[:, None] * sing[None, :]
+    f -= shared[inv]
+    pos, neg = f > 0.0, f < 0.0
+    # a sign change between two grid points, or a zero on the first of them
+    brk = (pos[:, :-1] & neg[:, 1:]) | (neg[:, :-1] & pos[:, 1:]) | ~(pos[:, :-1] | neg[:, :-1])
     ir, ia = np.nonzero(brk)  # row-major: rows in order, grid points in order within a row
+    # both grid points must keep the second turn within max_turn
+    inside = (np.abs(D[ir] - grid[ia]) <= mt) & (np.abs(D[ir] - grid[ia + 1]) <= mt)
+    ir, ia = ir[inside], ia[inside]
     if len(ir):
         lo, hi = grid[ia], grid[ia + 1]
         flo, fhi = f[ir, ia], f[ir, ia + 1]
@@ -440,7 +447,8 @@ class _TierList:
         self.ends = ends  #: (P, 3) end poses of the prefixes
         self.screen = None  #: its :class:`~.screen.TierScreen`, made by the oracle when first needed
         self.built: list[Candidate] = []
-        self.sorted: list[Candidate] | None = []
+        self.sorted: list[Candidate] = []  #: the built ones in the order of :meth:`all`
+        self._keys: list[tuple[float, int]] = []  #: their sort keys (duration rounded to 1e-6 s, cusps)
         self.seen: set[tuple] = set()
         self.pos = 0
         self.done = not len(sol.k)
@@ -454,14 +462,18 @@ class _TierList:
             self.order = np.lexsort((-gk, self.rdur))
             self.dur, self.pk, self.gk = dur, pk, gk
             self.limit = dur[self.order[0]] * p.slack_factor + p.slack_s
+            # the same values as Python lists, read one at a time while building
+            self._order = self.order.tolist()
+            self._odur = dur[self.order].tolist()
+            self._ordur = self.rdur[self.order].tolist()
 
     def _build_one(self) -> None:
         """Generate the next candidate in order (or find that there is none)."""
         m, p, sol = self.planner.model, self.planner.params, self.sol
-        while self.pos < len(self.order):
-            j = self.order[self.pos]
-            if self.dur[j] > self.limit or len(self.built) >= p.max_candidates:
+        while self.pos < len(self._order):
+            if self._odur[self.pos] > self.limit or len(self.built) >= p.max_candidates:
                 break
+            j = self._order[self.pos]
             self.pos += 1
             gear = int(self.gk[j])
             pf = self.prefixes[int(self.pk[j])]
@@ -473,30 +485,28 @@ class _TierList:
             gname = "F" if gear > 0 else "R"
             fam = f"{pf.family}+sls-{gname}" if pf.family else f"sls-{gname}"
             qj = int(sol.q[j])
-            self.built.append(Candidate(word, pth.duration(word, m), pth.length(word), pth.cusps(word), fam,
-                                        pf.exempt, pf.segments, gear, p.spiral_scales[qj] if qj >= 0 else None,
-                                        float(sol.a1[j]), float(sol.a1[j] + sol.a2[j]), int(j)))
-            self.sorted = None
+            duration, length, cusps = pth.measure(word, m)
+            cand = Candidate(word, duration, length, cusps, fam, pf.exempt, pf.segments, gear,
+                             p.spiral_scales[qj] if qj >= 0 else None, float(sol.a1[j]),
+                             float(sol.a1[j] + sol.a2[j]), int(j))
+            self.built.append(cand)
+            key = (round(duration, 6), cusps)
+            at = bisect.bisect_right(self._keys, key)  # after equal keys: the order of a stable sort
+            self._keys.insert(at, key)
+            self.sorted.insert(at, cand)
             return
         self.done = True
-
-    def _final(self) -> list[Candidate]:
-        if self.sorted is None:
-            self.sorted = sorted(self.built, key=lambda c: (round(c.duration_s, 6), c.cusps))
-        return self.sorted
 
     def get(self, i: int) -> Candidate | None:
         """The i-th candidate of :meth:`all` (None past its end), building no more than needed."""
         while not self.done:
-            s = self._final()
-            if len(s) > i and self.pos < len(self.order) and \
-                    self.rdur[self.order[self.pos]] > round(s[i].duration_s, 6) + 2e-6:
+            if len(self.sorted) > i and self.pos < len(self._order) and \
+                    self._ordur[self.pos] > self._keys[i][0] + 2e-6:
                 break
             self._build_one()
-        s = self._final()
-        return s[i] if i < len(s) else None
+        return self.sorted[i] if i < len(self.sorted) else None
 
     def all(self) -> list[Candidate]:
         while not self.done:
             self._build_one()
-        return self._final()
+        return self.sorted

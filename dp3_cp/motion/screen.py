@@ -122,38 +122,20 @@ class TierScreen:
 
     ``lst`` is a :class:`~.planner._TierList` (its prefixes, their end poses, and the solutions'
     prefix index ``pk`` and gear ``gk``); ``touch`` (m): the origin-pile distance to keep.
+    :func:`screen_lists` makes the screens of many lists of one tier at once.
     """
 
     def __init__(self, lst, model: RigModel, step: float, touch: float, leave: bool):
-        sol, nsol = lst.sol, len(lst.sol.k)
+        sol = lst.sol
+        nsol = len(sol.k)
         pk = lst.pk if nsol else np.zeros(0, int)
-        gk = (lst.gk if nsol else np.zeros(0)).astype(float)
-        # the prefixes' key poses (shared by every solution of a prefix)
-        self.pre = prefix_keys(lst, model, step)
-        self.pk = pk
-        x0, y0, h0 = (lst.ends[pk, i] for i in range(3))
-        xs, ys, hs, ws = [], [], [], []
-        last = np.full(nsol, -1)
-        for al, ln in ((sol.a1, sol.l1), (np.zeros(nsol), sol.d), (sol.a2, sol.l2)):
-            valid = ln > pth.EPS_LEN
-            n = np.maximum(1, np.ceil(ln / step - 1e-9)).astype(int)
-            mid = (n + 1) // 2
-            for j, ok in ((mid, valid & (mid != n)), (n, valid)):
-                s = ln * j / n
-                px, py = spiral.points_at(al, ln, s)
-                c, sn = np.cos(h0), np.sin(h0)
-                xs.append(x0 + gk * (c * px - sn * py))
-                ys.append(y0 + gk * (sn * px + c * py))
-                hs.append(h0 + spiral.heading(al, ln, s))
-                ws.append(ok)
-            last = np.where(valid, len(xs) - 1, last)
-            ex, ey = spiral.points_at(al, ln, ln)
-            c, sn = np.cos(h0), np.sin(h0)
-            x0 = np.where(valid, x0 + gk * (c * ex - sn * ey), x0)
-            y0 = np.where(valid, y0 + gk * (sn * ex + c * ey), y0)
-            h0 = np.where(valid, h0 + al, h0)
-        self.x, self.y, self.h = (np.column_stack(v) if nsol else np.zeros((0, 6)) for v in (xs, ys, hs))
-        self.valid = np.column_stack(ws) if nsol else np.zeros((0, 6), bool)
+        gk = lst.gk if nsol else np.zeros(0)
+        self._fill(prefix_keys(lst, model, step), _key_arrays(sol, pk, gk, lst.ends, step), pk, model, touch, leave)
+
+    def _fill(self, pre: PrefixKeys, keys: tuple, pk: np.ndarray, model: RigModel, touch: float, leave: bool) -> None:
+        self.pre, self.pk = pre, pk  # the prefixes' key poses (shared by every solution of a prefix)
+        self.x, self.y, self.h, self.valid, last = keys
+        nsol = len(pk)
         self.world_valid = self.valid.copy()  # the word's last key pose is its destination: left out
         has = last >= 0
         self.world_valid[np.flatnonzero(has), last[has]] = False
@@ -161,7 +143,7 @@ class TierScreen:
         self.origin = np.zeros(nsol, bool)
         if leave and nsol:
             d = np.where(self.valid, origin_pile_distance(self.x, self.y, self.h, model), np.inf).min(axis=1)
-            self.origin = (np.minimum(d, self.pre.origin_min[pk]) < touch - SLACK) & has
+            self.origin = (np.minimum(d, pre.origin_min[pk]) < touch - SLACK) & has
         self._world: dict[tuple, np.ndarray] = {}
 
     def world_blocked(self, world, ox: float, oy: float, oh: float) -> np.ndarray:
@@ -202,3 +184,89 @@ def _blocked(world, x: np.ndarray, y: np.ndarray, h: np.ndarray, owner: np.ndarr
         fail = ~world.footprints_ok(x[unclear], y[unclear], h[unclear], SLACK)
         bad[owner[unclear][fail]] = True
     return bad
+
+
+def _key_arrays(sol, pk: np.ndarray, gk: np.ndarray, ends: np.ndarray, step: float) -> tuple:
+    """The key poses (nsol, 6) of the spiral-line-spiral part of each solution placed at its prefix's
+    end: ``x, y, h``, which are real (``valid``), and the column of each one's last real pose (-1: none)."""
+    nsol = len(pk)
+    gk = np.asarray(gk, float)
+    x0, y0, h0 = (ends[pk, i] for i in range(3))
+    xs, ys, hs, ws = [], [], [], []
+    last = np.full(nsol, -1)
+    for al, ln in ((sol.a1, sol.l1), (np.zeros(nsol), sol.d), (sol.a2, sol.l2)):
+        valid = ln > pth.EPS_LEN
+        n = np.maximum(1, np.ceil(ln / step - 1e-9)).astype(int)
+        mid = (n + 1) // 2
+        for j, ok in ((mid, valid & (mid != n)), (n, valid)):
+            s = ln * j / n
+            px, py = spiral.points_at(al, ln, s)
+            c, sn = np.cos(h0), np.sin(h0)
+            xs.append(x0 + gk * (c * px - sn * py))
+            ys.append(y0 + gk * (sn * px + c * py))
+            hs.append(h0 + spiral.heading(al, ln, s))
+            ws.append(ok)
+        last = np.where(valid, len(xs) - 1, last)
+        ex, ey = spiral.points_at(al, ln, ln)
+        c, sn = np.cos(h0), np.sin(h0)
+        x0 = np.where(valid, x0 + gk * (c * ex - sn * ey), x0)
+        y0 = np.where(valid, y0 + gk * (sn * ex + c * ey), y0)
+        h0 = np.where(valid, h0 + al, h0)
+    if not nsol:
+        z = np.zeros((0, 6))
+        return z, z.copy(), z.copy(), np.zeros((0, 6), bool), last
+    return np.column_stack(xs), np.column_stack(ys), np.column_stack(hs), np.column_stack(ws), last
+
+
+def screen_lists(lists: list, model: RigModel, step: float, touch: float, leave: bool) -> None:
+    """Give every tier list of ``lists`` (one tier, one prefix list) its :class:`TierScreen`, the key poses
+    of all their words computed in one vectorised pass (the same screens as one list at a time)."""
+    todo = [lst for lst in lists if lst.screen is None]
+    if not todo:
+        return
+    sizes = [len(lst.sol.k) for lst in todo]
+    live = [lst for lst, n in zip(todo, sizes) if n]
+    cat = type(todo[0].sol)(*(np.concatenate([getattr(lst.sol, f) for lst in live] + [np.zeros(0)])
+                              for f in ("k", "a1", "l1", "d", "a2", "l2", "q")))
+    pk = np.concatenate([lst.pk for lst in live] + [np.zeros(0, int)]).astype(int)
+    gk = np.concatenate([lst.gk for lst in live] + [np.zeros(0)])
+    keys = _key_arrays(cat, pk, gk, todo[0].ends, step)
+    pre = prefix_keys(todo[0], model, step)
+    at = 0
+    for lst, n in zip(todo, sizes):
+        scr = TierScreen.__new__(TierScreen)
+        part = slice(at, at + n)
+        scr._fill(pre, tuple(k[part] for k in keys), pk[part], model, touch, leave)
+        lst.screen = scr
+        at += n
+
+
+def world_blocked_lists(lists: list, world, origins: list[tuple[float, float, float]]) -> None:
+    """:meth:`TierScreen.world_blocked` of each screened list at its origin, all in one world test."""
+    if not lists:
+        return
+    pre = lists[0].screen.pre
+    ox, oy, oh = (np.array([o[i] for o in origins]) for i in range(3))
+    nl = len(lists)
+    # every prefix key pose at every origin: owner (list, prefix)
+    px, py, ph = place(pre.x[None, :], pre.y[None, :], pre.h[None, :], ox[:, None], oy[:, None], oh[:, None])
+    powner = (np.arange(nl)[:, None] * pre.n + pre.owner[None, :]).ravel()
+    pblock = _blocked(world, px.ravel(), py.ravel(), ph.ravel(), powner, nl * pre.n).reshape(nl, pre.n)
+    rows, cols, owner = [], [], []
+    base = [0]
+    for i, lst in enumerate(lists):
+        r, c = np.nonzero(lst.screen.world_valid)
+        rows.append(r)
+        cols.append(c)
+        owner.append(np.full(len(r), i))
+        base.append(base[-1] + len(lst.screen.x))
+    own = np.concatenate(owner)
+    x = np.concatenate([lst.screen.x[r, c] for lst, r, c in zip(lists, rows, cols)])
+    y = np.concatenate([lst.screen.y[r, c] for lst, r, c in zip(lists, rows, cols)])
+    h = np.concatenate([lst.screen.h[r, c] for lst, r, c in zip(lists, rows, cols)])
+    sol_row = np.concatenate([b + r for b, r in zip(base, rows)])
+    bad = _blocked(world, *place(x, y, h, ox[own], oy[own], oh[own]), sol_row, base[-1])
+    for i, lst in enumerate(lists):
+        scr = lst.screen
+        out = (bad[base[i]:base[i + 1]] | pblock[i][scr.pk]) & scr.has_tail
+        scr._world[(*origins[i], id(world))] = out

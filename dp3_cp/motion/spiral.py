@@ -15,12 +15,16 @@ Units: metres and radians throughout.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(32)
 _GL_U = 0.5 * (_GL_NODES + 1.0)  # nodes on [0, 1]
 _GL_W = 0.5 * _GL_WEIGHTS
+_GL16_NODES, _GL16_WEIGHTS = np.polynomial.legendre.leggauss(16)
+_GL16_U = 0.5 * (_GL16_NODES + 1.0)
+_GL16_W = 0.5 * _GL16_WEIGHTS
 _GL5_NODES, _GL5_WEIGHTS = np.polynomial.legendre.leggauss(6)
 _GL5_U = 0.5 * (_GL5_NODES + 1.0)
 _GL5_W = 0.5 * _GL5_WEIGHTS
@@ -44,12 +48,56 @@ def curvature(alpha, length, s):
     return np.where(length > 0, 6.0 * alpha * s * (length - s) / np.where(length > 0, length, 1.0) ** 3, 0.0)
 
 
+_TAYLOR_STEP = 1.0 / 256.0  #: rad between the expansion points of :func:`unit_integrals`
+_TAYLOR_REACH = 2.5 * math.pi  #: rad: the expansions cover |alpha| up to this (quadrature beyond)
+_TAYLOR_ORDER = 5
+
+
+@lru_cache(maxsize=1)
+def _taylor_table() -> tuple[np.ndarray, np.ndarray]:
+    """Taylor coefficients (order + 1, P) of C and S at the expansion points ``-reach + k step``.
+
+    ``d^k/da^k cos(a p) = p^k cos(a p + k pi / 2)``, so the k-th coefficient of C at ``a`` is
+    ``int_0^1 p^k cos(a p + k pi / 2) du / k!`` (64-node quadrature, exact to rounding for these
+    smooth integrands); with ``|h| <= step / 2`` the truncation is below ``h^6 / 720 < 1e-17``.
+    """
+    n_pts = int(math.ceil(2.0 * _TAYLOR_REACH / _TAYLOR_STEP)) + 1
+    a = -_TAYLOR_REACH + _TAYLOR_STEP * np.arange(n_pts)
+    x, w = np.polynomial.legendre.leggauss(64)
+    u, w = 0.5 * (x + 1.0), 0.5 * w
+    p = u * u * (3.0 - 2.0 * u)
+    cs, ss = [], []
+    for k in range(_TAYLOR_ORDER + 1):
+        ph = a[:, None] * p[None, :] + k * math.pi / 2.0
+        f = p ** k * w / math.factorial(k)
+        cs.append(np.cos(ph) @ f)
+        ss.append(np.sin(ph) @ f)
+    return np.array(cs), np.array(ss)
+
+
 def unit_integrals(alpha) -> tuple[np.ndarray, np.ndarray]:
     """``C(alpha) = int_0^1 cos(alpha(3u^2-2u^3)) du`` and the matching sine integral (arrays).
 
     The end point of a spiral of length ``L`` starting at the origin with heading 0
-    is ``L * (C, S)``. Accurate to ~1e-12 for ``|alpha| <= 2 pi`` (32-node quadrature).
+    is ``L * (C, S)``. Accurate to ~1e-15 for ``|alpha| <= 2.5 pi``: a degree-5 Taylor expansion about
+    the nearest of points 1/256 rad apart (:func:`_taylor_table`), a few multiplications instead of a
+    32-node quadrature per value (the root search evaluates millions); beyond, the quadrature.
     """
+    a = np.asarray(alpha, float)
+    tc, ts = _taylor_table()
+    k = np.rint((a + _TAYLOR_REACH) / _TAYLOR_STEP).astype(np.int64)
+    if k.size and (k.min() < 0 or k.max() >= tc.shape[1]):
+        return _quadrature_integrals(a)
+    h = a - (k * _TAYLOR_STEP - _TAYLOR_REACH)
+    c, s = tc[_TAYLOR_ORDER][k], ts[_TAYLOR_ORDER][k]
+    for i in range(_TAYLOR_ORDER - 1, -1, -1):
+        c = c * h + tc[i][k]
+        s = s * h + ts[i][k]
+    return c, s
+
+
+def _quadrature_integrals(alpha) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`unit_integrals` by 32-node quadrature (accurate to ~1e-12 for ``|alpha| <= 2 pi``)."""
     a = np.asarray(alpha, float)[..., None]
     th = a * _GL_U * _GL_U * (3.0 - 2.0 * _GL_U)
     return (np.cos(th) @ _GL_W), (np.sin(th) @ _GL_W)
@@ -64,12 +112,14 @@ def end_offset(alpha, length) -> tuple[np.ndarray, np.ndarray]:
 
 def points_at(alpha, length, s) -> tuple[np.ndarray, np.ndarray]:
     """Positions (m) at arc lengths ``s`` along spirals (``alpha`` rad, ``length`` m) from the origin at
-    heading 0, arrays of one shape (``alpha = 0``: a straight line). 32-node quadrature over ``[0, s]``,
-    accurate to ~1e-12 m for ``|alpha| <= 2 pi``: a few points of many spirals at once without sampling them."""
+    heading 0, arrays of one shape (``alpha = 0``: a straight line). 16-node quadrature over ``[0, s]``
+    for ``|alpha| <= 4`` (32-node beyond), accurate to ~1e-12 m for ``|alpha| <= 2 pi``: a few points of many spirals at once without sampling them."""
     a, ln, s = (np.asarray(v, float)[..., None] for v in (alpha, length, s))
-    u = s * _GL_U / np.where(ln > 0, ln, 1.0)
+    # 16 nodes are as accurate as 32 (~1e-14 m on 40 m) up to the planner's largest turn, 1.25 pi
+    nodes, weights = (_GL16_U, _GL16_W) if a.size and np.abs(a).max() <= 4.0 else (_GL_U, _GL_W)
+    u = s * nodes / np.where(ln > 0, ln, 1.0)
     th = a * u * u * (3.0 - 2.0 * u)
-    return s[..., 0] * (np.cos(th) @ _GL_W), s[..., 0] * (np.sin(th) @ _GL_W)
+    return s[..., 0] * (np.cos(th) @ weights), s[..., 0] * (np.sin(th) @ weights)
 
 
 def sample(alpha: float, length: float, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..instance import Pose, RigModel
 from .api import Endpoint, Transition, TransitionTable
-from . import store
+from . import screen, store
 
 BATCH = 32  #: queries whose candidate lists are solved in one call
 CHUNK = 4 * BATCH  #: queries a worker process answers per task (``workers`` > 1) at most
@@ -310,6 +310,9 @@ class TableBuilder:
             if not todo:
                 break
             lists = planner.tier_lists([goal for _, _, goal in todo], True, tier)
+            # every list's screen, and its world test at its origin, in one vectorised pass each
+            screen.screen_lists(lists, model, self.params.step, model.pile_radius + self.params.margin, True)
+            screen.world_blocked_lists(lists, self.world(model), [(p.x, p.y, p.heading) for p in (self.pose(q[0]) for q in todo)])
             left = []
             for (a, b, goal), lst in zip(todo, lists):
                 ctx = (model, a, b, self.pose(a), self.pose(b), frozenset(), np.zeros(0, int), (a.ref, b.ref))
