@@ -152,6 +152,34 @@ def _residual(alpha1, delta, rx, ry, k1, k2):
     return -qx * sa + qy * ca, qx * ca + qy * sa
 
 
+BRACKET_ROWS = 1024  #: rows of the tabulated residual handled at once (arrays that stay in the CPU's cache)
+
+
+def _brackets(RX: np.ndarray, RY: np.ndarray, cosg: np.ndarray, sing: np.ndarray, shared: np.ndarray,
+              inv: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray, np.ndarray]:
+    """The grid intervals where the tabulated residual ``f = RY cos g - RX sin g - shared[inv]`` changes sign
+    or is zero at the first point: ``((f at the left point, f at the right one), row, left grid index)``,
+    rows in order and grid points in order within a row, in blocks of :data:`BRACKET_ROWS` rows."""
+    n, w = len(RX), len(cosg)
+    rows, cols, flo, fhi = [], [], [], []
+    for a in range(0, n, BRACKET_ROWS):
+        b = min(n, a + BRACKET_ROWS)
+        f = RY[a:b, None] * cosg[None, :]
+        f -= RX[a:b, None] * sing[None, :]
+        f -= shared[inv[a:b]]
+        pos, neg = f > 0.0, f < 0.0
+        # a sign change between two grid points, or a zero on the first of them
+        brk = (pos[:, :-1] & neg[:, 1:]) | (neg[:, :-1] & pos[:, 1:]) | ~(pos[:, :-1] | neg[:, :-1])
+        flat = np.flatnonzero(brk)
+        r, c = flat // (w - 1), flat % (w - 1)
+        rows.append(r + a)
+        cols.append(c)
+        flo.append(f[r, c])
+        fhi.append(f[r, c + 1])
+    cat = (lambda xs, dt: np.concatenate(xs) if xs else np.zeros(0, dt))
+    return (cat(flo, float), cat(fhi, float)), cat(rows, np.int64), cat(cols, np.int64)
+
+
 @dataclass(frozen=True)
 class SlsSolutions:
     """Spiral-line-spiral solutions as arrays: start index, turn angles (rad), lengths (m)."""
@@ -209,11 +237,11 @@ def solve_sls(starts: np.ndarray, goal, gears: np.ndarray, kappa_max: float,
     D = rth[K] + TWO_PI * M
     k1, k2 = kk * sc[Q, 0], kk * sc[Q, 1]
     RX, RY = rx[K], ry[K]
-    # the tabulated residual on the whole grid, one dense (rows, grid) array: with the line's direction
+    # the tabulated residual on the whole grid (rows, grid), in blocks of rows: with the line's direction
     # u = (cos a1, sin a1), cross(u, q) = RY cos a1 - RX sin a1 - k1 G(a1) - k2 H(D - a1), where
     # G(a) = |a| (cos a S(a) - sin a C(a)) (exact on the grid) and H(a) = |a| S(a) (interpolated); the
     # last two terms depend on the row only through (D, scale pair), shared by the rows of prefixes
-    # that end on one heading. Grid points where the second turn exceeds max_turn are masked out.
+    # that end on one heading. Grid points where the second turn exceeds max_turn are left out.
     cosg, sing, gg = _grid_terms(mt, params.grid_step)
     ud, inv_d = np.unique(D, return_inverse=True)  # the distinct (D, scale pair) keys, in (D, Q) order
     uk, inv = np.unique(inv_d.ravel() * ns + Q, return_inverse=True)
@@ -221,19 +249,13 @@ def solve_sls(starts: np.ndarray, goal, gears: np.ndarray, kappa_max: float,
     uq = uk % ns
     shared = (kk * sc[uq, 0])[:, None] * gg[None, :] + \
         (kk * sc[uq, 1])[:, None] * _h_table(ud[uk // ns][:, None] - grid[None, :])
-    f = RY[:, None] * cosg[None, :]
-    f -= RX[:, None] * sing[None, :]
-    f -= shared[inv]
-    pos, neg = f > 0.0, f < 0.0
-    # a sign change between two grid points, or a zero on the first of them
-    brk = (pos[:, :-1] & neg[:, 1:]) | (neg[:, :-1] & pos[:, 1:]) | ~(pos[:, :-1] | neg[:, :-1])
-    ir, ia = np.nonzero(brk)  # row-major: rows in order, grid points in order within a row
+    f_all, ir, ia = _brackets(RX, RY, cosg, sing, shared, inv)  # row-major: rows in order, then grid points
     # both grid points must keep the second turn within max_turn
     inside = (np.abs(D[ir] - grid[ia]) <= mt) & (np.abs(D[ir] - grid[ia + 1]) <= mt)
     ir, ia = ir[inside], ia[inside]
     if len(ir):
         lo, hi = grid[ia], grid[ia + 1]
-        flo, fhi = f[ir, ia], f[ir, ia + 1]
+        flo, fhi = f_all[0][inside], f_all[1][inside]
         dl, rxx, ryy, q1, q2 = D[ir], RX[ir], RY[ir], k1[ir], k2[ir]
         # linear interpolation of the tabulated residual, then secant steps on the exact one
         # (each root iterated until it has converged)
@@ -430,6 +452,23 @@ class LocalPlanner:
         return len(self._cache)
 
 
+def _twins(dur: np.ndarray, dur_nogc: np.ndarray, tol: float = 1e-7) -> np.ndarray:
+    """Per solution: it may have the path of another one of the list. A word's duration is its vectorised
+    one, ``dur`` (to far less than 1e-8 s), or ``dur_nogc`` (that one less the gear change between prefix and
+    word) when its word has no length; one path has one duration, so a solution none of whose two values
+    comes within ``tol`` of a value of another one has no twin (and needs no path signature)."""
+    n = len(dur)
+    vals = np.concatenate([dur, dur_nogc])
+    owner = np.concatenate([np.arange(n), np.arange(n)])
+    order = np.argsort(vals, kind="stable")
+    v, o = vals[order], owner[order]
+    close = (np.diff(v) < tol) & (o[1:] != o[:-1])
+    twin = np.zeros(n, bool)
+    twin[o[1:][close]] = True
+    twin[o[:-1][close]] = True
+    return twin
+
+
 class _TierList:
     """The candidates of one tier for one goal, built in order of the vectorised durations as far as asked.
 
@@ -456,8 +495,8 @@ class _TierList:
             m, p = planner.model, planner.params
             pk, gk = row_pf[sol.k], row_gear[sol.k]
             speed = np.where(gk > 0, m.max_speed, m.reverse_speed)
-            dur = pre_dur[pk] + sol.length / speed + np.where((pre_gear[pk] != 0) & (pre_gear[pk] != gk),
-                                                              m.gear_change_s, 0.0)
+            dur_nogc = pre_dur[pk] + sol.length / speed
+            dur = dur_nogc + np.where((pre_gear[pk] != 0) & (pre_gear[pk] != gk), m.gear_change_s, 0.0)
             self.rdur = np.round(dur, 6)
             self.order = np.lexsort((-gk, self.rdur))
             self.dur, self.pk, self.gk = dur, pk, gk
@@ -466,6 +505,8 @@ class _TierList:
             self._order = self.order.tolist()
             self._odur = dur[self.order].tolist()
             self._ordur = self.rdur[self.order].tolist()
+            self._cols = [getattr(sol, f).tolist() for f in ("a1", "l1", "d", "a2", "l2")]
+            self._twin = _twins(dur[self.order], dur_nogc[self.order]).tolist()
 
     def _build_one(self) -> None:
         """Generate the next candidate in order (or find that there is none)."""
@@ -474,21 +515,23 @@ class _TierList:
             if self._odur[self.pos] > self.limit or len(self.built) >= p.max_candidates:
                 break
             j = self._order[self.pos]
+            twin = self._twin[self.pos]
             self.pos += 1
             gear = int(self.gk[j])
             pf = self.prefixes[int(self.pk[j])]
-            word = pth.clean(pf.segments + sol.segments(j, gear))
-            sig = _canonical(word)
-            if sig in self.seen:  # the same path found twice (a line, a root on a grid point, back-out lengths)
-                continue
-            self.seen.add(sig)
+            a1, l1, d, a2, l2 = (c[j] for c in self._cols)
+            word = pth.clean(pf.segments + (Segment(gear, a1, l1), Segment(gear, 0.0, d), Segment(gear, a2, l2)))
+            if twin:
+                sig = _canonical(word)
+                if sig in self.seen:  # one path found twice (a line, a root on a grid point, back-out lengths)
+                    continue
+                self.seen.add(sig)
             gname = "F" if gear > 0 else "R"
             fam = f"{pf.family}+sls-{gname}" if pf.family else f"sls-{gname}"
             qj = int(sol.q[j])
             duration, length, cusps = pth.measure(word, m)
             cand = Candidate(word, duration, length, cusps, fam, pf.exempt, pf.segments, gear,
-                             p.spiral_scales[qj] if qj >= 0 else None, float(sol.a1[j]),
-                             float(sol.a1[j] + sol.a2[j]), int(j))
+                             p.spiral_scales[qj] if qj >= 0 else None, a1, float(sol.a1[j] + sol.a2[j]), j)
             self.built.append(cand)
             key = (round(duration, 6), cusps)
             at = bisect.bisect_right(self._keys, key)  # after equal keys: the order of a stable sort
