@@ -77,3 +77,22 @@ def test_candidates_built_on_demand_are_the_full_lists_first_ones(pv311):
             assert len(lazy._tier_list(goal, leave, tier).built) < len(full)  # built only as far as needed
             assert first == full[:3]
             assert list(lazy.iter_candidates(goal, leave, tier, 100)) == full == lazy.candidates(goal, leave, tier)
+
+
+def test_duplicate_paths_dropped_as_when_every_word_is_compared(pv311, monkeypatch):
+    """Only candidates with a twin in duration get a path signature (``_twins``); the lists are those made
+    when every word's signature is compared, on goals where one path is found many times (straight lines
+    out of a hole, a turn on the root grid) and on ordinary ones."""
+    import dp3_cp.motion.planner as planner
+    goals = [((-16.0, 0.0, 0.0), True), ((-30.0, 0.0, 0.0), True), ((16.0, 0.0, 0.0), False),
+             ((-8.0, 14.0, math.pi), True), ((-12.0, 12.0, math.pi / 2), True), ((5.0, -20.0, -2.0), True)]
+    fast = {(g, leave, tier): LocalPlanner(pv311).candidates(g, leave, tier) for g, leave in goals for tier in (1, 2)}
+    monkeypatch.setattr(planner, "_twins", lambda dur, nogc, tol=1e-7: np.ones(len(dur), bool))
+    dropped = 0
+    for (g, leave, tier), got in fast.items():
+        lst = LocalPlanner(pv311)._tier_list(g, leave, tier)
+        ref = lst.all()
+        assert [(c.segments, c.duration_s, c.family) for c in got] == [(c.segments, c.duration_s, c.family)
+                                                                        for c in ref]
+        dropped += lst.pos - len(lst.built)
+    assert dropped > 0  # some duplicates were met (and dropped alike)
