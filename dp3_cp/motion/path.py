@@ -101,8 +101,7 @@ def measure(segs: tuple[Segment, ...], model: RigModel) -> tuple[float, float, i
 def _spiral_points(alpha: float, length: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points of a spiral at ``n`` equal steps, from the origin at heading 0 (read-only arrays, cached:
     the turns of the planner's manoeuvre prefixes recur in thousands of candidates)."""
-    s = length * np.arange(1, n + 1) / n
-    out = spiral.sample(alpha, length, s)
+    out = spiral.sample_uniform(alpha, length, n)
     for a in out:
         a.flags.writeable = False
     return out

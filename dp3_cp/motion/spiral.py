@@ -142,6 +142,20 @@ def sample(alpha: float, length: float, s: np.ndarray) -> tuple[np.ndarray, np.n
     return np.cumsum(dx), np.cumsum(dy), heading(alpha, length, s)
 
 
+def sample_uniform(alpha: float, length: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`sample` at the ``n`` equal steps ``s_j = length j / n`` (j = 1..n): the same 6-node rule on each
+    step, written for equal steps (a few array operations per spiral; the oracle samples hundreds of
+    thousands). Agrees with :func:`sample` to ~1e-14 m."""
+    if length <= 0:
+        z = np.zeros(n)
+        return z, z.copy(), z.copy()
+    u = (np.arange(n)[:, None] + _GL5_U[None, :]) / n  # the rule's nodes, as fractions of the length
+    th = alpha * u * u * (3.0 - 2.0 * u)
+    w = _GL5_W * (length / n)
+    uj = np.arange(1, n + 1) / n
+    return np.cumsum(np.cos(th) @ w), np.cumsum(np.sin(th) @ w), alpha * uj * uj * (3.0 - 2.0 * uj)
+
+
 def reference_end(alpha: float, length: float, n: int = 200000) -> tuple[float, float]:
     """A slow fine reference for the end point (trapezoid rule on ``n`` steps), for tests."""
     u = np.linspace(0.0, 1.0, n + 1)
