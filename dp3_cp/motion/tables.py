@@ -56,9 +56,12 @@ def _answer(o: "TableBuilder", kind: str, model: RigModel, chunk: list) -> list:
         for members in chunk:
             o._plan_group(model, members, p.table_max_tier, p.table_max_checks, p.table_exact_fallback)
         chunk = [q for members in chunk for q in members]
-    else:
+    else:  # legs, batched by the way they leave their origin and the world they are checked in
+        by: dict[tuple, list] = collections.defaultdict(list)
         for a, b in chunk:
-            o._plan(model, a, b, frozenset(), p.max_tier)
+            by[(o.leaves_pile(a), id(o._world_from(model, a)))].append((a, b, o._relative(a, b)))
+        for (leave, _), batch in by.items():
+            o._plan_batch(model, batch, p.max_tier, p.max_checks, True, leave)
     return chunk
 
 
@@ -298,24 +301,29 @@ class TableBuilder:
                           "rig_build_s": time.perf_counter() - t0}}
 
     def _plan_batch(self, model: RigModel, queries: list[tuple[Endpoint, Endpoint, tuple]], max_tier: int,
-                    max_checks: int, exact_fallback: bool) -> None:
-        """Answer (into the memo) hole-to-hole queries ``(origin, dest, relative goal)`` with no piles to
-        avoid, each planned exactly as :meth:`_plan` plans a pose on the grid, but the candidate lists of a
-        tier solved for all the queries still unanswered in one call."""
+                    max_checks: int, exact_fallback: bool, leave: bool = True) -> None:
+        """Answer (into the memo) queries ``(origin, dest, relative goal)`` with no piles to avoid, each
+        planned exactly as :meth:`_plan` plans a pose on the grid, but the candidate lists of a tier solved,
+        screened and tested in the world for all the queries still unanswered at once. Every query of a
+        batch leaves its origin the same way (``leave``: from a pile, in reverse) and is checked in one
+        world (hole-to-hole queries; a rig's start and park legs)."""
         planner = self.planner(model)
         todo = [q for q in queries if (model.name, q[0], q[1], frozenset()) not in self._memo and q[0] != q[1]
                 and self.endpoint_ok(q[0], model) and self.endpoint_ok(q[1], model)]
         self.counters["queries"] += len(todo)
+        world = self._world_from(model, todo[0][0]) if todo else None
         for tier in range(1, max_tier + 1):
             if not todo:
                 break
-            lists = planner.tier_lists([goal for _, _, goal in todo], True, tier)
+            lists = planner.tier_lists([goal for _, _, goal in todo], leave, tier)
             # every list's screen, and its world test at its origin, in one vectorised pass each
-            screen.screen_lists(lists, model, self.params.step, model.pile_radius + self.params.margin, True)
-            screen.world_blocked_lists(lists, self.world(model), [(p.x, p.y, p.heading) for p in (self.pose(q[0]) for q in todo)])
+            screen.screen_lists(lists, model, self.params.step, model.pile_radius + self.params.margin, leave)
+            origins = [self.pose(q[0]) for q in todo]
+            screen.world_blocked_lists(lists, world, [(o.x, o.y, o.heading) for o in origins])
             left = []
             for (a, b, goal), lst in zip(todo, lists):
-                ctx = (model, a, b, self.pose(a), self.pose(b), frozenset(), np.zeros(0, int), (a.ref, b.ref))
+                ctx = (model, a, b, self.pose(a), self.pose(b), frozenset(), np.zeros(0, int),
+                       tuple(e.ref for e in (a, b) if e.is_hole))
                 tr = self._exact_tier(ctx, goal, lst, tier, max_checks, None)
                 if tr is None:
                     left.append((a, b, goal))
@@ -327,11 +335,11 @@ class TableBuilder:
 
     def _answer_all(self, kind: str, model: RigModel, queries: list, stop: bool = False) -> None:
         """Answer ``queries`` (see :func:`_answer`) into the memo, on worker processes when
-        :meth:`_fan_out` takes them, else here: batches of ``BATCH`` exact queries, one group or leg at a
+        :meth:`_fan_out` takes them, else here: batches of ``BATCH`` exact queries or legs, one group at a
         time; ``progress`` told as they are answered. ``stop``: start nothing after the table deadline."""
         if self._fan_out(kind, model, queries, stop):
             return
-        step = BATCH if kind == "holes" else 1
+        step = 1 if kind == "groups" else BATCH
         for k in range(0, len(queries), step):
             if stop and self._late():
                 return
