@@ -344,9 +344,7 @@ class Oracle(TableBuilder):
         return None
 
     def _tier_screen(self, model: RigModel, lst, leave: bool) -> screen.TierScreen:
-        if lst.screen is None:
-            lst.screen = screen.TierScreen(lst, model, self.params.step, model.pile_radius + self.params.margin,
-                                           leave)
+        screen.screen_lists([lst], model, self.params.step, model.pile_radius + self.params.margin, leave)
         return lst.screen
 
     def _plan_group(self, model: RigModel, members: list[tuple[Endpoint, Endpoint, tuple]], max_tier: int,

@@ -120,19 +120,12 @@ def prefix_keys(lst, model: RigModel, step: float) -> PrefixKeys:
 class TierScreen:
     """The key poses of every word of one tier list (see module doc), computed once for all of them.
 
-    ``lst`` is a :class:`~.planner._TierList` (its prefixes, their end poses, and the solutions'
-    prefix index ``pk`` and gear ``gk``); ``touch`` (m): the origin-pile distance to keep.
-    :func:`screen_lists` makes the screens of many lists of one tier at once.
+    Made by :func:`screen_lists` for the lists of one tier: ``pre`` the prefixes' key poses, ``keys`` the
+    solutions' (:func:`_key_arrays`), ``pk`` each solution's prefix; ``touch`` (m): the origin-pile
+    distance to keep; ``leave``: the words leave a pile (the origin test applies).
     """
 
-    def __init__(self, lst, model: RigModel, step: float, touch: float, leave: bool):
-        sol = lst.sol
-        nsol = len(sol.k)
-        pk = lst.pk if nsol else np.zeros(0, int)
-        gk = lst.gk if nsol else np.zeros(0)
-        self._fill(prefix_keys(lst, model, step), _key_arrays(sol, pk, gk, lst.ends, step), pk, model, touch, leave)
-
-    def _fill(self, pre: PrefixKeys, keys: tuple, pk: np.ndarray, model: RigModel, touch: float, leave: bool) -> None:
+    def __init__(self, pre: PrefixKeys, keys: tuple, pk: np.ndarray, model: RigModel, touch: float, leave: bool):
         self.pre, self.pk = pre, pk  # the prefixes' key poses (shared by every solution of a prefix)
         self.x, self.y, self.h, self.valid, last = keys
         nsol = len(pk)
@@ -150,16 +143,9 @@ class TierScreen:
         """Per solution: some key pose of the word placed at origin ``(ox, oy, oh)`` (its last one left out)
         puts the footprint, grown by the margin less the slack, outside the fence or on an obstacle."""
         key = (ox, oy, oh, id(world))
-        hit = self._world.get(key)
-        if hit is not None:
-            return hit
-        pre = self.pre
-        pblock = _blocked(world, *place(pre.x, pre.y, pre.h, ox, oy, oh), pre.owner, pre.n)
-        r, c = np.nonzero(self.world_valid)
-        bad = _blocked(world, *place(self.x[r, c], self.y[r, c], self.h[r, c], ox, oy, oh), r, len(self.x))
-        out = (bad | pblock[self.pk]) & self.has_tail
-        self._world[key] = out
-        return out
+        if key not in self._world:
+            world_blocked_screens([self], world, [(ox, oy, oh)])
+        return self._world[key]
 
     def world_blocked_many(self, world, j: int, ox: np.ndarray, oy: np.ndarray, oh: np.ndarray) -> np.ndarray:
         """Per origin (R,): :meth:`world_blocked` of solution ``j`` at each origin."""
@@ -219,8 +205,8 @@ def _key_arrays(sol, pk: np.ndarray, gk: np.ndarray, ends: np.ndarray, step: flo
 
 
 def screen_lists(lists: list, model: RigModel, step: float, touch: float, leave: bool) -> None:
-    """Give every tier list of ``lists`` (one tier, one prefix list) its :class:`TierScreen`, the key poses
-    of all their words computed in one vectorised pass (the same screens as one list at a time)."""
+    """Give every tier list of ``lists`` (one tier, one prefix list) without one its :class:`TierScreen`, the
+    key poses of all their words computed in one vectorised pass (the same screens as one list at a time)."""
     todo = [lst for lst in lists if lst.screen is None]
     if not todo:
         return
@@ -234,39 +220,27 @@ def screen_lists(lists: list, model: RigModel, step: float, touch: float, leave:
     pre = prefix_keys(todo[0], model, step)
     at = 0
     for lst, n in zip(todo, sizes):
-        scr = TierScreen.__new__(TierScreen)
         part = slice(at, at + n)
-        scr._fill(pre, tuple(k[part] for k in keys), pk[part], model, touch, leave)
-        lst.screen = scr
+        lst.screen = TierScreen(pre, tuple(k[part] for k in keys), pk[part], model, touch, leave)
         at += n
 
 
-def world_blocked_lists(lists: list, world, origins: list[tuple[float, float, float]]) -> None:
-    """:meth:`TierScreen.world_blocked` of each screened list at its origin, all in one world test."""
-    if not lists:
+def world_blocked_screens(screens: list[TierScreen], world, origins: list[tuple[float, float, float]]) -> None:
+    """:meth:`TierScreen.world_blocked` of each screen (of one tier) at its origin, all in one world test."""
+    if not screens:
         return
-    pre = lists[0].screen.pre
+    pre = screens[0].pre
     ox, oy, oh = (np.array([o[i] for o in origins]) for i in range(3))
-    nl = len(lists)
-    # every prefix key pose at every origin: owner (list, prefix)
+    nl = len(screens)
+    # every prefix key pose at every origin: owner (screen, prefix)
     px, py, ph = place(pre.x[None, :], pre.y[None, :], pre.h[None, :], ox[:, None], oy[:, None], oh[:, None])
     powner = (np.arange(nl)[:, None] * pre.n + pre.owner[None, :]).ravel()
     pblock = _blocked(world, px.ravel(), py.ravel(), ph.ravel(), powner, nl * pre.n).reshape(nl, pre.n)
-    rows, cols, owner = [], [], []
-    base = [0]
-    for i, lst in enumerate(lists):
-        r, c = np.nonzero(lst.screen.world_valid)
-        rows.append(r)
-        cols.append(c)
-        owner.append(np.full(len(r), i))
-        base.append(base[-1] + len(lst.screen.x))
-    own = np.concatenate(owner)
-    x = np.concatenate([lst.screen.x[r, c] for lst, r, c in zip(lists, rows, cols)])
-    y = np.concatenate([lst.screen.y[r, c] for lst, r, c in zip(lists, rows, cols)])
-    h = np.concatenate([lst.screen.h[r, c] for lst, r, c in zip(lists, rows, cols)])
-    sol_row = np.concatenate([b + r for b, r in zip(base, rows)])
-    bad = _blocked(world, *place(x, y, h, ox[own], oy[own], oh[own]), sol_row, base[-1])
-    for i, lst in enumerate(lists):
-        scr = lst.screen
-        out = (bad[base[i]:base[i + 1]] | pblock[i][scr.pk]) & scr.has_tail
-        scr._world[(*origins[i], id(world))] = out
+    cells = [np.nonzero(scr.world_valid) for scr in screens]
+    base = np.concatenate([[0], np.cumsum([len(scr.x) for scr in screens])])
+    own = np.concatenate([np.full(len(r), i) for i, (r, _) in enumerate(cells)])
+    x, y, h = (np.concatenate([getattr(scr, a)[r, c] for scr, (r, c) in zip(screens, cells)]) for a in "xyh")
+    sol_row = np.concatenate([b + r for b, (r, _) in zip(base, cells)])
+    bad = _blocked(world, *place(x, y, h, ox[own], oy[own], oh[own]), sol_row, int(base[-1]))
+    for i, scr in enumerate(screens):
+        scr._world[(*origins[i], id(world))] = (bad[base[i]:base[i + 1]] | pblock[i][scr.pk]) & scr.has_tail

@@ -318,8 +318,8 @@ class TableBuilder:
             lists = planner.tier_lists([goal for _, _, goal in todo], leave, tier)
             # every list's screen, and its world test at its origin, in one vectorised pass each
             screen.screen_lists(lists, model, self.params.step, model.pile_radius + self.params.margin, leave)
-            origins = [self.pose(q[0]) for q in todo]
-            screen.world_blocked_lists(lists, world, [(o.x, o.y, o.heading) for o in origins])
+            origins = [(o.x, o.y, o.heading) for o in (self.pose(q[0]) for q in todo)]
+            screen.world_blocked_screens([lst.screen for lst in lists], world, origins)
             left = []
             for (a, b, goal), lst in zip(todo, lists):
                 ctx = (model, a, b, self.pose(a), self.pose(b), frozenset(), np.zeros(0, int),
