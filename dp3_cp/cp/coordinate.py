@@ -3,7 +3,9 @@
 Given each rig's holes in order, :func:`route_headings` picks the motion into
 every hole (a depth-first search over the hole's grid headings in a preferred
 order, the tables' options first, then the oracle around the piles the rig has
-drilled by then) and the park leg; :func:`coordinate` times the routes by
+drilled by then) and the park leg (:func:`route_dp`: exactly, by dynamic programming; a
+route with no chain around its own piles has its order repaired by :mod:`.reorder`
+first); :func:`coordinate` times the routes by
 precedences (:func:`.timing.time_routes`: the legs, the pile rule, the
 drill-last rule and a greedy order of every pair of items that meet in space),
 and while the routes and piles hold a cycle (a motion of one rig touching a
@@ -28,6 +30,7 @@ from ..motion.api import Endpoint, MotionOracle, Transition
 from ..realise import RigSchedule, Visit
 from .arcs import Arcs, Option
 from .model import PARK, START
+from .reorder import repair_order
 from .timing import Timed, time_routes
 
 PILE_MARGIN_S = 300.0  #: an other rig's pile counts from this long (s) before its earliest drill end
@@ -238,11 +241,12 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     the rig drilled before it (out of a drill-last hole: every hole not drilled last), nor one of ``avoid``
     (other rigs' holes to keep clear of); a touched
     pile of another rig costs ``OTHER_TOUCH_S``. Exact for the rig's own piles where a search over
-    headings is exponential. Hole pairs and legs the tables do not hold are asked of the oracle
-    (two queries for each such pair, the preferred headings first, and ``asks`` more; the park leg around
-    the piles is always asked when the tables hold none). None when no chain exists:
-    ``steps.deepest[rig]`` is then the position where every chain ended, ``steps.stuck[rig]`` every
-    position where no motion avoids the piles (the chain is followed through them to find the next).
+    headings is exponential. Hole pairs and legs the tables do not hold, or hold only across the
+    piles, are asked of the oracle (two queries for each such pair, the preferred headings first, and
+    ``asks`` more; the park leg around the piles is always asked when the tables hold none). None
+    when no chain exists: ``steps.deepest[rig]`` is then the position where every chain ended,
+    ``steps.stuck[rig]`` every position where no motion avoids the piles (the chain is followed
+    through them to find the next).
     No oracle query is asked after ``deadline`` (``time.monotonic()`` s)."""
     arcs = steps.arcs
     heads = arcs.headings
@@ -300,7 +304,8 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
                 c = ca + cost(o, drilled)
                 if c < nxt.get(o.dest.heading, (math.inf,))[0]:
                     nxt[o.dest.heading] = (c, o, a)
-        if not nxt:  # the tables hold no chain here: the oracle, best states and preferred headings first
+        if all(v[0] == math.inf for v in nxt.values()):  # the tables hold no chain here around the piles:
+            # the oracle, best states and preferred headings first
             for a in sorted(prev, key=lambda h: prev[h][0])[:2]:
                 for b in [b for b in prefer(p, j) if b in heads[j]][:2]:
                     o = asked(Endpoint.hole(i, a), Endpoint.hole(j, b), drilled)
@@ -349,6 +354,8 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     return chain[::-1], park_opt
 
 
+REPAIR_S, REPAIR_PER_HOLE_S = 1.0, 0.05  #: an order repair of a route may take this long (s, and s per hole)
+REPAIR_ASKS = 4  #: ... and ask the oracle this many new queries per order it tries
 REPAIRS = 40  #: re-routings at most while breaking the pile cycles of one timed construction
 BATCHES = 4  #: ... of which rounds that route every rig around all the piles its no-wait times break
 
@@ -377,8 +384,22 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
         seq = cand.get(r, [])
         pile_time = {h: -math.inf for h in forced[r]}
         if dp:
-            found = route_dp(instance, steps, r, seq, prefer[r], frozenset(forced[r]),
+            avoid = frozenset(forced[r])
+            found = route_dp(instance, steps, r, seq, prefer[r], avoid,
                              asks=int(asks * (len(seq) + 1)), deadline=deadline)
+            if found is None and steps.stuck.get(r) and not avoid:  # blocked by its own piles: its order repaired
+                stuck, deepest = steps.stuck[r], steps.deepest[r]
+                until = time.monotonic() + REPAIR_S + REPAIR_PER_HOLE_S * len(seq)
+                got = repair_order(instance, arcs, r, seq, lambda order: route_dp(
+                    instance, steps, r, order, prefer[r], avoid, asks=REPAIR_ASKS, deadline=deadline),
+                    lambda: steps.stuck.get(r, []), deadline=min(until, deadline or math.inf))
+                if got is not None:
+                    seq, found = got
+                    cand[r] = seq
+                    if log:
+                        log(f"coordination: {r}'s order repaired around its piles")
+                else:  # what the routing is told is about its own order
+                    steps.stuck[r], steps.deepest[r] = stuck, deepest
         else:
             found = route_headings(instance, steps, r, seq, prefer[r], pile_time, deadline, asks=0.0)
         if found is None and asks > 0 and not dp:  # the tables alone do not do: ask the oracle
@@ -397,6 +418,7 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
     batches = 0
     for _ in range(REPAIRS + 1):
         if deadline is not None and time.monotonic() > deadline:
+            steps.failed, steps.stuck = None, {}  # out of time: no rig to blame
             return None
         tm = time_routes(instance, oracle, arcs, space, routes)
         if tm.schedules is not None:

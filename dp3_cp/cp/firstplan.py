@@ -30,6 +30,7 @@ from .route import Router
 from .serpentine import candidates, serpentines, timed_construction
 from .construct import assign_blocks, row_sweep_hint, sweep_order
 from .lazy import run_lazy
+from .reorder import exit_blockers
 from .timing import time_routes
 from .space import Space
 
@@ -96,7 +97,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         asks = 0.0 if rnd < FAST_ROUNDS else 0.5 + 0.25 * (rnd - FAST_ROUNDS)
         until = min(deadline - 0.5, time.monotonic() + max(5.0, COORDINATE_SHARE * left))
         out = coordinate(instance, oracle, arcs, space, seqs, prefer, deadline=until, steps=steps,
-                         asks=asks, dp=True)
+                         asks=asks, dp=True, log=log)
         initial = seqs
         if isinstance(out, tuple):
             built, tm = out
@@ -111,29 +112,15 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             stuck = [f"the routes could be timed but not verified: {problems[0]}"]
             continue
         if out is None:
-            r = steps.failed
-            if r is None:
-                break  # past the deadline
-            seq = seqs.get(r, [])
-            p = steps.deepest.get(r, 0)
-            g = arcs.group_of[r]
-            if 0 < p < len(seq):
-                first = [x for x in exit_blockers(arcs, r, seq[p - 1], frozenset(seq[:p - 1]))
-                         if router.precede(seq[p - 1], x)]
-                if not first:
-                    router.forbid(g, seq[p - 1], seq[p])
-                stuck = [f"rig {r}: no motion from hole {seq[p - 1]} to hole {seq[p]} around its own piles"
-                         + (f" (every way out of {seq[p - 1]} crosses the piles of {', '.join(first)}: "
-                            f"{seq[p - 1]} is drilled first)" if first else "")]
-            elif p == 0 and seq:
-                stuck = [f"rig {r}: no motion from its start pose to hole {seq[0]}"]
-                router.forbid_leg(r, seq[0], park=False)
-            else:
-                stuck = [f"rig {r}: no motion to its park pose from hole {seq[-1] if seq else '-'} around the piles"]
-                if seq:
-                    router.forbid_leg(r, seq[-1], park=True)
+            if steps.failed is None:  # the coordination ran out of its share of the time
+                stuck = ["the coordination of the routes did not finish in its share of the time"]
+                initial = None
+                continue
+            # every rig with no chain of motions along its route, each told to the routing
+            stuck = [_no_motion(arcs, router, r, seqs.get(r, []), steps.deepest.get(r, 0))
+                     for r in sorted(steps.stuck or {steps.failed: []})]
             if log:
-                log(f"coordination: {stuck[0]}; routing again")
+                log(f"coordination: {'; '.join(stuck)}; routing again")
             continue
         blocking = out.blocking or out.backward
         owner = {h: r for r, seq in seqs.items() for h in seq}
@@ -161,17 +148,25 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     return [] if inc.best is not None else stuck
 
 
-def exit_blockers(arcs: Arcs, rig: str, hole: str, piles: frozenset[str]) -> list[str]:
-    """Holes among ``piles`` whose piles block every table motion out of ``hole`` (to another hole or to
-    ``rig``'s park pose, at any heading), the fewest that leave one motion free; empty when one is
-    free already."""
-    g = arcs.group_of[rig]
-    hits = [o.touches & piles for (i, j), opts in arcs.hole[g].items() if i == hole and j not in piles
-            for o in opts]
-    hits += [o.touches & piles for o in arcs.park[rig].get(hole, [])]
-    if not hits or not all(hits):
-        return []
-    return sorted(min(hits, key=lambda h: (len(h), sorted(h))))
+def _no_motion(arcs: Arcs, router: Router, r: str, seq: list[str], p: int) -> str:
+    """Tell the routing that rig ``r`` found no motion at position ``p`` of its route ``seq`` (from
+    hole p-1 to hole p; 0: the start leg; the route's length: the park leg): the hole pair or leg is
+    forbidden, or, when the piles of holes drilled before close every way out of hole p-1, those
+    holes are routed after it. What was found, as a sentence."""
+    if 0 < p < len(seq):
+        first = [x for x in exit_blockers(arcs, r, seq[p - 1], frozenset(seq[:p - 1]))
+                 if router.precede(seq[p - 1], x)]
+        if not first:
+            router.forbid(arcs.group_of[r], seq[p - 1], seq[p])
+        return (f"rig {r}: no motion from hole {seq[p - 1]} to hole {seq[p]} around its own piles"
+                + (f" (every way out of {seq[p - 1]} crosses the piles of {', '.join(first)}: "
+                   f"{seq[p - 1]} is drilled first)" if first else ""))
+    if p == 0 and seq:
+        router.forbid_leg(r, seq[0], park=False)
+        return f"rig {r}: no motion from its start pose to hole {seq[0]}"
+    if seq:
+        router.forbid_leg(r, seq[-1], park=True)
+    return f"rig {r}: no motion to its park pose from hole {seq[-1] if seq else '-'} around the piles"
 
 
 def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Construction, deadline: float) -> bool:

@@ -87,13 +87,38 @@ def test_heading_dp_leaves_a_drill_last_hole_around_every_other_pile(root):
 def test_exit_blockers_name_the_piles_that_close_every_way_out(root):
     """On the first corpus c11, T036 (headings 90 / 270 deg, beside the fence) can only back out over T024:
     with T024's pile every table motion out of it is blocked, with another pile or none one is free."""
-    from dp3_cp.cp.firstplan import exit_blockers
+    from dp3_cp.cp.reorder import exit_blockers
     inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
     arcs = build_arcs(inst, oracle_for(inst))
     assert exit_blockers(arcs, "R1", "T036", frozenset({"T024"})) == ["T024"]
     assert exit_blockers(arcs, "R1", "T036", frozenset({"T024", "T012"})) == ["T024"]
     assert exit_blockers(arcs, "R1", "T036", frozenset({"T023"})) == []
     assert exit_blockers(arcs, "R1", "T036", frozenset()) == []
+
+
+def test_order_repair_moves_a_hole_so_that_no_motion_crosses_an_own_pile(root):
+    """On the first corpus c11, R1 drilling T024, then T036, then T023 has no chain of motions around its
+    own piles (T036 backs out only over T024). The repair finds an order of the same holes whose chain
+    exists, and in that chain no motion touches a pile drilled before it."""
+    from dp3_cp.cp.reorder import repair_order
+    inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
+    o = oracle_for(inst)
+    arcs = build_arcs(inst, o)
+    steps = Steps(arcs, o, reuse=True)
+    seq = ["T024", "T036", "T023"]
+
+    def chain(order):
+        return route_dp(inst, steps, "R1", order, prefer_routed({}, 8))
+
+    assert chain(seq) is None and steps.stuck["R1"]
+    got = repair_order(inst, arcs, "R1", seq, chain, lambda: steps.stuck.get("R1", []))
+    assert got is not None
+    order, (opts, park) = got
+    assert sorted(order) == sorted(seq) and order != seq
+    assert [o_.dest.ref for o_ in opts] == order
+    for k, o_ in enumerate(opts):
+        assert not (o_.touches & (set(order[:k]) - {order[k]})), o_.name
+    assert park is not None and not (park.touches & set(order[:-1]))
 
 
 def test_routing_reinserts_a_dropped_neighbourhood(bench):
