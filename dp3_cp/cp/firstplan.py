@@ -42,7 +42,7 @@ ROUTING_SHARE = 0.3  #: share of the time left after the tables for the first ro
 #: serpentines with ``SERPENTINE_SHARE`` of what is left, then routing rounds again)
 SERPENTINE_SHARE = 0.65
 QUICK_SHARE = 0.4  #: share of the time the serpentines may take first, realised or timed by precedences
-QUICK_S, QUICK_PER_HOLE_S = 4.0, 0.25  #: ... and at most this long (s, and s per hole): the routing's turn
+QUICK_S, QUICK_PER_HOLE_S = 4.0, 0.1  #: ... and at most this long (s, and s per hole): the routing's turn
 SERPENTINE_HOLES = 150  #: larger benches try the reverse-out serpentines (timed by precedences) only
 
 
