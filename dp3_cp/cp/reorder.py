@@ -6,12 +6,14 @@ pile the rig made before (a neighbour it drilled earlier blocks every way of
 backing out). Before such a route goes back to the routing, this repair moves
 single holes of the rig's own route: the hole a chain of motions cannot reach,
 the hole it cannot leave, or a pile that closes its way out, each tried at the
-positions near where it was. Every candidate order is scored by the exact
-heading search of :func:`.coordinate.route_dp` on the tables' motions (no new
-oracle query: a move that makes a hole pair the tables do not hold is not
-tried): a full chain is scored by its driving time; otherwise by how many
-steps are still blocked and how far the chain gets. The best is kept and the
-repair goes on from it, at most ``ROUNDS`` times.
+positions near where it was, and the stretches of the route that begin or end
+beside the blocked step driven the other way round. Every candidate order is
+scored by the exact heading search of :func:`.coordinate.route_dp` (the caller
+bounds its oracle queries; a move that makes more than ``NEW_FAR`` hole pairs
+the tables do not hold is not tried): a full chain is scored by its driving
+time; otherwise by how many steps are still blocked and how far the chain
+gets. The best is kept and the repair goes on from it, at most ``ROUNDS``
+times.
 
 Written by hand: a local search over one rig's order with a problem-specific
 feasibility test (the heading search), which the routing library cannot take
@@ -28,7 +30,7 @@ from ..instance import Instance
 from .arcs import Arcs, Option
 
 WINDOW = 6  #: a moved hole is tried at most this many positions either side of where it was
-NEW_FAR = 2
+NEW_FAR = 2  #: hole pairs beyond the tables a move may make (each asked of the oracle)
 ROUNDS = 6  #: moves at most (each the best of its round)
 
 #: the heading search of one order: order -> (options along it, park option) or None
@@ -43,10 +45,8 @@ def repair_order(instance: Instance, arcs: Arcs, rig: str, seq: list[str], chain
     its last call found no motion around the piles (p: from hole p-1 to hole p; the order's length:
     the park leg). Drill-last holes stay at the end; stops past ``deadline``
     (``time.monotonic()`` s)."""
-    g = arcs.group_of[rig]
     last = set(instance.rules.drill_last)
-    held = arcs.hole[g]
-
+    held = arcs.hole[arcs.group_of[rig]]
     far = {(a, b) for a, b in zip(seq, seq[1:]) if (a, b) not in held}
 
     def allowed(order: list[str]) -> bool:

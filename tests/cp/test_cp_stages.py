@@ -212,3 +212,20 @@ def test_rigs_starting_on_both_sides_get_a_verified_plan(tmp_path):
     for plan in res.pool:
         assert verify(inst, plan) == []
     assert [p.ttc_s for p in res.pool] == sorted(p.ttc_s for p in res.pool)
+
+
+def test_a_blocked_step_is_told_to_the_routing_as_what_it_is(bench):
+    """The first plan's answer to a rig with no motion at a step of its route: the hole pair forbidden
+    (in the middle), the start leg or the park leg forbidden (at either end), each named."""
+    from dp3_cp.cp.firstplan import _no_motion
+    inst = bench("tiny8")
+    arcs = build_arcs(inst, oracle_for(inst))
+    router = Router(inst, arcs)
+    rig = inst.rigs[0].id
+    seq = [t.id for t in inst.targets[:3]]
+    said = _no_motion(arcs, router, rig, seq, 2)
+    assert (arcs.group_of[rig], seq[1], seq[2]) in router.forbidden and seq[1] in said and seq[2] in said
+    assert "start pose" in _no_motion(arcs, router, rig, seq, 0)
+    assert (rig, "start", seq[0]) in router.forbidden_legs
+    assert "park pose" in _no_motion(arcs, router, rig, seq, 3)
+    assert (rig, "park", seq[-1]) in router.forbidden_legs
