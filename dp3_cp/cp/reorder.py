@@ -63,9 +63,11 @@ def repair_order(instance: Instance, arcs: Arcs, rig: str, seq: list[str], chain
         return (1, len(at), -(at[0] if at else 0)), None
 
     current = list(seq)
-    best, _ = score(current)
+    best, got = score(current)  # with the repair's own oracle queries the order may do as it is
+    if got is not None:
+        return current, got
     for _ in range(ROUNDS):
-        at = stuck() if best[0] else []
+        at = stuck()
         if not at:
             return None
         p = at[0]
