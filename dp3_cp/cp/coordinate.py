@@ -30,6 +30,7 @@ from ..motion.api import Endpoint, MotionOracle, Transition
 from ..realise import RigSchedule, Visit
 from .arcs import Arcs, Option
 from .model import PARK, START
+from .peel import peel_order
 from .reorder import repair_order
 from .timing import Timed, time_routes
 
@@ -356,6 +357,7 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
 
 REPAIR_S, REPAIR_PER_HOLE_S = 1.0, 0.05  #: an order repair of a route may take this long (s, and s per hole)
 REPAIR_ASKS = 4  #: ... and ask the oracle this many new queries per order it tries
+PEEL_ASKS = 12  #: new oracle queries of a route built again backwards (:mod:`.peel`), and of its heading DP
 REPAIRS = 40  #: re-routings at most while breaking the pile cycles of one timed construction
 BATCHES = 4  #: ... of which rounds that route every rig around all the piles its no-wait times break
 
@@ -387,17 +389,24 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
             avoid = frozenset(forced[r])
             found = route_dp(instance, steps, r, seq, prefer[r], avoid,
                              asks=int(asks * (len(seq) + 1)), deadline=deadline)
-            if found is None and steps.stuck.get(r) and not avoid:  # blocked by its own piles: its order repaired
+            if found is None and steps.stuck.get(r):  # blocked by its own piles: its order repaired
                 stuck, deepest = steps.stuck[r], steps.deepest[r]
-                until = time.monotonic() + REPAIR_S + REPAIR_PER_HOLE_S * len(seq)
-                got = repair_order(instance, arcs, r, seq, lambda order: route_dp(
-                    instance, steps, r, order, prefer[r], avoid, asks=REPAIR_ASKS, deadline=deadline),
-                    lambda: steps.stuck.get(r, []), deadline=min(until, deadline or math.inf))
+                got, how = None, ""
+                if not avoid:
+                    until = time.monotonic() + REPAIR_S + REPAIR_PER_HOLE_S * len(seq)
+                    got, how = repair_order(instance, arcs, r, seq, lambda order: route_dp(
+                        instance, steps, r, order, prefer[r], avoid, asks=REPAIR_ASKS, deadline=deadline),
+                        lambda: steps.stuck.get(r, []), deadline=min(until, deadline or math.inf)), "repaired"
+                if got is None:  # built again backwards from the park pose
+                    order = peel_order(instance, steps, r, seq, avoid, asks=PEEL_ASKS, deadline=deadline)
+                    chain = route_dp(instance, steps, r, order, prefer[r], avoid, asks=PEEL_ASKS,
+                                     deadline=deadline) if order else None
+                    got, how = ((order, chain) if chain is not None else None), "peeled"
                 if got is not None:
                     seq, found = got
                     cand[r] = seq
                     if log:
-                        log(f"coordination: {r}'s order repaired around its piles")
+                        log(f"coordination: {r}'s order {how} around its piles")
                 else:  # what the routing is told is about its own order
                     steps.stuck[r], steps.deepest[r] = stuck, deepest
         else:

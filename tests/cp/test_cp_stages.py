@@ -121,6 +121,43 @@ def test_order_repair_moves_a_hole_so_that_no_motion_crosses_an_own_pile(root):
     assert park is not None and not (park.touches & set(order[:-1]))
 
 
+def test_peeling_builds_an_order_backwards_in_which_no_motion_crosses_an_own_pile(root):
+    """On the first corpus c11, R1 drilling its holes column by column from the left end has no chain
+    around its own piles (the park pose is at the right, past T036 and T024, whose piles close the
+    way). Built backwards from the park pose, the same holes get an order whose chain exists: no
+    motion touches a pile drilled before it, and the park leg none but the last hole's."""
+    from dp3_cp.cp.peel import peel_order
+    inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
+    o = oracle_for(inst)
+    arcs = build_arcs(inst, o)
+    steps = Steps(arcs, o, reuse=True)
+    seq = ["T012", "T024", "T036", "T011", "T023", "T010", "T022", "T009", "T021", "T008", "T007"]
+    assert route_dp(inst, steps, "R1", seq, prefer_routed({}, 8)) is None and steps.stuck["R1"]
+    order = peel_order(inst, steps, "R1", seq)
+    assert order is not None and sorted(order) == sorted(seq) and order != seq
+    got = route_dp(inst, steps, "R1", order, prefer_routed({}, 8))
+    assert got is not None
+    opts, park = got
+    assert [o_.dest.ref for o_ in opts] == order
+    for k, o_ in enumerate(opts):
+        assert not (o_.touches & (set(order[:k]) - {order[k]})), o_.name
+    assert park is not None and not (park.touches & set(order[:-1]))
+
+
+def test_peeling_keeps_drill_last_holes_at_the_end(root):
+    """A drill-last hole stays at the end of a peeled order, wherever the order given has it, and the
+    order's chain exists (out of the drill-last hole every other hole of the bench is a pile)."""
+    from dp3_cp.cp.peel import peel_order
+    inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
+    o = oracle_for(inst)
+    steps = Steps(build_arcs(inst, o), o, reuse=True)
+    seq = ["T034", "T012", "T024", "T023", "T022"]
+    order = peel_order(inst, steps, "R1", seq, asks=8)
+    assert order is not None and sorted(order) == sorted(seq)
+    assert order[-1] == "T034"
+    assert route_dp(inst, steps, "R1", order, prefer_routed({}, 8)) is not None
+
+
 def test_routing_reinserts_a_dropped_neighbourhood(bench):
     inst = bench("tiny8")
     arcs = build_arcs(inst, oracle_for(inst))
