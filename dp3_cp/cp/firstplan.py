@@ -2,7 +2,8 @@
 lazy loop, the serpentine constructions as extra warm starts.
 
 First the serpentine constructions of a bench with rows, as they are or timed
-by precedences (at most ``QUICK_S`` + ``QUICK_PER_HOLE_S`` per hole). Then solve, check,
+by precedences (at most ``QUICK_S`` + ``QUICK_PER_HOLE_S`` per hole; when every one was tried and
+none was complete, the serpentines are not tried again later). Then solve, check,
 add, re-solve: the routing's routes go to the coordination; when a
 rig's heading search finds no motion along its route (the oracle has none for
 a hole pair the routing estimated, or none around the rig's own piles), that
@@ -56,15 +57,16 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     stuck: list[str] = []
     initial = None
     t_quick = time.monotonic()
-    _serpentines(instance, oracle, arcs, space, inc, verify, t_quick + min(
+    again = _serpentines(instance, oracle, arcs, space, inc, verify, t_quick + min(
         QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets)), quick=True)
     if log:
         log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
-            + ("a verified plan" if inc.best is not None else "none verified"))
+            + ("a verified plan" if inc.best is not None else "none verified")
+            + ("" if again or inc.best is not None else ", and no complete construction: not tried again"))
     if inc.best is not None:
         return []
     phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
-    warm_done = False
+    warm_done = not again
     for rnd in range(ROUNDS):
         left = deadline - time.monotonic()
         if left < 1.0:
@@ -178,41 +180,43 @@ def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Const
 
 
 def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                 quick: bool = False) -> None:
+                 quick: bool = False) -> bool:
     """The serpentine constructions of a bench with rows as warm starts: each realised as it is,
     else timed by precedences, else re-timed by CP-SAT; the large benches' reverse-out runs routed
-    and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT."""
+    and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT. Whether another
+    turn may help: False when every construction was tried and none was complete (the bench's
+    shape has none)."""
     if len(instance.targets) > SERPENTINE_HOLES:
         for cand in candidates(instance):
             if time.monotonic() > deadline - 1.0:
-                return
+                return True
             got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
             if got is not None:
                 rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)
                 if not problems:
                     inc.offer(rz, "serpentine", got[0])
-                    return
-        return
+                    return True
+        return False
     hint = None
     for snake in serpentines(instance, oracle, arcs, deadline=deadline - 1.0):
         hint = hint or snake.hint(instance, arcs)
         rz, problems = realise_checked(instance, oracle, snake.schedules(instance), verify)
         if not problems:
             inc.offer(rz, "serpentine", snake)
-            return
+            return True
         if rz.ok and all(getattr(v, "rule", "") == "rig-overlap" for v in problems):
             tm = time_routes(instance, oracle, arcs, space, snake.routes())
             if tm.schedules is not None:
                 rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
                 if not problems:
                     inc.offer(rz, "serpentine", snake)
-                    return
+                    return True
             if not quick and _retimed(instance, oracle, arcs, space, inc, verify, snake, deadline):
-                return
+                return True
         if time.monotonic() > deadline - 1.0:
-            return
-    if quick:
-        return
+            return True
+    if quick:  # cut short by its deadline, the generator may have had more
+        return hint is not None or time.monotonic() > deadline - 1.0
     # the CP-SAT lazy loop from the first construction (its routes, then its assignment, then free)
     if hint is None:
         hint = row_sweep_hint(instance, arcs, assign_blocks(instance, sweep_order(instance)))
@@ -223,3 +227,4 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     inc.iterations += len(out.iterations)
     if out.best is not None:
         inc.offer(out.best, "serpentine")
+    return True
