@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 from ..instance import Instance
 from ..motion.api import Endpoint
-from .arcs import Option
+from .arcs import Arcs, Option
 
 if TYPE_CHECKING:
     from .coordinate import Steps
@@ -76,7 +76,7 @@ def peel_order(instance: Instance, steps: "Steps", rig: str, holes: list[str],
 
     def asked(i: str, dest: Endpoint, pl: frozenset[str]) -> Option | None:
         """The oracle's fastest motion out of ``i`` into ``dest`` around ``pl`` (its first
-        ``ASK_HEADINGS`` headings, those pointing at ``dest`` first)."""
+        ``ASK_HEADINGS`` headings, those facing away from ``dest`` first)."""
         best = None
         for a in prefer(i, dest)[:ASK_HEADINGS]:
             o = Endpoint.hole(i, a)
@@ -100,7 +100,7 @@ def peel_order(instance: Instance, steps: "Steps", rig: str, holes: list[str],
         """Whether a hole of ``remaining`` has a table motion into (``i``, ``a``) around the piles
         of the others (``remaining`` is empty: the start leg, asked later)."""
         dest = Endpoint.hole(i, a)
-        return not remaining or any(_into(steps, rig, k, dest, piles(k, remaining))
+        return not remaining or any(_into(arcs, rig, k, dest, piles(k, remaining))
                                     for k in into.get(i, ()) if k in remaining)
 
     def candidates(dest: Endpoint, remaining: set[str]) -> list[tuple[bool, int, float, str, Option]]:
@@ -116,7 +116,7 @@ def peel_order(instance: Instance, steps: "Steps", rig: str, holes: list[str],
             near = [i for i in pool if i in arcs.park[rig]]
         best: dict[tuple[str, int], Option] = {}
         for i in near:
-            for o in _into(steps, rig, i, dest, piles(i, remaining)):
+            for o in _into(arcs, rig, i, dest, piles(i, remaining)):
                 k = (i, o.origin.heading)
                 if k not in best or cost(o) < cost(best[k]):
                     best[k] = o
@@ -165,9 +165,9 @@ def peel_order(instance: Instance, steps: "Steps", rig: str, holes: list[str],
     return [h for h in holes if h not in order] + order[::-1]
 
 
-def _into(steps: "Steps", rig: str, i: str, dest: Endpoint, piles: frozenset[str]) -> list[Option]:
-    """The tables' options out of hole ``i`` (any heading) into ``dest`` (its heading as it is)
+def _into(arcs: Arcs, rig: str, i: str, dest: Endpoint, piles: frozenset[str]) -> list[Option]:
+    """The options of ``arcs`` out of hole ``i`` (any heading) into ``dest`` (its heading as it is)
     that touch none of ``piles``."""
-    arcs = steps.arcs
-    lst = arcs.arc_list(steps._scope(rig, Endpoint.hole(i, 0), dest), Endpoint.hole(i, 0), dest)
-    return [o for o in lst if o.origin.ref == i and o.dest == dest and not (o.touches & piles)]
+    scope = arcs.group_of[rig] if dest.is_hole else rig
+    return [o for o in arcs.arc_list(scope, Endpoint.hole(i, 0), dest)
+            if o.origin.ref == i and o.dest == dest and not (o.touches & piles)]
