@@ -360,6 +360,8 @@ REPAIR_ASKS = 4  #: ... and ask the oracle this many new queries per order it tr
 PEEL_ASKS = 12  #: new oracle queries of a route built again backwards (:mod:`.peel`), and of its heading DP
 REPAIRS = 40  #: re-routings at most while breaking the pile cycles of one timed construction
 BATCHES = 4  #: ... of which rounds that route every rig around all the piles its no-wait times break
+WAIT_REPAIRS = 6  #: routes tried around a pile another rig waits for, once the routes are timed
+WAIT_SLACK = 0.05  #: ... while the TTC is more than this share above the no-wait TTC
 
 
 def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand: dict[str, list[str]],
@@ -431,6 +433,7 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
             return None
         tm = time_routes(instance, oracle, arcs, space, routes)
         if tm.schedules is not None:
+            tm = _fewer_waits(instance, oracle, arcs, space, routes, cand, tm, forced, route, deadline, log)
             snake = Construction({r: v[0] for r, v in routes.items()}, {r: v[1] for r, v in routes.items()},
                                {r: v[2] for r, v in routes.items()}, True)
             return snake, tm
@@ -470,6 +473,40 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
             if log:
                 log(f"timed construction: a cycle left ({'; '.join(tm.cycle[:4])})")
             return tm
+    return tm
+
+
+def _fewer_waits(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, routes: dict[str, tuple],
+                 cand: dict[str, list[str]], tm: Timed, forced: dict[str, set[str]], route: Callable[[str], bool],
+                 deadline: float | None, log=None) -> Timed:
+    """Timed routes with fewer waits: while a rig waits for another to drive over one of its holes
+    (a pile precedence the no-wait times break, ``tm.backward``, the most backward first), that
+    rig's route goes around the hole instead, kept when the TTC drops; at most ``WAIT_REPAIRS``
+    tries, none past ``deadline``. ``routes``, ``cand`` and ``forced`` end as the kept routes have them."""
+    tried: set[tuple[str, str]] = set()
+    for _ in range(WAIT_REPAIRS):
+        if tm.ttc_s is None or tm.ttc_s <= (1.0 + WAIT_SLACK) * tm.nowait_ttc_s:
+            break
+        if deadline is not None and time.monotonic() > deadline:
+            break
+        todo = [x for x in tm.backward if x not in tried]
+        if not todo:
+            break
+        rig, hole = todo[0]
+        tried.add((rig, hole))
+        keep = routes.get(rig)
+        forced[rig].add(hole)
+        if route(rig):
+            got = time_routes(instance, oracle, arcs, space, routes)
+            if got.schedules is not None and got.ttc_s < tm.ttc_s - 1.0:
+                if log:
+                    log(f"timed construction: {rig} routed around {hole}, TTC {tm.ttc_s:.0f} -> {got.ttc_s:.0f} s")
+                tm = got
+                continue
+        forced[rig].discard(hole)
+        if keep is not None:
+            routes[rig] = keep
+            cand[rig] = list(keep[0])
     return tm
 
 

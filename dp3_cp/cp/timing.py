@@ -61,7 +61,8 @@ class Timed:
     #: first (the hole's no-wait drill end earliest against the touching item's no-wait end)
     blocking: list[tuple[str, str]] = field(default_factory=list)
     #: every pile precedence that the no-wait times break (the pile exists before the touching
-    #: item ends): (rig, hole), most backward first; reported with a cycle of routes and piles
+    #: item ends): (rig, hole), most backward first; reported with a cycle of routes and piles, and
+    #: with the schedules (each one a wait of the pile's rig)
     backward: list[tuple[str, str]] = field(default_factory=list)
     #: the cycle is one of the rigs' legs and the pile rule alone: no times at all exist for these
     #: routes (every schedule, CP-SAT's too, keeps those precedences)
@@ -232,7 +233,7 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
             ttc = max(ttc, t[(r, n - 1)] + dur[r][n - 1])
         park_tr = park.transition if park is not None else (arcs.direct[r].transition if n and not seq else None)
         out.append(RigSchedule(r, visits, t.get((r, len(seq)), 0.0), park_tr))
-    return Timed(out, nowait_ttc, ttc, len(groups), flips)
+    return Timed(out, nowait_ttc, ttc, len(groups), flips, backward=sorted(late, key=late.get))
 
 
 def _piece(sp: _Span, w) -> _Span:
