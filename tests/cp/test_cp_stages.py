@@ -266,3 +266,35 @@ def test_a_blocked_step_is_told_to_the_routing_as_what_it_is(bench):
     assert (rig, "start", seq[0]) in router.forbidden_legs
     assert "park pose" in _no_motion(arcs, router, rig, seq, 3)
     assert (rig, "park", seq[-1]) in router.forbidden_legs
+
+
+def test_coordination_takes_a_route_around_a_hole_another_rig_waits_for(root, monkeypatch):
+    """On corpus c11 with these routes, R2's motions touch R1's T022, so R1 waits to drill it until R2
+    has passed (TTC 9 406 s timed as routed). The coordination takes R2 around T022 instead; the plan is
+    shorter, and it verifies."""
+    from dp3_cp.cp import coordinate as coord
+    from dp3_cp.cp.improve import realise_checked
+    from dp3_cp.cp.space import build_space
+    inst = load_instance(root / "instances" / "corpus" / "c11_l_fence_16h2r.json")
+    o = oracle_for(inst)
+    arcs = build_arcs(inst, o)
+    space = build_space(inst, o, arcs)
+    seqs = {"R1": ["T011", "T022", "T010", "T023", "T035", "T036", "T012", "T024"],
+            "R2": ["T008", "T009", "T020", "T021", "T034", "T033", "T032", "T007"]}
+    heads = {"T011": 3, "T022": 1, "T010": 4, "T023": 6, "T035": 4, "T036": 2, "T012": 6, "T024": 4,
+             "T008": 7, "T009": 7, "T020": 4, "T021": 4, "T034": 1, "T033": 0, "T032": 0, "T007": 5}
+    prefer = {r: prefer_routed(heads, 8) for r in seqs}
+
+    def timed():
+        out = coord.coordinate(inst, o, arcs, space, {r: list(s) for r, s in seqs.items()}, prefer, dp=True)
+        assert isinstance(out, tuple)
+        return out[1]
+
+    monkeypatch.setattr(coord, "WAIT_REPAIRS", 0)
+    as_routed = timed()
+    monkeypatch.setattr(coord, "WAIT_REPAIRS", 6)
+    fewer = timed()
+    assert as_routed.backward and fewer.ttc_s < as_routed.ttc_s - 600.0
+    for tm in (as_routed, fewer):
+        rz, problems = realise_checked(inst, o, tm.schedules, verify)
+        assert problems == [] and abs(rz.plan.ttc_s - tm.ttc_s) < 1.0
