@@ -25,7 +25,8 @@ from typing import Callable
 from ..instance import Instance
 from ..motion.api import MotionOracle
 from .arcs import Arcs
-from .coordinate import Construction, Steps, coordinate, prefer_routed
+from .coordinate import Construction, coordinate
+from .headings import Steps, prefer_routed
 from .improve import Incumbent, realise_checked
 from .route import Router
 from .serpentine import candidates, serpentines, timed_construction

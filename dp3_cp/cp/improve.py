@@ -39,7 +39,8 @@ from ..instance import Instance
 from ..motion.api import MotionOracle
 from ..realise import Realised, realise
 from .arcs import Arcs
-from .coordinate import Construction, Steps, construction_of, coordinate, prefer_routed
+from .coordinate import Construction, construction_of, coordinate
+from .headings import Steps, prefer_routed
 from .lazy import run_lazy
 from .route import Router
 from .space import Space

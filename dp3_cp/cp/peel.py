@@ -16,7 +16,7 @@ heading DP). It is a depth-first search over those choices, at most ``NODES`` st
 when it finds no full order, the deepest one it reached is kept and the holes it did not reach
 go first, in the given order (few piles exist yet when the rig drives them). Drill-last holes
 stay at the end (out of one, every other hole is a pile). The heading DP
-(:func:`.coordinate.route_dp`) then picks the headings along the order exactly.
+(:func:`.headings.route_dp`) then picks the headings along the order exactly.
 
 Written by hand: a small search with a feasibility test particular to this problem (the piles
 that exist at each step depend on the order itself), which no library in the stack provides.
@@ -27,22 +27,18 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING
 
 from ..instance import Instance
 from ..motion.api import Endpoint
 from .arcs import Arcs, Option
+from .headings import OTHER_TOUCH_S, Steps
 
-if TYPE_CHECKING:
-    from .coordinate import Steps
-
-OTHER_TOUCH_S = 20.0  #: cost (s) per pile of another rig a motion touches (it makes a precedence)
 NEAREST = 2  #: holes left asked of the oracle, the nearest first, where the tables hold no way around the piles
 ASK_HEADINGS = 2  #: headings of a hole asked of the oracle for one motion
 NODES = 8  #: steps the search may take per hole before it settles for the deepest order it reached
 
 
-def peel_order(instance: Instance, steps: "Steps", rig: str, holes: list[str],
+def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
                avoid: frozenset[str] = frozenset(), asks: int = 0,
                deadline: float | None = None) -> list[str] | None:
     """``holes`` (rig ``rig``'s, in the order routed) in a drilling order built backwards from the

@@ -8,7 +8,7 @@ single holes of the rig's own route: the hole a chain of motions cannot reach,
 the hole it cannot leave, or a pile that closes its way out, each tried at the
 positions near where it was, and the stretches of the route that begin or end
 beside the blocked step driven the other way round. Every candidate order is
-scored by the exact heading search of :func:`.coordinate.route_dp` (the caller
+scored by the exact heading search of :func:`.headings.route_dp` (the caller
 bounds its oracle queries; a move that makes more than ``NEW_FAR`` hole pairs
 the tables do not hold is not tried): a full chain is scored by its driving
 time; otherwise by how many steps are still blocked and how far the chain

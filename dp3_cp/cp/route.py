@@ -30,7 +30,7 @@ default: with a node per (hole, heading) and a disjunction per hole, guided
 local search barely moves (22 247 s after 10 s on bench76), since most
 relocations break heading consistency; the headings are chosen afterwards by
 :meth:`Router.headings_along` and, exactly for the rig's own piles, by the
-coordination's :func:`~.coordinate.route_dp`.
+coordination's :func:`~.headings.route_dp`.
 
 Units: model units (deciseconds, :mod:`.scaling`) inside, seconds outside.
 """

@@ -42,7 +42,8 @@ from ..instance import Instance
 from ..motion.api import MotionOracle
 from ..topology import instance_rows
 from .arcs import Arcs, Option
-from .coordinate import Construction, Steps, route_headings, coordinate
+from .coordinate import Construction, coordinate
+from .headings import Steps, route_headings
 
 Serpentine = Construction  #: a constructive solution of this module
 

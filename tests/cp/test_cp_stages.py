@@ -12,7 +12,7 @@ from dp3_cp import load_instance, verify
 from dp3_cp.cp import solve_cp
 from dp3_cp.cp.arcs import build_arcs
 from dp3_cp.cp.bounds import assignment_bound, lower_bound, routing_bound
-from dp3_cp.cp.coordinate import Steps, prefer_routed, route_dp
+from dp3_cp.cp.headings import Steps, prefer_routed, route_dp
 from dp3_cp.cp.route import Router
 
 from .conftest import ROOT, oracle_for
