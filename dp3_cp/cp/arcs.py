@@ -86,6 +86,11 @@ class Arcs:
         if self.direct[rig_id] is not None:
             yield self.direct[rig_id]
 
+    def scope(self, rig_id: str, o: Endpoint, d: Endpoint) -> str:
+        """Whose options a motion of rig ``rig_id`` from ``o`` to ``d`` is among: its rig group's
+        between two holes (the rigs of one model share them), the rig's own for start and park legs."""
+        return self.group_of[rig_id] if o.is_hole and d.is_hole else rig_id
+
     def arc_list(self, scope: str, o: Endpoint, d: Endpoint) -> list[Option]:
         """The (mutable) option list of the arc from ``o`` to ``d``: hole arcs by rig group
         ``scope``, legs from the start (keyed by ``d.ref``) and to the park (keyed by ``o.ref``) by

@@ -122,21 +122,11 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
             avoid = frozenset(forced[r])
             found = route_dp(instance, steps, r, seq, prefer[r], avoid,
                              asks=int(asks * (len(seq) + 1)), deadline=deadline)
-            if found is None and steps.stuck.get(r):  # blocked by its own piles: its order repaired
+            if found is None and steps.stuck.get(r):  # blocked by its own piles: a new order
                 stuck, deepest = steps.stuck[r], steps.deepest[r]
-                got, how = None, ""
-                if not avoid:
-                    until = time.monotonic() + REPAIR_S + REPAIR_PER_HOLE_S * len(seq)
-                    got, how = repair_order(instance, arcs, r, seq, lambda order: route_dp(
-                        instance, steps, r, order, prefer[r], avoid, asks=REPAIR_ASKS, deadline=deadline),
-                        lambda: steps.stuck.get(r, []), deadline=min(until, deadline or math.inf)), "repaired"
-                if got is None:  # built again backwards from the park pose
-                    order = peel_order(instance, steps, r, seq, avoid, asks=PEEL_ASKS, deadline=deadline)
-                    chain = route_dp(instance, steps, r, order, prefer[r], avoid, asks=PEEL_ASKS,
-                                     deadline=deadline) if order else None
-                    got, how = ((order, chain) if chain is not None else None), "peeled"
+                got = _new_order(instance, steps, r, seq, prefer[r], avoid, deadline)
                 if got is not None:
-                    seq, found = got
+                    seq, found, how = got
                     cand[r] = seq
                     if log:
                         log(f"coordination: {r}'s order {how} around its piles")
@@ -207,6 +197,25 @@ def coordinate(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand
     return tm
 
 
+def _new_order(instance: Instance, steps: Steps, r: str, seq: list[str], prefer: Prefer,
+               avoid: frozenset[str], deadline: float | None
+               ) -> tuple[list[str], tuple[list[Option], Option | None], str] | None:
+    """Rig ``r``'s holes ``seq`` in an order whose heading chain avoids its own piles and ``avoid``,
+    with that chain and how it was found: the order repaired (:mod:`.reorder`, only when nothing is
+    to be avoided, at most ``REPAIR_S`` + ``REPAIR_PER_HOLE_S`` per hole), else built again backwards
+    from the park pose (:mod:`.peel`); None when neither gives one."""
+    if not avoid:
+        until = time.monotonic() + REPAIR_S + REPAIR_PER_HOLE_S * len(seq)
+        got = repair_order(instance, steps.arcs, r, seq, lambda order: route_dp(
+            instance, steps, r, order, prefer, avoid, asks=REPAIR_ASKS, deadline=deadline),
+            lambda: steps.stuck.get(r, []), deadline=min(until, deadline or math.inf))
+        if got is not None:
+            return got[0], got[1], "repaired"
+    order = peel_order(instance, steps, r, seq, avoid, asks=PEEL_ASKS, deadline=deadline)
+    chain = route_dp(instance, steps, r, order, prefer, avoid, asks=PEEL_ASKS, deadline=deadline) if order else None
+    return (order, chain, "peeled") if chain is not None else None
+
+
 def _fewer_waits(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, routes: dict[str, tuple],
                  cand: dict[str, list[str]], tm: Timed, forced: dict[str, set[str]], route: Callable[[str], bool],
                  deadline: float | None, log=None) -> Timed:
@@ -250,7 +259,7 @@ def construction_of(instance: Instance, arcs: Arcs, transitions: Mapping[str, li
         trs = transitions.get(r, [])
         into = [tr for tr in trs if tr.dest.is_hole]
         seqs[r] = [tr.dest.ref for tr in into]
-        opts[r] = [arcs.add(arcs.group_of[r] if tr.origin.is_hole else r, tr)[0] for tr in into]
+        opts[r] = [arcs.add(arcs.scope(r, tr.origin, tr.dest), tr)[0] for tr in into]
         last = trs[-1] if trs else None
         parks[r] = arcs.add(r, last)[0] if last is not None and last.dest.kind == "park" and into else None
     return Construction(seqs, opts, parks, True)

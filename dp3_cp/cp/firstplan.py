@@ -185,8 +185,8 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     """The serpentine constructions of a bench with rows as warm starts: each realised as it is,
     else timed by precedences, else re-timed by CP-SAT; the large benches' reverse-out runs routed
     and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT. Whether another
-    turn may help: False when every construction was tried and none was complete (the bench's
-    shape has none)."""
+    turn may help: False when every construction was tried, none gave a plan and (up to
+    ``SERPENTINE_HOLES`` holes) none was complete, so that none can seed CP-SAT either."""
     if len(instance.targets) > SERPENTINE_HOLES:
         for cand in candidates(instance):
             if time.monotonic() > deadline - 1.0:

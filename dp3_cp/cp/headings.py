@@ -43,12 +43,9 @@ class Steps:
         self.stuck: dict[str, list[int]] = {}
         self.failed: str | None = None  #: the last rig for which :func:`coordinate` found no route
 
-    def _scope(self, rig: str, o: Endpoint, d: Endpoint) -> str:
-        return self.arcs.group_of[rig] if o.is_hole and d.is_hole else rig
-
     def options(self, rig: str, o: Endpoint, d: Endpoint, piles: frozenset[str]) -> list[Option]:
         """Known options from ``o`` to any heading of ``d.ref`` (``d.heading`` ignored for holes)."""
-        lst = self.arcs.arc_list(self._scope(rig, o, d), o, d)
+        lst = self.arcs.arc_list(self.arcs.scope(rig, o, d), o, d)
         return [x for x in lst if x.origin == o and (not d.is_hole or x.dest.ref == d.ref)
                 and not (x.touches & piles)]
 
@@ -73,7 +70,7 @@ class Steps:
         tr: Transition | None = self.oracle.transition(rig, o, d, piles)
         opt = None
         if tr is not None and not (frozenset(tr.touches) & piles):
-            opt = self.arcs.add(self._scope(rig, o, d), tr)[0]
+            opt = self.arcs.add(self.arcs.scope(rig, o, d), tr)[0]
         self.asked[key] = opt
         self.answers.setdefault(key[:3], []).append((piles, opt))
         return opt

@@ -231,8 +231,7 @@ def run_lazy(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space,
         options_added = 0
         for (rid, o, d, piles, tr) in rz.replanned:
             if tr is not None:
-                scope = arcs.group_of[rid] if (o.is_hole and d.is_hole) else rid
-                options_added += arcs.add(scope, tr)[1]
+                options_added += arcs.add(arcs.scope(rid, o, d), tr)[1]
         violations = verify(instance, rz.plan) if rz.ok else ["realisation failed"]
         verified = rz.ok and not violations
         new_cuts: list = []

@@ -117,9 +117,9 @@ def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
                 if k not in best or cost(o) < cost(best[k]):
                     best[k] = o
         ask = []
-        if dest.is_hole and pos[dest.ref] > 0 and holes[pos[dest.ref] - 1] in pool \
-                and holes[pos[dest.ref] - 1] not in near:  # the given order's step beyond the tables
-            ask.append(holes[pos[dest.ref] - 1])
+        prev = holes[pos[dest.ref] - 1] if dest.is_hole and pos[dest.ref] > 0 else None
+        if prev in pool and prev not in near:  # the given order's step beyond the tables
+            ask.append(prev)
         if not best:  # the tables hold no way: the nearest holes left asked
             to = xy[dest.ref] if dest.is_hole else (park.x, park.y)
             ask += sorted(pool, key=lambda h: (math.hypot(xy[h][0] - to[0], xy[h][1] - to[1]), h))[:NEAREST]
@@ -164,6 +164,6 @@ def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
 def _into(arcs: Arcs, rig: str, i: str, dest: Endpoint, piles: frozenset[str]) -> list[Option]:
     """The options of ``arcs`` out of hole ``i`` (any heading) into ``dest`` (its heading as it is)
     that touch none of ``piles``."""
-    scope = arcs.group_of[rig] if dest.is_hole else rig
-    return [o for o in arcs.arc_list(scope, Endpoint.hole(i, 0), dest)
+    origin = Endpoint.hole(i, 0)
+    return [o for o in arcs.arc_list(arcs.scope(rig, origin, dest), origin, dest)
             if o.origin.ref == i and o.dest == dest and not (o.touches & piles)]

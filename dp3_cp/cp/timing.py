@@ -117,8 +117,7 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
         stand(Item("start", r), SOURCE, 0.0, (r, 0) if n else None, 0.0, Endpoint.start(r))
         touches.append((Item("start", r), space.pose_piles.get((r, "start"), frozenset())))
         for k, o in enumerate(legs):
-            scope = arcs.group_of[r] if o.origin.is_hole and o.dest.is_hole else r
-            it = Item("move", scope, o.name)
+            it = Item("move", arcs.scope(r, o.origin, o.dest), o.name)
             hole_at[it] = o.dest.ref if o.dest.is_hole else ""
             span[it] = _Span(r, (r, k), 0.0, (r, k), dur[r][k])
             times = np.asarray(o.transition.sweep_times, dtype=float).reshape(-1, 2)
