@@ -25,6 +25,7 @@ from typing import Callable
 from ..instance import Instance
 from ..motion.api import MotionOracle
 from .arcs import Arcs
+from .backward import backward_routes
 from .coordinate import Construction, coordinate
 from .headings import Steps, prefer_routed
 from .improve import Incumbent, realise_checked
@@ -33,7 +34,7 @@ from .serpentine import candidates, serpentines, timed_construction
 from .construct import assign_blocks, row_sweep_hint, sweep_order
 from .lazy import run_lazy
 from .reorder import exit_blockers
-from .timing import time_routes
+from .timing import Timed, time_routes
 from .space import Space
 
 ROUNDS = 30  #: routing rounds at most before giving up on a first plan
@@ -46,6 +47,10 @@ SERPENTINE_SHARE = 0.65
 QUICK_SHARE = 0.4  #: share of the time the serpentines may take first, realised or timed by precedences
 QUICK_S, QUICK_PER_HOLE_S = 4.0, 0.1  #: ... and at most this long (s, and s per hole): the routing's turn
 SERPENTINE_HOLES = 150  #: larger benches try the reverse-out serpentines (timed by precedences) only
+BACKWARD_SHARE = 0.3  #: share of the time left that the routes built backwards may take, timed
+#: the routes built backwards tried in turn: (oracle queries per hole, cost of a hole near another rig's, s)
+VARIANTS = ((0.0, 120.0), (1.0, 120.0), (0.0, 600.0), (1.0, 600.0))
+SWAPS = 4  #: first holes swapped between two rigs whose items no order fits, at most
 
 
 def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, router: Router,
@@ -64,6 +69,10 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
             + ("a verified plan" if inc.best is not None else "none verified")
             + ("" if again or inc.best is not None else ", and no complete construction: not tried again"))
+    if inc.best is not None:
+        return []
+    initial = _backward(instance, oracle, arcs, space, steps, inc, verify,
+                        time.monotonic() + BACKWARD_SHARE * (deadline - time.monotonic()))
     if inc.best is not None:
         return []
     phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
@@ -170,6 +179,57 @@ def _no_motion(arcs: Arcs, router: Router, r: str, seq: list[str], p: int) -> st
     if seq:
         router.forbid_leg(r, seq[-1], park=True)
     return f"rig {r}: no motion to its park pose from hole {seq[-1] if seq else '-'} around the piles"
+
+
+def _backward(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, steps: Steps,
+              inc: Incumbent, verify: Callable, deadline: float) -> dict[str, list[str]] | None:
+    """Every rig's route built backwards from the park poses (:mod:`.backward`), coordinated and
+    verified into ``inc``: first from the tables alone, then asking the oracle, then keeping the rigs
+    further apart (``VARIANTS``), while the time lasts. When two rigs' items fit in no order (their
+    first holes beside each other's start legs, say), the two holes are swapped between them and the
+    routes timed again (at most ``SWAPS`` times). The first routes, as a warm start for the routing
+    (None: no time)."""
+    log = inc.log
+    first = None
+    for k, (asks, near_s) in enumerate(VARIANTS):
+        if time.monotonic() > deadline - 1.0:
+            break
+        t0 = time.monotonic()
+        built = backward_routes(instance, steps, asks=int(asks * len(instance.targets)), near_s=near_s,
+                                deadline=deadline)
+        routes, rest = built.routes, built.rest
+        first = first or {r: list(seq) for r, seq in routes.items()}
+        if log:
+            log(f"{t0 - inc.t0:6.1f} s  routes built backwards, variant {k + 1} ({time.monotonic() - t0:.1f} s)"
+                + (f", {len(rest)} holes no rig could take: {', '.join(rest[:6])}" if rest else ""))
+        prefer = {r: prefer_routed(built.heading, len(instance.settings.heading_grid_deg())) for r in routes}
+        for _ in range(SWAPS + 1):
+            if time.monotonic() > deadline - 0.5:
+                break
+            cand = {r: list(seq) for r, seq in routes.items()}
+            out = coordinate(instance, oracle, arcs, space, cand, prefer, deadline=deadline, steps=steps,
+                             asks=0.5, dp=True, log=log)
+            if isinstance(out, tuple):
+                rz, problems = realise_checked(instance, oracle, out[1].schedules, verify)
+                if not problems:
+                    inc.offer(rz, "backward", out[0])
+                    return first
+                if log:
+                    log(f"routes built backwards timed, but the plan has {len(problems)} problems ({problems[0]})")
+                break
+            if not isinstance(out, Timed) or len(out.conflict) != 2:
+                if log:
+                    log("routes built backwards: " + (f"rigs block each other: {'; '.join(out.cycle[:2])}"
+                                                      if isinstance(out, Timed) else f"no route for {steps.failed}"))
+                break
+            (ra, ha), (rb, hb) = out.conflict
+            if ra == rb or not ha or not hb or not (instance.may_drill(ra, hb) and instance.may_drill(rb, ha)):
+                break
+            routes[ra] = [hb if h == ha else h for h in routes[ra]]
+            routes[rb] = [ha if h == hb else h for h in routes[rb]]
+            if log:
+                log(f"routes built backwards: {ra} and {rb} block each other at {ha} and {hb}; swapped")
+    return first
 
 
 def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Construction, deadline: float) -> bool:
