@@ -1,10 +1,17 @@
 """The first verified plan: routing (:mod:`.route`) and coordination (:mod:`.coordinate`) in a
 lazy loop, the serpentine constructions as extra warm starts.
 
-First the serpentine constructions of a bench with rows, as they are or timed
-by precedences (at most ``QUICK_S`` + ``QUICK_PER_HOLE_S`` per hole; when every one was tried and
-none was complete, the serpentines are not tried again later). Then solve, check,
-add, re-solve: the routing's routes go to the coordination; when a
+First every rig's route built backwards from the park poses (:mod:`.backward`: no motion over
+a pile that exists when it is driven, on any bench shape) from the tables, coordinated; then the
+serpentine constructions of a bench with rows, as they are or timed by precedences (at most
+``QUICK_S`` + ``QUICK_PER_HOLE_S`` per hole; when every one was tried and none was complete, the
+serpentines are not tried again later), the better plan kept; with no plan yet, the routes built
+backwards again, asking the oracle and keeping the rigs apart (``VARIANTS``). Their routes are the
+routing's warm start when none verifies; when one does, the routing below still runs for
+``ROUTING_SHARE`` of the time left and its first verified plan, when better, is kept (the
+constructions win on different benches). Then solve, check, add, re-solve, each round's
+allocation also ordered backwards (the construction keeping each hole with the rig the routing
+gave it to where it can): the routing's routes go to the coordination; when a
 rig's heading search finds no motion along its route (the oracle has none for
 a hole pair the routing estimated, or none around the rig's own piles), that
 hole pair is forbidden to the routing; when the routes and piles block each
@@ -25,7 +32,7 @@ from typing import Callable
 from ..instance import Instance
 from ..motion.api import MotionOracle
 from .arcs import Arcs
-from .backward import backward_routes
+from .backward import Backward, backward_routes
 from .coordinate import Construction, coordinate
 from .headings import Steps, prefer_routed
 from .improve import Incumbent, realise_checked
@@ -48,8 +55,10 @@ QUICK_SHARE = 0.4  #: share of the time the serpentines may take first, realised
 QUICK_S, QUICK_PER_HOLE_S = 4.0, 0.1  #: ... and at most this long (s, and s per hole): the routing's turn
 SERPENTINE_HOLES = 150  #: larger benches try the reverse-out serpentines (timed by precedences) only
 BACKWARD_SHARE = 0.3  #: share of the time left that the routes built backwards may take, timed
-#: the routes built backwards tried in turn: (oracle queries per hole, cost of a hole near another rig's, s)
-VARIANTS = ((0.0, 120.0), (1.0, 120.0), (0.0, 600.0), (1.0, 600.0))
+FIRST_S, FIRST_PER_HOLE_S = 1.0, 0.03  #: ... and at most this long (s, and s per hole) the first time
+#: the routes built backwards tried in turn (the first before the serpentines, the others after them when
+#: no plan was found): (oracle queries per hole, cost of a hole near another rig's, s)
+VARIANTS = ((0.25, 120.0), (1.0, 120.0), (0.25, 600.0), (1.0, 600.0))
 SWAPS = 4  #: first holes swapped between two rigs whose items no order fits, at most
 
 
@@ -61,25 +70,29 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     steps = Steps(arcs, oracle, reuse=True)
     size = len(instance.settings.heading_grid_deg())
     stuck: list[str] = []
-    initial = None
+    initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
+        BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
     t_quick = time.monotonic()
+    before = inc.best
     again = _serpentines(instance, oracle, arcs, space, inc, verify, t_quick + min(
         QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets)), quick=True)
     if log:
         log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
-            + ("a verified plan" if inc.best is not None else "none verified")
+            + ("a better verified plan" if inc.best is not before else "none better verified")
             + ("" if again or inc.best is not None else ", and no complete construction: not tried again"))
-    if inc.best is not None:
+    if inc.best is not before:
         return []
-    initial = _backward(instance, oracle, arcs, space, steps, inc, verify,
-                        time.monotonic() + BACKWARD_SHARE * (deadline - time.monotonic()))
-    if inc.best is not None:
-        return []
+    if inc.best is None:
+        initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[1:],
+                            time.monotonic() + BACKWARD_SHARE * (deadline - time.monotonic())) or initial
+    have_plan = inc.best is not None  # then the routing's first plan, if it comes soon, is a second start
+    if have_plan:
+        initial = None
     phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
-    warm_done = not again
+    warm_done = not again or have_plan
     for rnd in range(ROUNDS):
         left = deadline - time.monotonic()
-        if left < 1.0:
+        if left < 1.0 or (have_plan and time.monotonic() > phase_end):
             break
         if not warm_done and rnd and time.monotonic() > phase_end:  # the serpentines, then routing again
             warm_done = True
@@ -104,13 +117,22 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             log(f"{time.monotonic() - inc.t0:6.1f} s  routing round {rnd + 1}: makespan estimate "
                 f"{routes.makespan_s:.0f} s, {len(routes.far)} hole pairs beyond the motion tables")
         seqs = routes.sequences()
+        until = min(deadline - 0.5, time.monotonic() + max(5.0, COORDINATE_SHARE * left))
+        if have_plan:
+            until = min(until, max(phase_end, time.monotonic() + 1.0))
+        before = inc.best  # the routing's allocation ordered backwards, then its own order
+        _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], until,
+                  owner={h: r for r, seq in seqs.items() for h in seq})
+        guided = inc.best is not before
         prefer = {r: prefer_routed(routes.headings(), size) for r in seqs}
         steps.failed = None
         asks = 0.0 if rnd < FAST_ROUNDS else 0.5 + 0.25 * (rnd - FAST_ROUNDS)
-        until = min(deadline - 0.5, time.monotonic() + max(5.0, COORDINATE_SHARE * left))
         out = coordinate(instance, oracle, arcs, space, seqs, prefer, deadline=until, steps=steps,
                          asks=asks, dp=True, log=log)
         initial = seqs
+        if guided and not have_plan:  # a plan: the routing goes on for its share of the time only
+            have_plan = True
+            phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
         if isinstance(out, tuple):
             built, tm = out
             rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
@@ -182,54 +204,72 @@ def _no_motion(arcs: Arcs, router: Router, r: str, seq: list[str], p: int) -> st
 
 
 def _backward(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, steps: Steps,
-              inc: Incumbent, verify: Callable, deadline: float) -> dict[str, list[str]] | None:
-    """Every rig's route built backwards from the park poses (:mod:`.backward`), coordinated and
-    verified into ``inc``: first from the tables alone, then asking the oracle, then keeping the rigs
-    further apart (``VARIANTS``), while the time lasts. When two rigs' items fit in no order (their
-    first holes beside each other's start legs, say), the two holes are swapped between them and the
-    routes timed again (at most ``SWAPS`` times). The first routes, as a warm start for the routing
-    (None: no time)."""
+              inc: Incumbent, verify: Callable, variants, deadline: float,
+              owner: dict[str, str] | None = None) -> dict[str, list[str]] | None:
+    """Every rig's route built backwards from the park poses (:mod:`.backward`; ``owner``: an
+    allocation it keeps to where it can), coordinated and verified into ``inc``: each of
+    ``variants`` (of ``VARIANTS``) in turn while the time lasts, until one verifies. The first
+    routes, as a warm start for the routing (None: no time)."""
     log = inc.log
     first = None
-    for k, (asks, near_s) in enumerate(VARIANTS):
+    for asks, near_s in variants:
         if time.monotonic() > deadline - 1.0:
             break
         t0 = time.monotonic()
         built = backward_routes(instance, steps, asks=int(asks * len(instance.targets)), near_s=near_s,
-                                deadline=deadline)
-        routes, rest = built.routes, built.rest
-        first = first or {r: list(seq) for r, seq in routes.items()}
+                                owner=owner, deadline=deadline)
+        first = first or {r: list(seq) for r, seq in built.routes.items()}
         if log:
-            log(f"{t0 - inc.t0:6.1f} s  routes built backwards, variant {k + 1} ({time.monotonic() - t0:.1f} s)"
-                + (f", {len(rest)} holes no rig could take: {', '.join(rest[:6])}" if rest else ""))
-        prefer = {r: prefer_routed(built.heading, len(instance.settings.heading_grid_deg())) for r in routes}
-        for _ in range(SWAPS + 1):
-            if time.monotonic() > deadline - 0.5:
-                break
-            cand = {r: list(seq) for r, seq in routes.items()}
-            out = coordinate(instance, oracle, arcs, space, cand, prefer, deadline=deadline, steps=steps,
-                             asks=0.5, dp=True, log=log)
-            if isinstance(out, tuple):
-                rz, problems = realise_checked(instance, oracle, out[1].schedules, verify)
-                if not problems:
-                    inc.offer(rz, "backward", out[0])
-                    return first
-                if log:
-                    log(f"routes built backwards timed, but the plan has {len(problems)} problems ({problems[0]})")
-                break
-            if not isinstance(out, Timed) or len(out.conflict) != 2:
-                if log:
-                    log("routes built backwards: " + (f"rigs block each other: {'; '.join(out.cycle[:2])}"
-                                                      if isinstance(out, Timed) else f"no route for {steps.failed}"))
-                break
-            (ra, ha), (rb, hb) = out.conflict
-            if ra == rb or not ha or not hb or not (instance.may_drill(ra, hb) and instance.may_drill(rb, ha)):
-                break
-            routes[ra] = [hb if h == ha else h for h in routes[ra]]
-            routes[rb] = [ha if h == hb else h for h in routes[rb]]
-            if log:
-                log(f"routes built backwards: {ra} and {rb} block each other at {ha} and {hb}; swapped")
+            log(f"{t0 - inc.t0:6.1f} s  routes built backwards{' on the routing allocation' if owner else ''}, "
+                f"{asks:g} oracle queries per hole, {near_s:g} s near another rig ({time.monotonic() - t0:.1f} s)"
+                + (f", {len(built.forced)} taken over piles" if built.forced else "")
+                + (f", {len(built.rest)} holes no rig could take: {', '.join(built.rest[:6])}" if built.rest else ""))
+        if _coordinated(instance, oracle, arcs, space, steps, inc, verify, built, deadline):
+            break
     return first
+
+
+def _coordinated(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, steps: Steps,
+                 inc: Incumbent, verify: Callable, built: Backward, deadline: float) -> bool:
+    """Routes built backwards coordinated (heading DP, timing) and, when verified, offered to ``inc``
+    (whether that happened). When two rigs' items fit in no order (their first holes beside each
+    other's start legs, say), the two holes are swapped between them and the routes timed again (at
+    most ``SWAPS`` times); timed routes that do not verify are re-timed by CP-SAT."""
+    log = inc.log
+    routes = {r: list(seq) for r, seq in built.routes.items()}
+    prefer = {r: prefer_routed(built.heading, len(instance.settings.heading_grid_deg())) for r in routes}
+    for _ in range(SWAPS + 1):
+        if time.monotonic() > deadline - 0.5:
+            return False
+        cand = {r: list(seq) for r, seq in routes.items()}
+        steps.failed = None
+        out = coordinate(instance, oracle, arcs, space, cand, prefer, deadline=deadline, steps=steps,
+                         asks=0.5, dp=True, log=log)
+        if isinstance(out, tuple):
+            rz, problems = realise_checked(instance, oracle, out[1].schedules, verify)
+            if not problems:
+                inc.offer(rz, "backward", out[0])
+                return True
+            if log:
+                log(f"routes built backwards timed, but the plan has {len(problems)} problems "
+                    f"({problems[0]}); CP-SAT re-times them")
+            before = inc.best
+            _retimed(instance, oracle, arcs, space, inc, verify, out[0], deadline)
+            return inc.best is not before
+        if not isinstance(out, Timed) or len(out.conflict) != 2:
+            if log:
+                log("routes built backwards: " + (
+                    f"rigs block each other: {'; '.join(out.cycle[:2])}" if isinstance(out, Timed) else
+                    f"no route for {steps.failed}" if steps.failed else "the coordination ran out of time"))
+            return False
+        (ra, ha), (rb, hb) = out.conflict
+        if ra == rb or not ha or not hb or not (instance.may_drill(ra, hb) and instance.may_drill(rb, ha)):
+            return False
+        routes[ra] = [hb if h == ha else h for h in routes[ra]]
+        routes[rb] = [ha if h == hb else h for h in routes[rb]]
+        if log:
+            log(f"routes built backwards: {ra} and {rb} block each other at {ha} and {hb}; swapped")
+    return False
 
 
 def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Construction, deadline: float) -> bool:

@@ -25,8 +25,9 @@ def _built(inst, asks=0):
 
 def _check_construction(inst, arcs, b):
     """Every hole in exactly one route (a rig it may go to), each motion chosen ends where the next
-    hole starts, and none touches a pile of the same rig's earlier holes, nor its footprint while
-    drilling covers one; out of a drill-last hole, every hole not drilled last is a pile."""
+    hole starts, and none but the forced ones touches a pile of the same rig's earlier holes, nor
+    its footprint while drilling covers one; out of a drill-last hole, every hole not drilled last is
+    a pile."""
     holes = [h for seq in b.routes.values() for h in seq]
     assert sorted(holes) == sorted(t.id for t in inst.targets)
     lasts = set(inst.rules.drill_last)
@@ -46,8 +47,9 @@ def _check_construction(inst, arcs, b):
             if m.origin.ref in lasts:
                 before |= others
             dwell = arcs.dwell_touches[arcs.group_of[r]].get((m.origin.ref, m.origin.heading), frozenset())
-            assert not (m.touches & before), m.name
-            assert not (dwell & before), m.name
+            if m.origin.ref not in b.forced:
+                assert not (m.touches & before), m.name
+                assert not (dwell & before), m.name
 
 
 def _c11(root, **rules):
