@@ -8,7 +8,7 @@ serpentine constructions of a bench with rows, as they are or timed by precedenc
 serpentines are not tried again later), the better plan kept; with no plan yet, the routes built
 backwards again, asking the oracle and keeping the rigs apart (``VARIANTS``). Their routes are the
 routing's warm start when none verifies; when one does, the routing below still runs for
-``ROUTING_SHARE`` of the time left and its first verified plan, when better, is kept (the
+``PLAN_ROUTING_SHARE`` of the time left and its first verified plan, when better, is kept (the
 constructions win on different benches). Then solve, check, add, re-solve, each round's
 allocation also ordered backwards (the construction keeping each hole with the rig the routing
 gave it to where it can): the routing's routes go to the coordination; when a
@@ -50,12 +50,13 @@ ROUTE_SHARE = 0.15  #: share of the time left that the first routing may take
 COORDINATE_SHARE = 0.15  #: ... and one coordination of a routing's routes
 ROUTING_SHARE = 0.3  #: share of the time left after the tables for the first routing rounds (then the
 #: serpentines with ``SERPENTINE_SHARE`` of what is left, then routing rounds again)
+PLAN_ROUTING_SHARE = 0.5  #: ... and for the whole routing loop once the routes built backwards gave a plan
 SERPENTINE_SHARE = 0.65
 QUICK_SHARE = 0.4  #: share of the time the serpentines may take first, realised or timed by precedences
 QUICK_S, QUICK_PER_HOLE_S = 4.0, 0.1  #: ... and at most this long (s, and s per hole): the routing's turn
 SERPENTINE_HOLES = 150  #: larger benches try the reverse-out serpentines (timed by precedences) only
 BACKWARD_SHARE = 0.3  #: share of the time left that the routes built backwards may take, timed
-FIRST_S, FIRST_PER_HOLE_S = 1.0, 0.03  #: ... and at most this long (s, and s per hole) the first time
+FIRST_S, FIRST_PER_HOLE_S = 1.0, 0.06  #: ... and at most this long (s, and s per hole) the first time
 #: the routes built backwards tried in turn (the first before the serpentines, the others after them when
 #: no plan was found): (oracle queries per hole, cost of a hole near another rig's, s)
 VARIANTS = ((0.25, 120.0), (1.0, 120.0), (0.25, 600.0), (1.0, 600.0))
@@ -88,7 +89,8 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     have_plan = inc.best is not None  # then the routing's first plan, if it comes soon, is a second start
     if have_plan:
         initial = None
-    phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
+    share = PLAN_ROUTING_SHARE if have_plan else ROUTING_SHARE
+    phase_end = time.monotonic() + share * (deadline - time.monotonic())
     warm_done = not again or have_plan
     for rnd in range(ROUNDS):
         left = deadline - time.monotonic()
@@ -132,7 +134,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         initial = seqs
         if guided and not have_plan:  # a plan: the routing goes on for its share of the time only
             have_plan = True
-            phase_end = time.monotonic() + ROUTING_SHARE * (deadline - time.monotonic())
+            phase_end = time.monotonic() + PLAN_ROUTING_SHARE * (deadline - time.monotonic())
         if isinstance(out, tuple):
             built, tm = out
             rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
