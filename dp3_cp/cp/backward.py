@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from ..instance import Instance
 from ..motion.api import Endpoint
 from .arcs import Option
-from .headings import Steps
+from .headings import Steps, facing_away, nearest_holes
 
 DEGREE_S = 20.0  #: cost of each neighbour of a hole still left (s): holes with few ways left go first
 NEAR_S = 120.0  #: cost of a hole near another rig's current hole (s)
@@ -226,14 +226,10 @@ class _Build:
         out = [o for o in self.table_options(r, pool) if self.clear(r, o, self.piles(r, o.origin.ref))]
         if out or self._late():
             return out
-        xy = self.xy
-        to = xy[e.ref] if e.is_hole else (self.instance.rig(r).park.x, self.instance.rig(r).park.y)
-        grid = self.instance.settings.heading_grid_deg()
-        for i in sorted(pool, key=lambda h: (math.hypot(xy[h][0] - to[0], xy[h][1] - to[1]), h))[:NEAREST]:
-            away = math.degrees(math.atan2(xy[i][1] - to[1], xy[i][0] - to[0]))
+        to = self.xy[e.ref] if e.is_hole else (self.instance.rig(r).park.x, self.instance.rig(r).park.y)
+        for i in nearest_holes(self.instance, pool, to, NEAREST):
             pl = self.piles(r, i)
-            for a in sorted(self.arcs.headings[i],
-                            key=lambda k: abs(math.remainder(grid[k] - away, 360.0)))[:ASK_HEADINGS]:
+            for a in facing_away(self.instance, self.arcs, i, to)[:ASK_HEADINGS]:
                 o = Endpoint.hole(i, a)
                 if not self.steps.known(r, o, e, pl):
                     if self._late():

@@ -290,6 +290,23 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     return chain[::-1], park_opt
 
 
+def facing_away(instance: Instance, arcs: Arcs, hole: str, to: tuple[float, float]) -> list[int]:
+    """The allowed grid headings of ``hole``, those facing away from the point ``to`` (m) first: a rig
+    backs out of a hole, and backing straight towards the next one is the fastest way there."""
+    grid = instance.settings.heading_grid_deg()
+    t = instance.target(hole)
+    away = math.degrees(math.atan2(t.y - to[1], t.x - to[0]))
+    return sorted(arcs.headings[hole], key=lambda a: abs(math.remainder(grid[a] - away, 360.0)))
+
+
+def nearest_holes(instance: Instance, holes, to: tuple[float, float], n: int) -> list[str]:
+    """The ``n`` of ``holes`` nearest to the point ``to`` (m), ties by id."""
+    def dist(h: str) -> tuple[float, str]:
+        t = instance.target(h)
+        return math.hypot(t.x - to[0], t.y - to[1]), h
+    return sorted(holes, key=dist)[:n]
+
+
 def prefer_routed(heading: Mapping[str, int], size: int) -> Prefer:
     """Headings in the order: the one routed (``heading[hole]``), then by angle from it."""
     def order(_: int, h: str) -> list[int]:

@@ -25,13 +25,12 @@ Units: seconds.
 """
 from __future__ import annotations
 
-import math
 import time
 
 from ..instance import Instance
 from ..motion.api import Endpoint
 from .arcs import Arcs, Option
-from .headings import OTHER_TOUCH_S, Steps
+from .headings import OTHER_TOUCH_S, Steps, facing_away, nearest_holes
 
 NEAREST = 2  #: holes left asked of the oracle, the nearest first, where the tables hold no way around the piles
 ASK_HEADINGS = 2  #: headings of a hole asked of the oracle for one motion
@@ -59,7 +58,6 @@ def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
             into.setdefault(j, []).append(i)
     xy = {t.id: (t.x, t.y) for t in instance.targets}
     pos = {h: k for k, h in enumerate(holes)}
-    grid = instance.settings.heading_grid_deg()
     park = instance.rig(rig).park
     left = [asks]
 
@@ -74,7 +72,7 @@ def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
         """The oracle's fastest motion out of ``i`` into ``dest`` around ``pl`` (its first
         ``ASK_HEADINGS`` headings, those facing away from ``dest`` first)."""
         best = None
-        for a in prefer(i, dest)[:ASK_HEADINGS]:
+        for a in facing_away(instance, arcs, i, at(dest))[:ASK_HEADINGS]:
             o = Endpoint.hole(i, a)
             if not steps.known(rig, o, dest, pl):
                 if left[0] <= 0 or (deadline is not None and time.monotonic() > deadline):
@@ -85,12 +83,8 @@ def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
                 best = got
         return best
 
-    def prefer(i: str, dest: Endpoint) -> list[int]:
-        """``i``'s headings, facing away from ``dest`` first (the rig backs out of a hole, and
-        backing straight towards the next is the fastest way there)."""
-        to = xy[dest.ref] if dest.is_hole else (park.x, park.y)
-        away = math.degrees(math.atan2(xy[i][1] - to[1], xy[i][0] - to[0]))
-        return sorted(arcs.headings[i], key=lambda a: abs(math.remainder(grid[a] - away, 360.0)))
+    def at(dest: Endpoint) -> tuple[float, float]:
+        return xy[dest.ref] if dest.is_hole else (park.x, park.y)
 
     def ways_in(i: str, a: int, remaining: set[str]) -> bool:
         """Whether a hole of ``remaining`` has a table motion into (``i``, ``a``) around the piles
@@ -121,8 +115,7 @@ def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
         if prev in pool and prev not in near:  # the given order's step beyond the tables
             ask.append(prev)
         if not best:  # the tables hold no way: the nearest holes left asked
-            to = xy[dest.ref] if dest.is_hole else (park.x, park.y)
-            ask += sorted(pool, key=lambda h: (math.hypot(xy[h][0] - to[0], xy[h][1] - to[1]), h))[:NEAREST]
+            ask += nearest_holes(instance, pool, at(dest), NEAREST)
         for i in dict.fromkeys(ask):
             o = asked(i, dest, piles(i, remaining))
             if o is not None:
