@@ -173,6 +173,7 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
         x, y = span[key[0]], span[key[1]]
         if x.rig != y.rig:  # one decision per pair of items: every piece of one before the other's
             groups.setdefault((key[0], key[1]), []).append((_piece(x, wa), _piece(y, wb)))
+    pairs = [_Pair.of(pcs) for pcs in groups.values()]
     names = list(groups)
     for u, v, w, tag in fixed:
         try:
@@ -191,33 +192,31 @@ def time_routes(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
             conflict = [(span[it].rig, hole_at.get(it, "")), (dep_of[hole][0], hole)] if it is not None else []
             return Timed(None, _ttc(nowait, dur), None, len(groups), 0, text, blocking,
                          sorted(late, key=late.get), fixed_cycle=True, conflict=conflict)
-    pieces_of = list(groups.values())
     prefer: set[int] = set()  # pairs whose way is turned against the times (after a dead end)
     flips = 0
     for _ in range(RESTARTS + 1):
-        done, dead, order = _decide(stn, point, pieces_of, prefer)
+        done, dead, order = _decide(stn, point, pairs, prefer)
         if dead is None:
             break
         # a dead end: turn the latest decision between the same two rigs not turned yet, start again
-        rigs = {pieces_of[dead][0][0].rig, pieces_of[dead][0][1].rig}
-        back = [k for k in reversed(order) if k not in prefer
-                and {pieces_of[k][0][0].rig, pieces_of[k][0][1].rig} == rigs]
+        rigs = {pairs[dead].x.rig, pairs[dead].y.rig}
+        back = [k for k in reversed(order) if k not in prefer and {pairs[k].x.rig, pairs[k].y.rig} == rigs]
         if not back:
             break
         prefer.add(back[0])
         flips += 1
     if dead is not None:
         a, b = names[dead]
-        pcs = pieces_of[dead]
+        pair = pairs[dead]
         # a motion that touches the pile of the hole the other rig stands on: routed around it, the
         # pair may go either way
         hole_of = {it: it.a for it in (a, b) if it.kind == "dwell"}
         blocking = [(span[m].rig, hole_of[d]) for m, d in ((a, b), (b, a))
                     if d in hole_of and m.kind == "move" and hole_of[d] in dict(touches).get(m, ())]
         return Timed(None, _ttc(nowait, dur), None, len(groups), flips,
-                     [f"{a.kind} {a.a} {a.b} ({pcs[0][0].rig}) and {b.kind} {b.a} {b.b} ({pcs[0][1].rig}): "
+                     [f"{a.kind} {a.a} {a.b} ({pair.x.rig}) and {b.kind} {b.a} {b.b} ({pair.y.rig}): "
                       "either order closes a cycle"], blocking,
-                     conflict=[(pcs[0][0].rig, hole_at.get(a, "")), (pcs[0][1].rig, hole_at.get(b, ""))])
+                     conflict=[(pair.x.rig, hole_at.get(a, "")), (pair.y.rig, hole_at.get(b, ""))])
     t = {v: done.earliest(p) for v, p in point.items()}
     out = []
     nowait_ttc, ttc = 0.0, 0.0
@@ -242,44 +241,56 @@ def _piece(sp: _Span, w) -> _Span:
     return _Span(sp.rig, sp.u, sp.a + float(w[0]), sp.u, sp.a + float(w[1]))
 
 
-def _decide(stn0: STN, point: dict, pieces_of: list, prefer: set[int]) -> tuple[STN, int | None, list[int]]:
+@dataclass(frozen=True)
+class _Pair:
+    """Two items of different rigs that meet, as one decision: ``x`` and ``y`` their spans (rig and
+    nodes), ``ax``/``ay`` their earliest piece's start after the departure node (s), and the lags
+    that put every piece of one before every meeting piece of the other: ``t[y.u] >= t[x.v] + xy``
+    (x first), ``t[x.u] >= t[y.v] + yx`` (y first). All pieces of an item share its nodes, so the
+    tightest piece alone decides (the others' precedences are implied)."""
+
+    x: _Span
+    y: _Span
+    ax: float
+    ay: float
+    xy: float
+    yx: float
+
+    @staticmethod
+    def of(pieces: list[tuple[_Span, _Span]]) -> "_Pair":
+        return _Pair(pieces[0][0], pieces[0][1], min(x.a for x, _ in pieces), min(y.a for _, y in pieces),
+                     max(x.b - y.a for x, y in pieces) + PAD_S, max(y.b - x.a for x, y in pieces) + PAD_S)
+
+
+def _decide(stn0: STN, point: dict, pairs: list[_Pair], prefer: set[int]) -> tuple[STN, int | None, list[int]]:
     """The greedy pass (see module docstring) on a copy of ``stn0`` (the fixed precedences; not
     changed): pairs in ``prefer`` first try the way against the times. Returns the network with the
     decisions, the pair that closed a cycle either way (None: all decided) and the decided pairs in
     order."""
     stn = stn0.copy()
 
-    def start(sp: _Span) -> float:
-        return stn.earliest(point[sp.u]) + sp.a
+    def starts(p: _Pair) -> tuple[float, float]:  # the earliest current start (s) of each item
+        return stn.earliest(point[p.x.u]) + p.ax, stn.earliest(point[p.y.u]) + p.ay
 
-    def key(pcs) -> float:  # the earliest current start (s) of either item of a pair
-        return min(min(start(x), start(y)) for x, y in pcs)
-
-    heap = [(key(pcs), k) for k, pcs in enumerate(pieces_of)]
+    heap = [(min(starts(p)), k) for k, p in enumerate(pairs)]
     heapq.heapify(heap)
     order: list[int] = []
     while heap:
         was, k = heapq.heappop(heap)
-        pcs = pieces_of[k]
-        now = key(pcs)
-        if now > was + TOL:
-            heapq.heappush(heap, (now, k))
+        p = pairs[k]
+        sx, sy = starts(p)
+        if min(sx, sy) > was + TOL:
+            heapq.heappush(heap, (min(sx, sy), k))
             continue
-        sx = min(start(x) for x, _ in pcs)
-        sy = min(start(y) for _, y in pcs)
-        ways = [pcs, [(y, x) for x, y in pcs]]
+        ways = [(p.x.v, p.y.u, p.xy), (p.y.v, p.x.u, p.yx)]
         if (sx > sy) != (k in prefer):
             ways.reverse()
-        for way in ways:
-            if any(f.v is None for f, _ in way):
+        for v, u, lag in ways:
+            if v is None:
                 continue
-            added: list[int] = []
-            try:
-                for f, sec in way:  # every piece of the first over before the second's starts
-                    added.append(stn.add_constraint(point[f.v], point[sec.u], lb=f.b - sec.a + PAD_S))
+            try:  # every piece of the first over before the second's start
+                stn.add_constraint(point[v], point[u], lb=lag)
             except InconsistentError:
-                for c in reversed(added):
-                    stn.remove_constraint(c)
                 continue
             order.append(k)
             break
