@@ -8,8 +8,8 @@ footprint comes within ``pile_radius + margin`` of its hole.
 Footprints are checked on whole arrays at once: shapely 2's vectorised
 ``contains`` / ``intersects`` on prepared geometries for fence and obstacles
 (only for the samples whose bit is closer to the fence or an obstacle than the
-footprint's circumradius), and an STRtree over the hole points to
-find the piles near a path. The distance from a hole to a footprint is the
+footprint's circumradius: a raster of the fence shrunk by it, the obstacles grown),
+and an STRtree over the hole points to find the piles near a path. The distance from a hole to a footprint is the
 point-to-rectangle distance in the footprint's own frame, computed by hand in
 numpy because it is needed for every (sample, hole) pair at once and is a few
 lines of arithmetic (shapely would build one polygon per pair). The ``_many``
@@ -29,16 +29,7 @@ from ..geometry import footprint_corners, footprint_polygons
 from ..instance import Instance, RigModel
 
 RASTER_CELL = 0.5  #: m, cell of the raster of certainly clear bit positions
-
-
-def _segment_distance(xs: np.ndarray, y: float, seg: np.ndarray) -> np.ndarray:
-    """Distance (m) from points ``(xs, y)`` to the nearest of segments ``seg`` (E, 2, 2)."""
-    ax, ay = seg[:, 0, 0][None, :], seg[:, 0, 1][None, :]
-    dx, dy = (seg[:, 1, 0] - seg[:, 0, 0])[None, :], (seg[:, 1, 1] - seg[:, 0, 1])[None, :]
-    px, py = xs[:, None] - ax, y - ay
-    ll = dx * dx + dy * dy
-    t = np.clip((px * dx + py * dy) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
-    return np.hypot(px - t * dx, py - t * dy).min(axis=1)
+QUAD_SEGS = 8  #: segments per quarter circle of the buffers that bound the raster's clear region
 
 
 class CollisionWorld:
@@ -90,28 +81,22 @@ class CollisionWorld:
     def _build_raster(self) -> None:
         """Cells (``RASTER_CELL`` m) in which any bit position keeps every footprint clear of fence and obstacles.
 
-        Cell centres are tested row by row: inside the fence (shapely ``contains_xy``) and far
-        enough from every boundary edge (point-to-segment distances in numpy, so that no
-        shapely point objects are made for the hundreds of thousands of cells of a big bench).
+        A cell is clear when its centre lies in the fence shrunk, less the obstacles grown, by the
+        footprint's circumradius plus half the cell's diagonal (shapely buffers, one vectorised
+        ``contains_xy`` over all cell centres). The buffers' arcs are polygons whose chords cut
+        inside the true arcs, so the radius is enlarged by 1 / cos(pi / (4 QUAD_SEGS)): every chord
+        then lies at least the radius from its arc's centre and the clear region is never too
+        large (a cell left out is merely checked exactly).
         """
         x0, y0, x1, y1 = self.fence.bounds
         cs = RASTER_CELL
         nx, ny = int(math.ceil((x1 - x0) / cs)) + 1, int(math.ceil((y1 - y0) / cs)) + 1
-        xs = x0 + (np.arange(nx) + 0.5) * cs
-        need = self.circumradius + cs * math.sqrt(0.5)
-        rings = [np.asarray(self.fence.exterior.coords)]
-        for geom in ([] if self.obstacles is None else list(getattr(self.obstacles, "geoms", [self.obstacles]))):
-            rings.append(np.asarray(geom.exterior.coords))
-            rings += [np.asarray(r.coords) for r in geom.interiors]
-        seg = np.concatenate([np.stack([r[:-1], r[1:]], axis=1) for r in rings])  # (E, 2, 2)
-        ok = np.zeros((nx, ny), bool)
-        for j in range(ny):
-            y = y0 + (j + 0.5) * cs
-            inside = shapely.contains_xy(self.fence, xs, np.full(nx, y))
-            if self.obstacles is not None:
-                inside &= ~shapely.contains_xy(self.obstacles, xs, np.full(nx, y))
-            ok[:, j] = inside & (_segment_distance(xs, y, seg) >= need)
-        self._raster = ok
+        need = (self.circumradius + cs * math.sqrt(0.5)) / math.cos(math.pi / (4 * QUAD_SEGS))
+        safe = self.fence.buffer(-need, quad_segs=QUAD_SEGS)
+        if self.obstacles is not None:
+            safe = safe.difference(self.obstacles.buffer(need, quad_segs=QUAD_SEGS))
+        gx, gy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * cs, y0 + (np.arange(ny) + 0.5) * cs, indexing="ij")
+        self._raster = shapely.contains_xy(safe, gx.ravel(), gy.ravel()).reshape(nx, ny)
         self._raster_origin = (x0, y0)
 
     def bits_clear(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
