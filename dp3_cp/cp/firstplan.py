@@ -179,8 +179,10 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             log(f"coordination: {stuck[0]}; " + (f"giving {', '.join(moved)}" if moved else "routing again"))
         if not moved:
             initial = None  # start the routing afresh
-    if inc.best is None and not warm_done:
-        _serpentines(instance, oracle, arcs, space, inc, verify, deadline)
+    if not warm_done or (again and have_plan and len(instance.targets) <= SERPENTINE_HOLES):
+        # with a plan: every serpentine, re-timed by CP-SAT where it must be, and the lazy loop, the best kept
+        _serpentines(instance, oracle, arcs, space, inc, verify, deadline if inc.best is None else
+                     time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()), every=inc.best is not None)
     return [] if inc.best is not None else stuck
 
 
@@ -255,9 +257,7 @@ def _coordinated(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Sp
             if log:
                 log(f"routes built backwards timed, but the plan has {len(problems)} problems "
                     f"({problems[0]}); CP-SAT re-times them")
-            before = inc.best
-            _retimed(instance, oracle, arcs, space, inc, verify, out[0], deadline)
-            return inc.best is not before
+            return _retimed(instance, oracle, arcs, space, inc, verify, out[0], deadline)
         if not isinstance(out, Timed) or len(out.conflict) != 2:
             if log:
                 log("routes built backwards: " + (
@@ -275,18 +275,21 @@ def _coordinated(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Sp
 
 
 def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Construction, deadline: float) -> bool:
-    """CP-SAT re-times ``built`` (the ``times`` step of :mod:`.improve`); whether that verified."""
+    """CP-SAT re-times ``built`` (the ``times`` step of :mod:`.improve`); whether that gave a new best plan."""
     from .improve import _lns_step
+    before = inc.best
     _lns_step(instance, oracle, arcs, space, inc, verify, built, "times", None,
               min(10.0, deadline - time.monotonic() - 0.5), [], 2, 0)
-    return inc.best is not None
+    return inc.best is not before
 
 
 def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                 quick: bool = False) -> bool:
+                 quick: bool = False, every: bool = False) -> bool:
     """The serpentine constructions of a bench with rows as warm starts: each realised as it is,
     else timed by precedences, else re-timed by CP-SAT; the large benches' reverse-out runs routed
-    and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT. Whether another
+    and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT; else with no verified
+    construction the CP-SAT lazy loop starts from the first one; ``every``: every construction and
+    the lazy loop are tried even after a verified plan (the best kept). Whether another
     turn may help: False when every construction was tried, none gave a plan and (up to
     ``SERPENTINE_HOLES`` holes) none was complete, so that none can seed CP-SAT either."""
     if len(instance.targets) > SERPENTINE_HOLES:
@@ -303,19 +306,8 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     hint = None
     for snake in serpentines(instance, oracle, arcs, deadline=deadline - 1.0):
         hint = hint or snake.hint(instance, arcs)
-        rz, problems = realise_checked(instance, oracle, snake.schedules(instance), verify)
-        if not problems:
-            inc.offer(rz, "serpentine", snake)
+        if _snake(instance, oracle, arcs, space, inc, verify, snake, deadline, quick) and not every:
             return True
-        if rz.ok and all(getattr(v, "rule", "") == "rig-overlap" for v in problems):
-            tm = time_routes(instance, oracle, arcs, space, snake.routes())
-            if tm.schedules is not None:
-                rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
-                if not problems:
-                    inc.offer(rz, "serpentine", snake)
-                    return True
-            if not quick and _retimed(instance, oracle, arcs, space, inc, verify, snake, deadline):
-                return True
         if time.monotonic() > deadline - 1.0:
             return True
     if quick:  # cut short by its deadline, the generator may have had more
@@ -331,3 +323,21 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     if out.best is not None:
         inc.offer(out.best, "serpentine")
     return True
+
+
+def _snake(instance, oracle, arcs, space, inc: Incumbent, verify, snake, deadline: float, quick: bool) -> bool:
+    """One serpentine realised as it is, else timed by precedences, else (not ``quick``) re-timed by
+    CP-SAT, into ``inc``; whether that gave a verified plan."""
+    rz, problems = realise_checked(instance, oracle, snake.schedules(instance), verify)
+    if not problems:
+        inc.offer(rz, "serpentine", snake)
+        return True
+    if not (rz.ok and all(getattr(v, "rule", "") == "rig-overlap" for v in problems)):
+        return False
+    tm = time_routes(instance, oracle, arcs, space, snake.routes())
+    if tm.schedules is not None:
+        rz, problems = realise_checked(instance, oracle, tm.schedules, verify)
+        if not problems:
+            inc.offer(rz, "serpentine", snake)
+            return True
+    return not quick and _retimed(instance, oracle, arcs, space, inc, verify, snake, deadline)
