@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from ..instance import Instance
 from ..motion.api import Endpoint
 from .arcs import Option
-from .headings import Steps, facing_away, nearest_holes
+from .headings import Quota, Steps, facing_away, nearest_holes
 
 DEGREE_S = 20.0  #: cost of each neighbour of a hole still left (s): holes with few ways left go first
 NEAR_S = 120.0  #: cost of a hole near another rig's current hole (s)
@@ -85,7 +85,7 @@ class _Build:
     def __init__(self, instance: Instance, steps: Steps, asks: int, deadline: float | None, degree_s: float,
                  near_s: float, owner: dict[str, str] | None, owner_s: float):
         self.instance, self.steps, self.arcs = instance, steps, steps.arcs
-        self.budget, self.deadline = asks, deadline
+        self.quota, self.deadline = Quota(asks, deadline), deadline
         self.degree_s, self.near_s, self.owner, self.owner_s = degree_s, near_s, owner, owner_s
         self.rigs = [r.id for r in instance.rigs]
         self.xy = {t.id: (t.x, t.y) for t in instance.targets}
@@ -216,26 +216,21 @@ class _Build:
             src = [opts for i, opts in self.arcs.park[r].items() if i in pool]
         return [o for opts in src for o in opts if o.dest == e]
 
-    def _late(self) -> bool:
-        return self.budget <= 0 or (self.deadline is not None and time.monotonic() > self.deadline)
-
     def options(self, r: str, pool: set[str]) -> list[Option]:
         """The clear motions of rig ``r`` into its current endpoint out of a hole of ``pool``; where
         the tables hold none, the oracle's around the piles out of the nearest holes of ``pool``."""
         e = self.end[r]
         out = [o for o in self.table_options(r, pool) if self.clear(r, o, self.piles(r, o.origin.ref))]
-        if out or self._late():
+        if out or self.quota.late():
             return out
         to = self.xy[e.ref] if e.is_hole else (self.instance.rig(r).park.x, self.instance.rig(r).park.y)
         for i in nearest_holes(self.instance, pool, to, NEAREST):
             pl = self.piles(r, i)
             for a in facing_away(self.instance, self.arcs, i, to)[:ASK_HEADINGS]:
                 o = Endpoint.hole(i, a)
-                if not self.steps.known(r, o, e, pl):
-                    if self._late():
-                        return out
-                    self.budget -= 1
-                got = self.steps.ask(r, o, e, pl)
+                if self.quota.late() and not self.steps.known(r, o, e, pl):
+                    return out
+                got = self.steps.ask_within(self.quota, r, o, e, pl)
                 if got is not None and self.clear(r, got, pl):
                     out.append(got)
         return out

@@ -30,6 +30,18 @@ NODE_FACTOR = 30  #: the heading search per rig explores at most this many nodes
 Prefer = Callable[[int, str], list[int]]
 
 
+class Quota:
+    """New oracle queries allowed: ``left`` more (``math.inf``: any), none after ``deadline``
+    (``time.monotonic()`` s; None: no deadline)."""
+
+    def __init__(self, left: float = math.inf, deadline: float | None = None):
+        self.left, self.deadline = left, deadline
+
+    def late(self) -> bool:
+        """Whether no new query may be asked (the count used up, or past the deadline)."""
+        return self.left <= 0 or (self.deadline is not None and time.monotonic() > self.deadline)
+
+
 class Steps:
     """Motions between endpoints that avoid a set of piles: table options first, then the oracle."""
 
@@ -75,6 +87,17 @@ class Steps:
         self.answers.setdefault(key[:3], []).append((piles, opt))
         return opt
 
+    def ask_within(self, quota: Quota, rig: str, o: Endpoint, d: Endpoint, piles: frozenset[str],
+                   free: bool = False) -> Option | None:
+        """:meth:`ask` when the query was asked before (no cost) or ``quota`` allows a new one (it is
+        counted); ``free``: the count does not apply, the deadline does. None otherwise."""
+        if not self.known(rig, o, d, piles):
+            past = quota.deadline is not None and time.monotonic() > quota.deadline
+            if past or (quota.left <= 0 and not free):
+                return None
+            quota.left -= 1
+        return self.ask(rig, o, d, piles)
+
 
 
 def route_headings(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer: Prefer,
@@ -95,16 +118,13 @@ def route_headings(instance: Instance, steps: Steps, rig: str, seq: list[str], p
     heads = steps.arcs.headings
     model = instance.model_of(rig)
     budget = [NODE_FACTOR * (len(seq) + 1)]
-    queries = [asks * (len(seq) + 1)]  # new oracle queries left
+    quota = Quota(asks * (len(seq) + 1))  # new oracle queries left
     dead: set[tuple[int, Endpoint]] = set()  # (position, endpoint) from which the rest failed once
     everything = frozenset(t.id for t in instance.targets)
     pile_time = pile_time or {}
 
     def ask(o: Endpoint, d: Endpoint, piles: frozenset[str]) -> Option | None:
-        if queries[0] <= 0 and not steps.known(rig, o, d, piles):
-            return None
-        queries[0] -= 1
-        return steps.ask(rig, o, d, piles)
+        return steps.ask_within(quota, rig, o, d, piles)
 
     def park_from(here: Endpoint, t: float) -> Option | None:
         # every pile, or failing that those that may exist by then (the model keeps the leg
@@ -201,16 +221,10 @@ def route_dp(instance: Instance, steps: Steps, rig: str, seq: list[str], prefer:
     g = arcs.group_of[rig]
     far = sum((i, j) not in arcs.hole[g] for i, j in zip(seq, seq[1:]))
     far += (seq[0] not in arcs.start[rig]) + (seq[-1] not in arcs.park[rig])
-    left = [asks + 2 * far]
+    quota = Quota(asks + 2 * far, deadline)
 
     def asked(o: Endpoint, d: Endpoint, drilled: frozenset[str], free: bool = False) -> Option | None:
-        piles = drilled | avoid
-        if left[0] <= 0 and not free and not steps.known(rig, o, d, piles):
-            return None
-        if deadline is not None and time.monotonic() > deadline and not steps.known(rig, o, d, piles):
-            return None
-        left[0] -= 1
-        return steps.ask(rig, o, d, piles)
+        return steps.ask_within(quota, rig, o, d, drilled | avoid, free)
 
     stuck_at: list[int] = []
     # states: heading of the current hole -> (cost, option into it, previous state's heading)

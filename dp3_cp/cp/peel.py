@@ -30,7 +30,7 @@ import time
 from ..instance import Instance
 from ..motion.api import Endpoint
 from .arcs import Arcs, Option
-from .headings import OTHER_TOUCH_S, Steps, facing_away, nearest_holes
+from .headings import OTHER_TOUCH_S, Quota, Steps, facing_away, nearest_holes
 
 NEAREST = 2  #: holes left asked of the oracle, the nearest first, where the tables hold no way around the piles
 ASK_HEADINGS = 2  #: headings of a hole asked of the oracle for one motion
@@ -59,7 +59,7 @@ def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
     xy = {t.id: (t.x, t.y) for t in instance.targets}
     pos = {h: k for k, h in enumerate(holes)}
     park = instance.rig(rig).park
-    left = [asks]
+    quota = Quota(asks, deadline)
 
     def piles(i: str, remaining: set[str]) -> frozenset[str]:
         out = frozenset(remaining - {i}) | avoid
@@ -73,12 +73,7 @@ def peel_order(instance: Instance, steps: Steps, rig: str, holes: list[str],
         ``ASK_HEADINGS`` headings, those facing away from ``dest`` first)."""
         best = None
         for a in facing_away(instance, arcs, i, at(dest))[:ASK_HEADINGS]:
-            o = Endpoint.hole(i, a)
-            if not steps.known(rig, o, dest, pl):
-                if left[0] <= 0 or (deadline is not None and time.monotonic() > deadline):
-                    continue
-                left[0] -= 1
-            got = steps.ask(rig, o, dest, pl)
+            got = steps.ask_within(quota, rig, Endpoint.hole(i, a), dest, pl)
             if got is not None and (best is None or cost(got) < cost(best)):
                 best = got
         return best
