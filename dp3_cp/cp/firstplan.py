@@ -98,8 +98,8 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             break
         if not warm_done and rnd and time.monotonic() > phase_end:  # the serpentines, then routing again
             warm_done = True
-            _serpentines(instance, oracle, arcs, space, inc, verify,
-                         time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()))
+            _cp_turn(instance, oracle, arcs, space, inc, verify,
+                     time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()))
             if inc.best is not None:
                 return []
         budget = max(1.0, min(ROUTE_SHARE * left, 1.5 + len(instance.targets) / 40)) if rnd == 0 else \
@@ -181,8 +181,8 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             initial = None  # start the routing afresh
     if not warm_done or (again and have_plan and len(instance.targets) <= SERPENTINE_HOLES):
         # with a plan: every serpentine, re-timed by CP-SAT where it must be, and the lazy loop, the best kept
-        _serpentines(instance, oracle, arcs, space, inc, verify, deadline if inc.best is None else
-                     time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()), every=inc.best is not None)
+        _cp_turn(instance, oracle, arcs, space, inc, verify, deadline if inc.best is None else
+                 time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()), every=inc.best is not None)
     return [] if inc.best is not None else stuck
 
 
@@ -266,6 +266,8 @@ def _coordinated(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Sp
             return False
         (ra, ha), (rb, hb) = out.conflict
         if ra == rb or not ha or not hb or not (instance.may_drill(ra, hb) and instance.may_drill(rb, ha)):
+            if log:  # a start or park pose or leg in the pair, or a hole the other rig may not drill
+                log(f"routes built backwards: {'; '.join(out.cycle[:1])}; no two holes to swap")
             return False
         routes[ra] = [hb if h == ha else h for h in routes[ra]]
         routes[rb] = [ha if h == hb else h for h in routes[rb]]
@@ -281,6 +283,15 @@ def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Const
     _lns_step(instance, oracle, arcs, space, inc, verify, built, "times", None,
               min(10.0, deadline - time.monotonic() - 0.5), [], 2, 0)
     return inc.best is not before
+
+
+def _cp_turn(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float, every: bool = False) -> None:
+    """The serpentines' turn with CP-SAT (:func:`_serpentines`, not quick), logged with its time."""
+    t, before = time.monotonic(), inc.best
+    _serpentines(instance, oracle, arcs, space, inc, verify, deadline, every=every)
+    if inc.log:
+        inc.log(f"{t - inc.t0:6.1f} s  serpentines with CP-SAT ({time.monotonic() - t:.1f} s): "
+                + ("a better verified plan" if inc.best is not before else "none better verified"))
 
 
 def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
@@ -313,6 +324,8 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     if quick:  # cut short by its deadline, the generator may have had more
         return hint is not None or time.monotonic() > deadline - 1.0
     # the CP-SAT lazy loop from the first construction (its routes, then its assignment, then free)
+    if time.monotonic() > deadline - 1.0:
+        return True
     if hint is None:
         hint = row_sweep_hint(instance, arcs, assign_blocks(instance, sweep_order(instance)))
     out = run_lazy(instance, oracle, arcs, space, lower_bound_s=inc.bound_s,
