@@ -340,7 +340,7 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
 
 def _snake(instance, oracle, arcs, space, inc: Incumbent, verify, snake, deadline: float, quick: bool) -> bool:
     """One serpentine realised as it is, else timed by precedences, else (not ``quick``) re-timed by
-    CP-SAT, into ``inc``; whether that gave a verified plan."""
+    CP-SAT, into ``inc``; whether that gave a verified plan (from the re-timing: a new best one)."""
     rz, problems = realise_checked(instance, oracle, snake.schedules(instance), verify)
     if not problems:
         inc.offer(rz, "serpentine", snake)
