@@ -37,7 +37,6 @@ Units: seconds, metres.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 from ..instance import Instance
@@ -85,7 +84,7 @@ class _Build:
     def __init__(self, instance: Instance, steps: Steps, asks: int, deadline: float | None, degree_s: float,
                  near_s: float, owner: dict[str, str] | None, owner_s: float):
         self.instance, self.steps, self.arcs = instance, steps, steps.arcs
-        self.quota, self.deadline = Quota(asks, deadline), deadline
+        self.quota = Quota(asks, deadline)
         self.degree_s, self.near_s, self.owner, self.owner_s = degree_s, near_s, owner, owner_s
         self.rigs = [r.id for r in instance.rigs]
         self.xy = {t.id: (t.x, t.y) for t in instance.targets}
@@ -114,7 +113,7 @@ class _Build:
 
     def run(self) -> None:
         """Take holes until none is left, no rig can take one, or the deadline."""
-        while self.left and not (self.deadline is not None and time.monotonic() > self.deadline):
+        while self.left and not self.quota.past():
             ready = [r for r in self.rigs if self.waiting.get(r, len(self.left) + 1) > len(self.left)]
             self.memo.clear()
             if ready:

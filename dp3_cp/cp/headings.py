@@ -37,9 +37,13 @@ class Quota:
     def __init__(self, left: float = math.inf, deadline: float | None = None):
         self.left, self.deadline = left, deadline
 
+    def past(self) -> bool:
+        """Whether the deadline has passed."""
+        return self.deadline is not None and time.monotonic() > self.deadline
+
     def late(self) -> bool:
         """Whether no new query may be asked (the count used up, or past the deadline)."""
-        return self.left <= 0 or (self.deadline is not None and time.monotonic() > self.deadline)
+        return self.left <= 0 or self.past()
 
 
 class Steps:
@@ -92,8 +96,7 @@ class Steps:
         """:meth:`ask` when the query was asked before (no cost) or ``quota`` allows a new one (it is
         counted); ``free``: the count does not apply, the deadline does. None otherwise."""
         if not self.known(rig, o, d, piles):
-            past = quota.deadline is not None and time.monotonic() > quota.deadline
-            if past or (quota.left <= 0 and not free):
+            if quota.past() or (quota.left <= 0 and not free):
                 return None
             quota.left -= 1
         return self.ask(rig, o, d, piles)
