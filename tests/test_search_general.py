@@ -76,7 +76,7 @@ def test_a_stuck_search_names_the_sub_problem(instances_dir):
                                     rules={"forbid": {"R1": ["T002"]}}))
     res = solve_search(inst, time_limit=60, seed=0)
     assert res.status == NO_PLAN and res.plan is None
-    assert any(d.startswith("stuck in allocation: no rig may drill T002 (rules.forbid)") for d in res.diagnosis), \
+    assert any("stuck in allocation: no rig may drill T002 (rules.forbid)" in d for d in res.diagnosis), \
         res.diagnosis
 
 
@@ -86,7 +86,10 @@ def test_a_motion_dead_end_names_the_hole():
                                     rules={"headings": {"T001": [0]}}))
     res = solve_search(inst, time_limit=60, seed=0)
     assert res.status == NO_PLAN
-    assert any(d.startswith("stuck in motion: no allowed heading of T001 (1)") for d in res.diagnosis), res.diagnosis
+    # both directions name it: forward (reached from ...) and backward (leads to ...)
+    for direction in ("forward", "backward"):
+        assert any(d.startswith(f"{direction}: stuck in motion: no allowed heading of T001 (1)")
+                   for d in res.diagnosis), res.diagnosis
 
 
 @pytest.mark.parametrize("rot", [0.0, 33.0])

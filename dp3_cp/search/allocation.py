@@ -80,6 +80,7 @@ class AllocationProblem:
 
     def values(self, st: Representation, var: Any) -> Iterator[Allocation]:
         inst = st.instance
+        st.complete_orders += 1
         rigs = [r.id for r in inst.rigs]
         weights = {t.id: inst.dwell_time(t.id, inst.model_of(rigs[0])) for t in inst.targets}
 

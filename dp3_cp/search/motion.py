@@ -12,6 +12,20 @@ sequencing heuristic would propose next, with one of ``exit_headings`` headings 
 heading first, then its opposite). Measured on bench27 (240 s, load average 19): with the
 check no plan (93 headings refused, 1145 failed oracle queries), without it a verified plan
 in 191 s; so it stays off.
+
+Dead states (nogoods). What can still follow a heading decision depends only on the holes in the
+order (the piles, or backward the undrilled ground), the hole the order grows from and its heading:
+the rankings use the history only to order the values. So when the search backtracks out of such a
+decision and nothing below it completed the order (allocation was never asked), the triple is a dead
+state and is refused at once wherever the search meets it again (a different order of the same holes
+ending on the same pose): chronological backtracking otherwise re-explores the same dead end once for
+every order of the holes sequenced before it.
+
+With the order grown backward (:mod:`.sequencing`), the variable is the first hole of the order and
+the motion checked is the one from it to its successor (whose heading is decided), around the piles
+of every hole not yet sequenced; the last hole of the order is checked by a motion to the park pose
+of the rig parking nearest to it, around every other pile. The headings are ranked the same way,
+on the order read from its end.
 """
 from __future__ import annotations
 
@@ -34,18 +48,23 @@ class Motion:
     name = "motion"
 
     def __init__(self, successors: Callable[[Representation, str], Iterable[str]] | None = None,
-                 tight_m: float | None = None, exit_candidates: int = 2, exit_headings: int = 2):
+                 tight_m: float | None = None, exit_candidates: int = 2, exit_headings: int = 2,
+                 max_dead: int = 200_000):
         self.successors = successors  #: the sequencing heuristic's next holes (None: no exit check)
         self.tight_m = tight_m  #: m from the geofence (None: the reference rig's length + 4 m)
         self.exit_candidates = exit_candidates
         self.exit_headings = exit_headings
         self.exit_refused = 0  #: headings refused by the exit check (statistics)
         self._fence_m: dict[str, float] = {}
+        #: (holes in the order, the hole it grows from, its heading) whose subtree never completed the order
+        self.dead: set[tuple[frozenset[str], str, int]] = set()
+        self.max_dead = max_dead
+        self.dead_hits = 0  #: values refused as dead states (statistics)
         self._exit_refused_at: dict[tuple[str, int], int] = {}  #: (hole, place in the order) -> refusals
 
     def variables(self, st: Representation) -> list:
-        if st.order and st.order[-1] not in st.heading:
-            return [st.order[-1]]
+        if st.order and st.growing not in st.heading:
+            return [st.growing]
         return []
 
     def choose(self, st: Representation, variables: list) -> Any:
@@ -55,87 +74,127 @@ class Motion:
         inst = st.instance
         grid = inst.settings.heading_grid_deg()
         allowed = [k for k, h in enumerate(grid) if h in inst.allowed_headings_deg(var)]
-        if len(st.order) > 1:
-            prev = st.order[-2]
-            origin_heading: int | None = st.heading[prev]
-            ox, oy = st.pos[prev]
+        other = st.beside(var)
+        if other is not None:
+            origin_heading: int | None = st.heading[other]
+            ox, oy = st.pos[other]
         else:
             rig_id, _ = self.origin(st, var)
-            start = st.instance.rig(rig_id).start
+            rig = st.instance.rig(rig_id)
+            end = rig.park if st.backward else rig.start
             step = 360.0 / len(grid)
-            origin_heading = int(round((start.heading_deg - inst.settings.heading_offset_deg) / step)) % len(grid)
-            ox, oy = start.x, start.y
+            origin_heading = int(round((end.heading_deg - inst.settings.heading_offset_deg) / step)) % len(grid)
+            ox, oy = end.x, end.y
         hx, hy = st.pos[var]
         travel = math.atan2(hy - oy, hx - ox)
-        yield from rank_headings(var, allowed, st.rows, st.order, st.heading, origin_heading, len(grid), travel,
+        order = st.order[::-1] if st.backward else st.order  # the hole decided last at the end
+        yield from rank_headings(var, allowed, st.rows, order, st.heading, origin_heading, len(grid), travel,
                                  math.radians(inst.settings.heading_offset_deg), back=self.back(st, var))
 
     @staticmethod
     def back(st: Representation, hole: str) -> float | None:
         """The direction (rad) the rig should face on ``hole`` (see :func:`rank_headings`): towards
+        the drilled ground, so that it backs out of the hole into undrilled ground. Forward: towards
         its predecessor when that is its row neighbour; out of its row (from its undrilled row
-        neighbour through it) when it starts a row; with no row structure, away from the
-        mean of its undrilled neighbours in the topology. None when nothing tells, and for the
-        first hole of the order (reached from a start pose: the start heading leads there, and
-        on tiny4 facing out of the row from the start left only an uneven allocation)."""
+        neighbour through it) when it starts a row; with no row structure, away from the mean of
+        its undrilled neighbours in the topology. Backward (the successor decided, the holes not
+        yet sequenced all drilled before): away from its successor when that is its row neighbour;
+        towards its one unsequenced row neighbour; with no row structure, towards the mean of its
+        unsequenced neighbours. None when nothing tells, and for the first hole of a forward order
+        (reached from a start pose: the start heading leads there, and on tiny4 facing out of the
+        row from the start left only an uneven allocation)."""
         x, y = st.pos[hole]
-        i = st.order.index(hole)
-        if i == 0:
+        other = st.beside(hole)
+        if other is None and not st.backward:
             return None
-        prev = st.order[i - 1]
-        done = set(st.order[:i])
+
+        def towards(pts: list[tuple[float, float]], sign: float) -> float | None:
+            mx, my = (sum(p[k] for p in pts) / len(pts) for k in (0, 1))
+            if math.hypot(x - mx, y - my) < 1e-6:
+                return None
+            return math.atan2(sign * (my - y), sign * (mx - x))
+
+        i = st.order.index(hole)
+        done = set(st.order[:i]) if not st.backward else {t.id for t in st.instance.targets} - st.in_order
         if st.rows.structured:
             nbrs = st.rows.neighbours_in_row(hole)
-            if prev is not None and prev in nbrs:
-                return math.atan2(st.pos[prev][1] - y, st.pos[prev][0] - x)
+            if other is not None and other in nbrs:
+                return towards([st.pos[other]], -1.0 if st.backward else 1.0)
+            if st.backward:
+                drilled = [h for h in nbrs if h in done]
+                return towards([st.pos[drilled[0]]], 1.0) if len(drilled) == 1 else None
             todo = [h for h in nbrs if h not in done]
-            if len(todo) == 1:
-                return math.atan2(y - st.pos[todo[0]][1], x - st.pos[todo[0]][0])
-            return None
-        todo = [h for h in st.graph.neighbors(hole) if h not in done]
-        if not todo:
-            return None
-        mx, my = (sum(st.pos[h][k] for h in todo) / len(todo) for k in (0, 1))
-        if math.hypot(x - mx, y - my) < 1e-6:
-            return None
-        return math.atan2(y - my, x - mx)
+            return towards([st.pos[todo[0]]], -1.0) if len(todo) == 1 else None
+        if st.backward:
+            drilled = [st.pos[h] for h in st.graph.neighbors(hole) if h in done]
+            return towards(drilled, 1.0) if drilled else None
+        todo = [st.pos[h] for h in st.graph.neighbors(hole) if h not in done]
+        return towards(todo, -1.0) if todo else None
 
     def describe(self, st: Representation, var: str) -> str:
         """The dead end of ``var`` in words (for the diagnosis)."""
+        grid = st.instance.settings.heading_grid_deg()
         _, origin = self.origin(st, var)
-        where = f"rig start {origin.ref}" if not origin.is_hole else \
-            f"{origin.ref} (heading {st.instance.settings.heading_grid_deg()[origin.heading]:g} deg)"
         n = len(st.instance.allowed_headings_deg(var))
+        if st.backward:
+            _, _, dest, piles, _ = self._leg(st, var, 0)
+            where = f"the park pose of {dest.ref}" if not dest.is_hole else \
+                f"{dest.ref} (heading {grid[dest.heading]:g} deg)"
+            return (f"no allowed heading of {var} ({n}) leads to {where} around the piles of "
+                    f"{len(piles)} holes drilled before it")
+        where = f"rig start {origin.ref}" if not origin.is_hole else \
+            f"{origin.ref} (heading {grid[origin.heading]:g} deg)"
         exits = self._exit_refused_at.get((var, len(st.order)), 0)
         return (f"no allowed heading of {var} ({n}) is reachable from {where} around the piles of "
                 f"{len(st.order) - 1} drilled holes"
                 + (f" and leaves it again ({exits} refused by the exit check)" if exits else ""))
 
     def origin(self, st: Representation, hole: str) -> tuple[str, Endpoint]:
-        i = st.order.index(hole)
-        if i == 0:
+        """The rig whose motion validates ``hole``'s heading and the decided end of that motion: the
+        predecessor's pose (forward) or the successor's (backward); for the end of the order, the
+        start (forward) or park pose (backward) of the rig nearest to it (the reference rig when
+        that one is of another model)."""
+        other = st.beside(hole)
+        if other is None:
             t = st.pos[hole]
-            rig = min(st.instance.rigs, key=lambda r: math.dist((r.start.x, r.start.y), t))
+            end = (lambda r: r.park) if st.backward else (lambda r: r.start)
+            rig = min(st.instance.rigs, key=lambda r: math.dist((end(r).x, end(r).y), t))
             if rig.model != st.instance.rig(st.reference_rig).model:
                 rig = st.instance.rig(st.reference_rig)
-            return rig.id, Endpoint.start(rig.id)
-        prev = st.order[i - 1]
-        return st.reference_rig, Endpoint.hole(prev, st.heading[prev])
+            return rig.id, (Endpoint.park(rig.id) if st.backward else Endpoint.start(rig.id))
+        return st.reference_rig, Endpoint.hole(other, st.heading[other])
+
+    def _leg(self, st: Representation, var: str, value: int
+             ) -> tuple[str, Endpoint, Endpoint, frozenset[str], str | None]:
+        """The motion that validates heading ``value`` of ``var``: rig, origin, destination, the
+        piles around it, and the hole whose ``link`` it is (None: a park leg, kept nowhere)."""
+        rig, decided = self.origin(st, var)
+        here = Endpoint.hole(var, value)
+        if not st.backward:
+            return rig, decided, here, frozenset(st.order[:-1]), var
+        piles = frozenset(t.id for t in st.instance.targets) - st.in_order
+        if decided.is_hole:
+            return rig, here, decided, piles, decided.ref
+        return rig, here, decided, piles, None
 
     def apply(self, st: Representation, var: str, value: int) -> Any | None:
-        rig, origin = self.origin(st, var)
-        piles = frozenset(st.order[:-1])
-        tr = st.oracle.transition(rig, origin, Endpoint.hole(var, value), piles)
+        state = (frozenset(st.order), var, value)
+        if state in self.dead:
+            self.dead_hits += 1
+            return None
+        rig, origin, dest, piles, key = self._leg(st, var, value)
+        tr = st.oracle.transition(rig, origin, dest, piles)
         if tr is None:
             return None
-        if not self._can_leave(st, var, value):
+        if not st.backward and not self._can_leave(st, var, value):
             self.exit_refused += 1
-            key = (var, len(st.order))
-            self._exit_refused_at[key] = self._exit_refused_at.get(key, 0) + 1
+            at = (var, len(st.order))
+            self._exit_refused_at[at] = self._exit_refused_at.get(at, 0) + 1
             return None
         st.heading[var] = value
-        st.link[var] = tr
-        return var
+        if key is not None:
+            st.link[key] = tr
+        return var, key, state, st.complete_orders
 
     def _tight(self, st: Representation, hole: str) -> bool:
         if not self._fence_m:
@@ -169,5 +228,9 @@ class Motion:
         return not tried
 
     def undo(self, st: Representation, token: Any) -> None:
-        del st.heading[token]
-        del st.link[token]
+        hole, key, state, complete = token
+        if st.complete_orders == complete and len(self.dead) < self.max_dead:
+            self.dead.add(state)  # nothing below it reached a complete order: a dead state
+        del st.heading[hole]
+        if key is not None:
+            del st.link[key]

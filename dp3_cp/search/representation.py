@@ -108,6 +108,9 @@ class Representation:
     patterns: Sequence[SequencePattern]
     reference_rig: str  #: the rig whose model validates motions before allocation
     row_plan: Mapping[str, Sequence[int]] | None = None  #: rig -> rows (0-based) it drills, in order
+    #: the order is grown from its end (the paper's formulation: the hole without a predecessor is
+    #: valued by the hole that precedes it) instead of from its first hole
+    backward: bool = False
     order: list[str] = field(default_factory=list)
     heading: dict[str, int] = field(default_factory=dict)
     link: dict[str, Transition] = field(default_factory=dict)  #: hole -> motion from its predecessor
@@ -123,6 +126,7 @@ class Representation:
     coord_failures: dict[str, int] = field(default_factory=dict)  #: conflict -> dead ends, this allocation
     forced: list[tuple] = field(default_factory=list)  #: posted coordination values that had no alternative
     coordinations: int = 0
+    complete_orders: int = 0  #: times the order was complete and allocation was asked for values
     replanned: int = 0  #: motions the plan realisation had to re-plan
     deadline: float = float("inf")  #: time.monotonic() past which long validations give up (Timeout)
     names: itertools.count = field(default_factory=itertools.count)
@@ -130,6 +134,20 @@ class Representation:
     @property
     def in_order(self) -> set[str]:
         return set(self.order)
+
+    @property
+    def growing(self) -> str | None:
+        """The hole the order grows from: its last (forward) or its first (backward); None when empty."""
+        if not self.order:
+            return None
+        return self.order[0] if self.backward else self.order[-1]
+
+    def beside(self, hole: str) -> str | None:
+        """The hole next to ``hole`` on the side the order was grown from (its predecessor forward, its
+        successor backward), or None."""
+        i = self.order.index(hole)
+        j = i + 1 if self.backward else i - 1
+        return self.order[j] if 0 <= j < len(self.order) else None
 
     def ttc(self) -> float:
         """Earliest TTC (s) of the rigs timed so far: latest park arrival."""

@@ -6,6 +6,15 @@ the mirror image of the paper's formulation (a hole without a predecessor,
 valued by the hole that precedes it): both decide a total order one
 precedence at a time, and growing forward lets the motion sub-problem validate
 each new hole from a pose that is already decided. solve-seq: no hole twice.
+
+Grown backward (``Representation.backward``, the paper's own formulation), the variable is the
+first hole of the order and its value the hole before it; a move is then checked around the piles
+of every hole not yet sequenced (all drilled before it), so the holes sequenced so far are the
+undrilled ground a rig backs out into, and no hole can be stranded behind piles: the dead end of
+the forward order (a last hole that no rig reaches around everything drilled) does not arise.
+The same rankings apply in the mirror image (the hole last in the order is chosen first, near a
+park pose; ``drill_last`` holes are sequenced first), without sequence patterns, which are defined
+forward.
 """
 from __future__ import annotations
 
@@ -48,9 +57,9 @@ class Sequencing:
         n = len(st.instance.targets)
         if len(st.order) >= n:
             return []
-        if st.order and st.order[-1] not in st.heading:
+        if st.order and st.growing not in st.heading:
             return []  # the tail's heading comes first (motion), so the next move starts from a known pose
-        return [st.order[-1] if st.order else None]
+        return [st.growing]
 
     def choose(self, st: Representation, variables: list) -> Any:
         return variables[0]
@@ -58,26 +67,32 @@ class Sequencing:
     def values(self, st: Representation, var: str | None) -> Iterator[str]:
         left = {t.id for t in st.instance.targets} - st.in_order
         last = set(st.instance.rules.drill_last)
-        if left - last:
-            left -= last  # drill_last holes end the order (the rig of the last run drills them last)
-        finishing = left <= last  # only drill_last holes left: they may be anywhere on the bench
+        if st.backward:
+            finishing = bool(last & left)  # drill_last holes end the order: sequenced first, from anywhere
+            if finishing:
+                left &= last
+        else:
+            if left - last:
+                left -= last  # drill_last holes end the order (the rig of the last run drills them last)
+            finishing = left <= last  # only drill_last holes left: they may be anywhere on the bench
         if st.row_plan:
             yield from self._planned(st, var, left)
             return
         if var is None:
-            starts = [(r.start.x, r.start.y) for r in st.instance.rigs]
-            yield from rank_heads(sorted(left), st.rows, st.open_set, st.pos, starts)
+            rigs = st.instance.rigs
+            ends = [(r.park.x, r.park.y) if st.backward else (r.start.x, r.start.y) for r in rigs]
+            yield from rank_heads(sorted(left), st.rows, st.open_set, st.pos, ends)
             return
-        prev = st.order[-2] if len(st.order) > 1 else None
+        prev = st.beside(var)
         reach = self.max_hop * float(st.graph.graph.get("threshold", 0.0) or 0.0)
-        parts = nx.number_connected_components(st.graph.subgraph(left)) if self.keep_connected and not finishing \
-            else 0
-        patterns = st.patterns if st.rows.structured else ()  # patterns are placed on rows
+        connected = self.keep_connected and not st.backward  # backward, nothing is left behind piles
+        parts = nx.number_connected_components(st.graph.subgraph(left)) if connected and not finishing else 0
+        patterns = st.patterns if st.rows.structured and not st.backward else ()  # placed on rows, forward
         for h, why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, patterns, st.fence):
             if not why.startswith("pattern") and not finishing and reach > 0 \
                     and math.dist(st.pos[h], st.pos[var]) > reach:
                 continue
-            if self.keep_connected and not finishing and self._strands(st, left - {h}, parts):
+            if connected and not finishing and self._strands(st, left - {h}, parts):
                 self.stranding += 1
                 continue  # h would cut holes by the fence off from the rest
             yield h
@@ -86,8 +101,9 @@ class Sequencing:
     def describe(st: Representation, var: str | None) -> str:
         """The dead end of ``var`` in words (for the diagnosis)."""
         if var is None:
-            return "no first hole of the order leads to a plan"
-        return f"no unsequenced hole can follow {var} ({len(st.order)}/{len(st.instance.targets)} sequenced)"
+            return f"no {'last' if st.backward else 'first'} hole of the order leads to a plan"
+        return (f"no unsequenced hole can {'precede' if st.backward else 'follow'} {var} "
+                f"({len(st.order)}/{len(st.instance.targets)} sequenced)")
 
     def _strands(self, st: Representation, rest: set[str], parts: int) -> bool:
         """Whether ``rest`` (the unsequenced holes after a value) splits into more groups than
@@ -131,9 +147,12 @@ class Sequencing:
     def apply(self, st: Representation, var: str | None, value: str) -> Any | None:
         if value in st.in_order:  # solve-seq: the order stays total (no hole twice)
             return None
-        st.order.append(value)
+        if st.backward:
+            st.order.insert(0, value)
+        else:
+            st.order.append(value)
         return value
 
     def undo(self, st: Representation, token: Any) -> None:
-        assert st.order and st.order[-1] == token
-        st.order.pop()
+        assert st.order and st.growing == token
+        st.order.pop(0 if st.backward else -1)

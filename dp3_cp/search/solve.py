@@ -37,7 +37,8 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
                  patterns: Sequence[SequencePattern] | Iterable[str | Path] | bool | None = True,
                  seed: int = 0, oracle: MotionOracle | None = None,
                  log: Callable[[str], None] | None = None,
-                 row_plan: Mapping[str, Sequence[int]] | None = None) -> Result:
+                 row_plan: Mapping[str, Sequence[int]] | None = None, direction: str = "both",
+                 forward_share: float = 0.5) -> Result:
     """Plan ``instance`` with the heuristic meta-CSP search; a :class:`~dp3_cp.result.Result`.
 
     ``time_limit``: wall seconds for the search. ``patterns``: True (or None) for the bundled
@@ -48,6 +49,11 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     :func:`dp3_cp.topology.instance_rows` finds them) it drills, in order; it replaces the
     sequencing heuristic (along each row, then the next planned row) and fixes the allocation
     (the paper's ad-hoc heuristic of its start-row experiment).
+    ``direction``: how the order is grown: ``"forward"`` (from its first hole, with the sequence
+    patterns), ``"backward"`` (from its last hole, the paper's own formulation, see
+    :mod:`.sequencing`), or ``"both"`` (the default): forward for ``forward_share`` of the time
+    limit, then, without a plan, backward in the time left (a fresh search; the oracle's motions
+    are kept). A row plan is always driven forward.
     Status FEASIBLE with a verified
     plan, or NO_PLAN (time limit reached, search space exhausted, or a plan that failed the
     verifier; ``diagnosis`` says which).
@@ -57,63 +63,44 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
         oracle = default_oracle(instance)
     pats = _patterns(patterns)
     counting = CountingOracle(oracle)
-    st = build_representation(instance, counting, pats, seed)
-    if row_plan is not None:
-        n_rows = len(st.rows.rows)
-        bad = [f"{r}: row {k}" for r, ks in row_plan.items() for k in ks if not 1 <= k <= n_rows]
-        unknown = [r for r in row_plan if r not in {rg.id for rg in instance.rigs}]
-        planned = sorted(k for ks in row_plan.values() for k in ks)
-        if bad or unknown or planned != list(range(1, n_rows + 1)):
-            from ..errors import InputError
-            raise InputError(f"row_plan: expected every row 1..{n_rows} exactly once over known rigs; "
-                             f"got {dict(row_plan)}" + (f" (unknown rigs {unknown})" if unknown else ""))
-        st.row_plan = {r: [k - 1 for k in ks] for r, ks in row_plan.items()}
-    stats = SearchStats()
-    alloc, seq = AllocationProblem(), Sequencing()
-    motion = Motion()
-    problems = [motion, seq, alloc, Temporal(), Coordination()]
+    plans = {"forward": [False], "backward": [True], "both": [False, True]}
+    if direction not in plans:
+        raise ValueError(f"direction: expected one of {sorted(plans)}, got {direction!r}")
+    legs = plans[direction] if row_plan is None else [False]  # a row plan is driven forward
     deadline = t_start + time_limit
-    st.deadline = deadline
     diagnosis: list[str] = []
     plan: Plan | None = None
-    try:
-        def progress(s: SearchStats) -> None:
-            if log is not None:
-                log(f"search {time.monotonic() - t_start:7.1f} s: {len(st.order)}/{len(instance.targets)} "
-                    f"sequenced, {len(st.heading)} headings, {'allocated' if st.allocation else 'no allocation'}, "
-                    f"{st.coordinations} coordinations; nodes {s.nodes}, backtracks {s.backtracks}, "
-                    f"oracle calls {counting.calls}")
-
-        found = backtrack(st, problems, deadline, stats, progress if log is not None else None)
-        if not found:
-            diagnosis.append("search space exhausted: no combination of the heuristics' values is feasible")
-            diagnosis += stats.stuck()
-    except Timeout:
-        found = False
-        diagnosis.append(f"time limit of {time_limit:g} s reached "
-                         f"({len(st.order)}/{len(instance.targets)} holes sequenced, "
-                         f"{len(st.heading)} with a heading"
-                         + (f", deciding {stats.current}" if stats.current else "") + ")")
-        diagnosis += stats.stuck()
-    if not st.rows.structured:
-        diagnosis.append(f"no row structure found in the holes ({len(st.rows.rows)} fragments): sequenced by a "
+    phases: list[dict] = []
+    for i, backward in enumerate(legs):
+        share = forward_share if (len(legs) > 1 and i == 0) else 1.0
+        phase_deadline = min(deadline, time.monotonic() + share * max(0.0, deadline - time.monotonic()))
+        ph = _Phase(instance, counting, pats, seed, row_plan, backward, phase_deadline)
+        ph.run(log, t_start)
+        if ph.found:
+            plan, problems_found = realise_plan(instance, oracle, ph.st, {
+                "name": SOLVER_NAME, "status": FEASIBLE, "wall_s": round(time.monotonic() - t_start, 3),
+                "patterns": [p.name for p in pats], "direction": ph.direction})
+            ph.diagnosis += problems_found
+            if problems_found:
+                plan = None
+        phases.append(ph.summary())
+        named = len(legs) > 1
+        diagnosis += [f"{ph.direction}: {d}" if named else d for d in ph.diagnosis]
+        if plan is not None:
+            break
+    if not ph.st.rows.structured:
+        diagnosis.append(f"no row structure found in the holes ({len(ph.st.rows.rows)} fragments): sequenced by a "
                          f"sweep over the neighbour graph")
-    wall_search = time.monotonic() - t_start
-    if found:
-        plan, problems_found = realise_plan(instance, oracle, st, {
-            "name": SOLVER_NAME, "status": FEASIBLE, "wall_s": round(wall_search, 3),
-            "patterns": [p.name for p in pats]})
-        diagnosis += problems_found
-        if problems_found:
-            plan = None
     wall = time.monotonic() - t_start
+    st, stats = ph.st, ph.stats
     out_stats = stats.as_dict()
     out_stats.update({"oracle_calls": counting.calls, "oracle_failures": counting.failures,
                       "oracle_s": round(counting.time_s, 3), "oracle_failure_s": round(counting.failure_time_s, 3),
-                      "coordinations": st.coordinations, "run_end_headings": alloc.end_changes,
-                      "reversed_runs": alloc.reversed,
-                      "stranding_refused": seq.stranding, "exit_refused": motion.exit_refused,
-                      "structured_rows": st.rows.structured,
+                      "coordinations": st.coordinations, "run_end_headings": ph.alloc.end_changes,
+                      "reversed_runs": ph.alloc.reversed,
+                      "stranding_refused": ph.seq.stranding, "exit_refused": ph.motion.exit_refused,
+                      "dead_states": len(ph.motion.dead), "dead_state_hits": ph.motion.dead_hits,
+                      "structured_rows": st.rows.structured, "direction": ph.direction, "phases": phases,
                       "replanned_in_realisation": st.replanned, "patterns": [p.name for p in pats],
                       "order": list(st.order)})
     if st.allocation is not None:
@@ -124,6 +111,66 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     return Result(SOLVER_NAME, FEASIBLE, plan, plan.ttc_s, None, wall, iterations=stats.nodes,
                   time_to_first_s=wall, diagnosis=diagnosis, history=[(wall, plan.ttc_s, None)],
                   stats=out_stats)
+
+
+class _Phase:
+    """One backtracking search over a fresh representation, the order grown forward or backward,
+    until ``deadline`` (``time.monotonic()``); the oracle (and its memory of motions) is shared."""
+
+    def __init__(self, instance: Instance, counting: CountingOracle, pats: Sequence[SequencePattern], seed: int,
+                 row_plan: Mapping[str, Sequence[int]] | None, backward: bool, deadline: float):
+        self.instance, self.counting, self.deadline = instance, counting, deadline
+        self.st = st = build_representation(instance, counting, pats, seed)
+        st.backward = backward
+        st.deadline = deadline
+        if row_plan is not None:
+            n_rows = len(st.rows.rows)
+            bad = [f"{r}: row {k}" for r, ks in row_plan.items() for k in ks if not 1 <= k <= n_rows]
+            unknown = [r for r in row_plan if r not in {rg.id for rg in instance.rigs}]
+            planned = sorted(k for ks in row_plan.values() for k in ks)
+            if bad or unknown or planned != list(range(1, n_rows + 1)):
+                from ..errors import InputError
+                raise InputError(f"row_plan: expected every row 1..{n_rows} exactly once over known rigs; "
+                                 f"got {dict(row_plan)}" + (f" (unknown rigs {unknown})" if unknown else ""))
+            st.row_plan = {r: [k - 1 for k in ks] for r, ks in row_plan.items()}
+        self.direction = "backward" if backward else "forward"
+        self.stats = SearchStats()
+        self.alloc, self.seq, self.motion = AllocationProblem(), Sequencing(), Motion()
+        self.found = False
+        self.diagnosis: list[str] = []
+        self.t0 = time.monotonic()
+        self.wall_s = 0.0
+
+    def run(self, log: Callable[[str], None] | None, t_start: float) -> None:
+        """Search until a solution, an exhausted space or the deadline; the outcome in ``found`` and
+        ``diagnosis``."""
+        st, stats, n = self.st, self.stats, len(self.instance.targets)
+        problems = [self.motion, self.seq, self.alloc, Temporal(), Coordination()]
+
+        def progress(s: SearchStats) -> None:
+            if log is not None:
+                log(f"search {time.monotonic() - t_start:7.1f} s ({self.direction}): {len(st.order)}/{n} "
+                    f"sequenced, {len(st.heading)} headings, {'allocated' if st.allocation else 'no allocation'}, "
+                    f"{st.coordinations} coordinations; nodes {s.nodes}, backtracks {s.backtracks}, "
+                    f"oracle calls {self.counting.calls}")
+
+        try:
+            self.found = backtrack(st, problems, self.deadline, stats, progress if log is not None else None)
+            if not self.found:
+                self.diagnosis.append("search space exhausted: no combination of the heuristics' values is feasible")
+                self.diagnosis += stats.stuck()
+        except Timeout:
+            self.diagnosis.append(f"time limit of {self.deadline - self.t0:.3g} s reached "
+                                  f"({len(st.order)}/{n} holes sequenced, {len(st.heading)} with a heading"
+                                  + (f", deciding {stats.current}" if stats.current else "") + ")")
+            self.diagnosis += stats.stuck()
+        self.wall_s = time.monotonic() - self.t0
+
+    def summary(self) -> dict:
+        """The phase in numbers, for ``Result.stats["phases"]``."""
+        return {"direction": self.direction, "found": self.found, "wall_s": round(self.wall_s, 3),
+                "nodes": self.stats.nodes, "backtracks": self.stats.backtracks,
+                "sequenced": len(self.st.order)}
 
 
 def default_oracle(instance: Instance) -> MotionOracle:
