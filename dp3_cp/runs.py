@@ -52,13 +52,15 @@ class Allocation:
 
 
 def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, float] | None = None,
-                      open_set: frozenset[str] | set[str] = frozenset(), window: int | None = None
+                      open_set: frozenset[str] | set[str] = frozenset(), window: int | None = None,
+                      required: frozenset[int] | set[int] = frozenset()
                       ) -> list[tuple[tuple[tuple[str, ...], ...], float, int]]:
     """Splits of ``order`` into ``n_runs`` non-empty contiguous runs, best first.
 
     Each item is (runs, imbalance, closed ends). Only cuts within ``window`` holes of
     the evenly balanced cut positions are tried (default: a third of a mean run, at least 2),
-    and the open cuts (:func:`open_cuts`) anywhere.
+    and the open cuts (:func:`open_cuts`) anywhere. Every cut position in ``required`` (a run
+    boundary before ``order[c]``) is one of the cuts of every split.
     Ranked by (closed ends, imbalance rounded to 5 %, imbalance).
     """
     n = len(order)
@@ -74,11 +76,13 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
     for j in range(1, k):  # cut j: the first index of run j, where the work passes j/k of the total
         target = total * j / k
         ideal.append(min(range(1, n), key=lambda c: abs(cum[c - 1] - target)) if n > 1 else 1)
-    extra = open_cuts(order, open_set)
+    if len(required) > k - 1:
+        return []
+    extra = open_cuts(order, open_set) | set(required)
     ranges = [sorted(set(range(max(1, c - window), min(n - 1, c + window) + 1)) | extra) for c in ideal]
     out = []
     for cuts in itertools.product(*ranges):
-        if any(b <= a for a, b in zip(cuts, cuts[1:])):
+        if any(b <= a for a, b in zip(cuts, cuts[1:])) or not set(required) <= set(cuts):
             continue
         bounds = (0, *cuts, n)
         runs = tuple(tuple(order[a:b]) for a, b in zip(bounds, bounds[1:]))
@@ -104,19 +108,21 @@ def allocations(order: Sequence[str], rigs: Sequence[str], *,
                 open_set: frozenset[str] | set[str] = frozenset(),
                 distance: Callable[[str, str, str], float] | None = None,
                 may_drill: Callable[[str, str], bool] | None = None,
-                per_split: int = 2, window: int | None = None) -> Iterator[Allocation]:
+                per_split: int = 2, window: int | None = None,
+                required: frozenset[int] | set[int] = frozenset()) -> Iterator[Allocation]:
     """Complete assignments of ``rigs`` to the holes of ``order``, best first (see module docstring).
 
     ``distance(rig, first, last)``: metres from the rig's start to ``first`` plus from ``last``
     to its park pose; ``may_drill(rig, hole)``: the forbid rules. At most ``per_split``
     rig permutations are proposed per split. Rigs left without a run (fewer holes than
-    rigs, or a split into fewer runs) get empty runs.
+    rigs, or a split into fewer runs) get empty runs. ``required``: cut positions every split
+    has (see :func:`contiguous_splits`).
     """
     k_max = max(1, min(len(rigs), len(order)))
     splits = []
     for k in range(k_max, 0, -1):  # every rig first; fewer rigs when that gives open run ends
         splits += [(closed, k_max - k, imbalance, runs)
-                   for runs, imbalance, closed in contiguous_splits(order, k, weights, open_set, window)]
+                   for runs, imbalance, closed in contiguous_splits(order, k, weights, open_set, window, required)]
     # every rig first (rigs left idle must still drive from their start to their park pose, across
     # the others' ways in and out), then splits within MAX_IMBALANCE (twice that with an open
     # cut), then closed ends per run, then balance

@@ -3,6 +3,7 @@ the hole that precedes it), and the default that tries forward, then backward. E
 through the verifier."""
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -126,3 +127,35 @@ def test_a_heading_whose_subtree_never_completed_the_order_is_a_dead_state():
         assert token is not None and motion.dead_hits == 1
         motion.undo(st, token)
         assert motion.apply(st, "T002", 4) is None and motion.dead_hits == 2
+
+
+def test_a_break_cuts_the_order_and_the_allocation_keeps_the_cut():
+    from dp3_cp.runs import allocations, contiguous_splits
+    from dp3_cp.search.motion import Break
+
+    inst = generate(GeneratorParams(name="two-rows", holes_per_row=(4, 4), rigs=2))
+    st = build_representation(inst, CountingOracle(_Oracle()), [])
+    motion = Motion()
+    st.order = ["T001", "T002"]
+    st.heading = {"T001": 0}
+    vals = list(motion.values(st, "T002"))
+    plain = [v for v in vals if not isinstance(v, Break)]
+    assert vals == plain + [Break(k) for k in plain]  # breaks come after every plain heading
+    token = motion.apply(st, "T002", Break(plain[0]))
+    assert token is not None and st.breaks == {"T002"} and "T002" not in st.link
+    assert not any(isinstance(v, Break) for v in motion.values(st, "T002"))  # 2 rigs: one break at most
+    motion.undo(st, token)
+    assert st.breaks == set() and st.heading == {"T001": 0}
+
+    order = [f"T{i:03d}" for i in range(1, 9)]
+    for k in (2, 3):
+        splits = contiguous_splits(order, k, required={5})
+        assert splits and all(5 in set(itertools.accumulate(map(len, runs))) for runs, _, _ in splits)
+    assert contiguous_splits(order, 2, required={2, 5}) == []  # two cuts, one boundary
+    runs = [a.runs for a in allocations(order, ["R1", "R2"], required={6})]
+    assert runs and all(sorted(map(len, r.values())) == [2, 6] for r in runs)
+
+    single = generate(GeneratorParams(name="one-rig", holes_per_row=(4, 4), rigs=1))
+    st1 = build_representation(single, CountingOracle(_Oracle()), [])
+    st1.order, st1.heading = ["T001", "T002"], {"T001": 0}
+    assert not any(isinstance(v, Break) for v in Motion().values(st1, "T002"))  # one rig: no cut

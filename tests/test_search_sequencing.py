@@ -25,3 +25,16 @@ def test_a_row_switch_that_strands_the_fence_end_hole_is_refused():
     assert vals[0] == "T004" and "T006" in vals  # the row's end, then a jump that strands nothing
     loose = list(Sequencing(keep_connected=False).values(st, "T001"))
     assert "T005" in loose and set(vals) < set(loose)
+
+
+def test_with_nothing_left_within_reach_the_nearest_holes_beyond_it_come():
+    st = _state()
+    st.order = ["T001", "T002", "T003", "T004", "T005"]
+    st.heading = {h: 0 for h in st.order}
+    reach = 2.0 * st.graph.graph["threshold"]
+    st.pos["T006"] = (st.pos["T005"][0] + 3 * reach, st.pos["T005"][1])  # a group of its own, far off
+    assert list(Sequencing(jumps=0).values(st, "T005")) == []  # the old dead end
+    assert list(Sequencing().values(st, "T005")) == ["T006"]
+    st.order.remove("T004")
+    st.heading.pop("T004")
+    assert "T006" not in list(Sequencing().values(st, "T005"))  # T004 is within reach: no jump

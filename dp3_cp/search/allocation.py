@@ -96,8 +96,10 @@ class AllocationProblem:
             runs = {r: tuple(h for h in st.order if row_of[h] in set(st.row_plan.get(r, ()))) for r in rigs}
             yield Allocation(runs, 0.0, 0, 0.0)
             return
+        index = {h: i for i, h in enumerate(st.order)}
         gen = allocations(st.order, rigs, weights=weights, open_set=st.open_set, distance=distance,
-                          may_drill=inst.may_drill, per_split=self.per_split)
+                          may_drill=inst.may_drill, per_split=self.per_split,
+                          required={index[b] for b in st.breaks})
         self.proposed, self.refused = 0, {}
         for value in itertools.islice(gen, self.max_values):
             self.proposed += 1
@@ -168,7 +170,7 @@ class AllocationProblem:
             """The motion from run[j] = a to b (run[j + 1]) with these headings."""
             own = frozenset(run[:j + 1])
             if rig.model == ref_model and index[b] == index[a] + 1 and ha == st.heading[a] \
-                    and hb == st.heading[b] and not (st.link[b].touches & others):
+                    and hb == st.heading[b] and b in st.link and not (st.link[b].touches & others):
                 return st.link[b]
             chain = frozenset(st.order[:index[b]]) if not reverse else frozenset()
             return _first_found(st.oracle, rig.id, Endpoint.hole(a, ha), Endpoint.hole(b, hb),

@@ -13,6 +13,13 @@ heading first, then its opposite). Measured on bench27 (240 s, load average 19):
 check no plan (93 headings refused, 1145 failed oracle queries), without it a verified plan
 in 191 s; so it stays off.
 
+Breaks (several rigs). The total order is one chain of moves of the reference rig, but the
+allocation cuts it into runs, one per rig, and the move across a cut is never driven. So when no
+heading of the new hole has a move from (forward) or to (backward) the hole beside it, the headings
+are tried again as :class:`Break` values: the order is cut there (the hole after the cut reached
+from a start pose, backward also the hole before it leaving to a park pose), at most one fewer
+times than there are rigs, and the allocation only proposes splits with a cut at every break.
+
 Dead states (nogoods). What can still follow a heading decision depends only on the holes in the
 order (the piles, or backward the undrilled ground), the hole the order grows from and its heading:
 the rankings use the history only to order the values. So when the search backtracks out of such a
@@ -32,12 +39,21 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator
 
 from ..motion.api import Endpoint
 from .engine import Timeout
 from .heuristics import rank_headings
 from .representation import Representation
+
+
+@dataclass(frozen=True)
+class Break:
+    """A motion value: ``heading`` for the hole, the order cut between it and the hole beside it
+    (a run ends there and another begins: see :meth:`Motion._break_ok`)."""
+
+    heading: int
 
 
 class Motion:
@@ -49,7 +65,7 @@ class Motion:
 
     def __init__(self, successors: Callable[[Representation, str], Iterable[str]] | None = None,
                  tight_m: float | None = None, exit_candidates: int = 2, exit_headings: int = 2,
-                 max_dead: int = 200_000):
+                 max_dead: int = 200_000, breaks: bool = True):
         self.successors = successors  #: the sequencing heuristic's next holes (None: no exit check)
         self.tight_m = tight_m  #: m from the geofence (None: the reference rig's length + 4 m)
         self.exit_candidates = exit_candidates
@@ -59,6 +75,7 @@ class Motion:
         #: (holes in the order, the hole it grows from, its heading) whose subtree never completed the order
         self.dead: set[tuple[frozenset[str], str, int]] = set()
         self.max_dead = max_dead
+        self.breaks = breaks  #: cut the order where no move is found (several rigs)
         self.dead_hits = 0  #: values refused as dead states (statistics)
         self._exit_refused_at: dict[tuple[str, int], int] = {}  #: (hole, place in the order) -> refusals
 
@@ -88,8 +105,11 @@ class Motion:
         hx, hy = st.pos[var]
         travel = math.atan2(hy - oy, hx - ox)
         order = st.order[::-1] if st.backward else st.order  # the hole decided last at the end
-        yield from rank_headings(var, allowed, st.rows, order, st.heading, origin_heading, len(grid), travel,
-                                 math.radians(inst.settings.heading_offset_deg), back=self.back(st, var))
+        ranked = rank_headings(var, allowed, st.rows, order, st.heading, origin_heading, len(grid), travel,
+                               math.radians(inst.settings.heading_offset_deg), back=self.back(st, var))
+        yield from ranked
+        if other is not None and self.breaks and not st.row_plan and len(st.breaks) < len(inst.rigs) - 1:
+            yield from (Break(k) for k in ranked)
 
     @staticmethod
     def back(st: Representation, hole: str) -> float | None:
@@ -156,13 +176,18 @@ class Motion:
         that one is of another model)."""
         other = st.beside(hole)
         if other is None:
-            t = st.pos[hole]
-            end = (lambda r: r.park) if st.backward else (lambda r: r.start)
-            rig = min(st.instance.rigs, key=lambda r: math.dist((end(r).x, end(r).y), t))
-            if rig.model != st.instance.rig(st.reference_rig).model:
-                rig = st.instance.rig(st.reference_rig)
-            return rig.id, (Endpoint.park(rig.id) if st.backward else Endpoint.start(rig.id))
+            rig = self.nearest_rig(st, hole, park=st.backward)
+            return rig, (Endpoint.park(rig) if st.backward else Endpoint.start(rig))
         return st.reference_rig, Endpoint.hole(other, st.heading[other])
+
+    @staticmethod
+    def nearest_rig(st: Representation, hole: str, park: bool) -> str:
+        """The rig whose start (or park) pose is nearest to ``hole``; the reference rig when that one
+        is of another model."""
+        t = st.pos[hole]
+        end = (lambda r: r.park) if park else (lambda r: r.start)
+        rig = min(st.instance.rigs, key=lambda r: math.dist((end(r).x, end(r).y), t))
+        return rig.id if rig.model == st.instance.rig(st.reference_rig).model else st.reference_rig
 
     def _leg(self, st: Representation, var: str, value: int
              ) -> tuple[str, Endpoint, Endpoint, frozenset[str], str | None]:
@@ -177,11 +202,42 @@ class Motion:
             return rig, here, decided, piles, decided.ref
         return rig, here, decided, piles, None
 
-    def apply(self, st: Representation, var: str, value: int) -> Any | None:
-        state = (frozenset(st.order), var, value)
+    def _break_ok(self, st: Representation, var: str, k: int) -> str | None:
+        """Whether the order may be cut between ``var`` (heading ``k``) and the hole beside it: the
+        hole after the cut is reached from the start pose of the rig starting nearest to it (no
+        piles: that rig drives in while the others work; around every other pile for a drill_last
+        hole, which its rig reaches only once every other hole is drilled) and, backward, the hole
+        before it reaches the park pose of the rig parking nearest to it (around the piles drilled
+        before it). The hole that begins the new run, or None."""
+        other = st.beside(var)
+        before, after = (var, other) if st.backward else (other, var)
+        k_before, k_after = (k, st.heading[other]) if st.backward else (st.heading[other], k)
+        rig_in = self.nearest_rig(st, after, park=False)
+        # a drill_last hole is drilled after every other hole: its rig drives in around all their piles
+        around = frozenset(t.id for t in st.instance.targets) - {after} \
+            if after in st.instance.rules.drill_last else frozenset()
+        if st.oracle.transition(rig_in, Endpoint.start(rig_in), Endpoint.hole(after, k_after), around) is None:
+            return None
+        if st.backward:  # forward, allocation checks the park leg of the run that ends here
+            rig_out = self.nearest_rig(st, before, park=True)
+            piles = frozenset(t.id for t in st.instance.targets) - st.in_order
+            if st.oracle.transition(rig_out, Endpoint.hole(before, k_before), Endpoint.park(rig_out),
+                                    piles) is None:
+                return None
+        return after
+
+    def apply(self, st: Representation, var: str, value: "int | Break") -> Any | None:
+        state = (frozenset(st.order), var, value, len(st.breaks))
         if state in self.dead:
             self.dead_hits += 1
             return None
+        if isinstance(value, Break):
+            cut = self._break_ok(st, var, value.heading)
+            if cut is None:
+                return None
+            st.heading[var] = value.heading
+            st.breaks.add(cut)
+            return var, None, state, st.complete_orders, cut
         rig, origin, dest, piles, key = self._leg(st, var, value)
         tr = st.oracle.transition(rig, origin, dest, piles)
         if tr is None:
@@ -194,7 +250,7 @@ class Motion:
         st.heading[var] = value
         if key is not None:
             st.link[key] = tr
-        return var, key, state, st.complete_orders
+        return var, key, state, st.complete_orders, None
 
     def _tight(self, st: Representation, hole: str) -> bool:
         if not self._fence_m:
@@ -228,9 +284,11 @@ class Motion:
         return not tried
 
     def undo(self, st: Representation, token: Any) -> None:
-        hole, key, state, complete = token
+        hole, key, state, complete, cut = token
         if st.complete_orders == complete and len(self.dead) < self.max_dead:
             self.dead.add(state)  # nothing below it reached a complete order: a dead state
         del st.heading[hole]
+        if cut is not None:
+            st.breaks.discard(cut)
         if key is not None:
             del st.link[key]

@@ -126,6 +126,9 @@ class Representation:
     coord_failures: dict[str, int] = field(default_factory=dict)  #: conflict -> dead ends, this allocation
     forced: list[tuple] = field(default_factory=list)  #: posted coordination values that had no alternative
     coordinations: int = 0
+    #: holes that begin a run of their own: the move into them from the hole before them in the order was
+    #: not found, so the allocation must cut the order there (at most one fewer than the rigs)
+    breaks: set[str] = field(default_factory=set)
     complete_orders: int = 0  #: times the order was complete and allocation was asked for values
     replanned: int = 0  #: motions the plan realisation had to re-plan
     deadline: float = float("inf")  #: time.monotonic() past which long validations give up (Timeout)

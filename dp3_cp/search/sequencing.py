@@ -32,7 +32,9 @@ class Sequencing:
 
     Values are the unsequenced holes ranked by h_seq^val, restricted to those within ``max_hop``
     times the neighbour distance of the topology (a rig does not tram across the bench between two
-    holes of its sequence; pattern and row-switch suggestions are always kept). With
+    holes of its sequence; pattern and row-switch suggestions are always kept), unless no
+    unsequenced hole is left within that distance: then the ``jumps`` nearest come (the holes
+    around are done, the order moves on to the nearest group left). With
     ``keep_connected``, a value that would split the unsequenced holes into more groups of the
     neighbour graph than before, cutting off holes within ``fence_zone`` m of the geofence along
     their row, is refused: it strands them (typically the last holes of a row at the fence, when
@@ -47,10 +49,12 @@ class Sequencing:
 
     name = "sequencing"
 
-    def __init__(self, max_hop: float = 2.0, keep_connected: bool = True, fence_zone: float = 30.0):
+    def __init__(self, max_hop: float = 2.0, keep_connected: bool = True, fence_zone: float = 30.0,
+                 jumps: int = 3):
         self.max_hop = max_hop
         self.keep_connected = keep_connected
         self.fence_zone = fence_zone  #: m along the row from the geofence (the bundled patterns' window)
+        self.jumps = jumps  #: holes beyond reach proposed when none is left within it
         self.stranding = 0  #: values refused because they would strand holes (statistics)
 
     def variables(self, st: Representation) -> list:
@@ -88,10 +92,14 @@ class Sequencing:
         connected = self.keep_connected and not st.backward  # backward, nothing is left behind piles
         parts = nx.number_connected_components(st.graph.subgraph(left)) if connected and not finishing else 0
         patterns = st.patterns if st.rows.structured and not st.backward else ()  # placed on rows, forward
+        # nothing left within reach (the holes around are done): the nearest holes beyond it, a jump
+        jumps = self.jumps if reach > 0 and not any(math.dist(st.pos[h], st.pos[var]) <= reach for h in left) else 0
         for h, why in rank_successors(var, prev, left, st.in_order, st.rows, st.pos, patterns, st.fence):
             if not why.startswith("pattern") and not finishing and reach > 0 \
                     and math.dist(st.pos[h], st.pos[var]) > reach:
-                continue
+                if jumps <= 0:
+                    continue
+                jumps -= 1
             if connected and not finishing and self._strands(st, left - {h}, parts):
                 self.stranding += 1
                 continue  # h would cut holes by the fence off from the rest

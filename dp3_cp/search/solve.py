@@ -100,6 +100,7 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
                       "reversed_runs": ph.alloc.reversed,
                       "stranding_refused": ph.seq.stranding, "exit_refused": ph.motion.exit_refused,
                       "dead_states": len(ph.motion.dead), "dead_state_hits": ph.motion.dead_hits,
+                      "breaks": sorted(st.breaks),
                       "structured_rows": st.rows.structured, "direction": ph.direction, "phases": phases,
                       "replanned_in_realisation": st.replanned, "patterns": [p.name for p in pats],
                       "order": list(st.order)})
