@@ -23,6 +23,15 @@ def test_cli_solve_search_without_patterns_writes_a_verified_plan(instances_dir,
     assert main(["solve", str(instances_dir / "tiny1.json"), "--solver", "search", "-q", "-o", str(out)]) == 5
 
 
+def test_cli_solve_search_backward(instances_dir, tmp_path):
+    out = tmp_path / "plan.json"
+    assert main(["solve", str(instances_dir / "tiny1.json"), "--solver", "search", "--direction", "backward",
+                 "--time-limit", "60", "-q", "-o", str(out)]) == 0
+    plan = load_plan(out)
+    assert plan.solver["direction"] == "backward"
+    assert verify(load_instance(instances_dir / "tiny1.json"), plan) == []
+
+
 def test_compare_table_and_plot(tmp_path):
     rows = [{"bench": "b1", "holes": 3, "rigs": 1, "solver": "search+patterns", "status": "FEASIBLE",
              "first_s": 1.5, "ttc_s": 900.0, "bound_s": None, "gap_pct": None, "wall_s": 1.6},

@@ -53,6 +53,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-v", "--verbose", action="store_true", help="show the solver's detailed log on stderr")
     p.add_argument("--log", metavar="FILE", help="write the solver's detailed log to this file")
     p.add_argument("--no-patterns", action="store_true", help="search: plan without the sequence patterns")
+    p.add_argument("--direction", choices=("both", "forward", "backward"), default="both",
+                   help="search: grow the hole order forward, backward, or forward for half the time limit "
+                        "and then backward (default both; docs/SEARCH.md)")
     p.add_argument("--target-ttc", type=float, metavar="S",
                    help="cp: stop as soon as a verified plan with a TTC of at most S seconds is found")
     p.add_argument("--first", action="store_true",
@@ -110,7 +113,7 @@ def _run(args: argparse.Namespace, out, pic, log_file: IO[str] | None) -> int:
             else:
                 print(line, file=sys.stderr, flush=True)
 
-    extra: dict = {"patterns": not args.no_patterns} if args.solver == "search" else {}
+    extra: dict = {"patterns": not args.no_patterns, "direction": args.direction} if args.solver == "search" else {}
     if args.solver == "cp" and (args.first or args.target_ttc is not None):
         extra["target_ttc_s"] = math.inf if args.first else args.target_ttc
     if args.solver == "cp" and args.pool > 1:

@@ -23,8 +23,8 @@ times than there are rigs, and the allocation only proposes splits with a cut at
 Dead states (nogoods). What can still follow a heading decision depends only on the holes in the
 order (the piles, or backward the undrilled ground), the hole the order grows from and its heading:
 the rankings use the history only to order the values. So when the search backtracks out of such a
-decision and nothing below it completed the order (allocation was never asked), the triple is a dead
-state and is refused at once wherever the search meets it again (a different order of the same holes
+decision and nothing below it completed the order (allocation was never asked), the state (with the
+number of breaks used) is dead and is refused at once wherever the search meets it again (a different order of the same holes
 ending on the same pose): chronological backtracking otherwise re-explores the same dead end once for
 every order of the holes sequenced before it.
 
@@ -57,9 +57,10 @@ class Break:
 
 
 class Motion:
-    """Decision variable: the last hole of the order while it has no heading; values: grid headings,
-    validated by the oracle from the predecessor's pose around the piles of all preceding holes
-    (the first hole from the start pose of the rig nearest to it)."""
+    """Decision variable: the hole the order grows from (its last, or backward its first) while it
+    has no heading; values: grid headings, validated by the oracle from the predecessor's pose
+    around the piles of all preceding holes (the first hole from the start pose of the rig nearest
+    to it; backward, see the module docstring), then the same headings as breaks."""
 
     name = "motion"
 
@@ -72,8 +73,9 @@ class Motion:
         self.exit_headings = exit_headings
         self.exit_refused = 0  #: headings refused by the exit check (statistics)
         self._fence_m: dict[str, float] = {}
-        #: (holes in the order, the hole it grows from, its heading) whose subtree never completed the order
-        self.dead: set[tuple[frozenset[str], str, int]] = set()
+        #: (holes in the order, the hole it grows from, its heading value, breaks used) whose subtree
+        #: never completed the order
+        self.dead: set[tuple[frozenset[str], str, "int | Break", int]] = set()
         self.max_dead = max_dead
         self.breaks = breaks  #: cut the order where no move is found (several rigs)
         self.dead_hits = 0  #: values refused as dead states (statistics)

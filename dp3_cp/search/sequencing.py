@@ -28,7 +28,8 @@ from .representation import Representation
 
 
 class Sequencing:
-    """Decision variable: the tail of the order (or the empty order's first place); value: the next hole.
+    """Decision variable: the tail of the order (or the empty order's first place); value: the next hole
+    (backward: the head of the order, or its last place; value: the hole before it).
 
     Values are the unsequenced holes ranked by h_seq^val, restricted to those within ``max_hop``
     times the neighbour distance of the topology (a rig does not tram across the bench between two

@@ -266,8 +266,9 @@ def realise_plan(instance: Instance, oracle: MotionOracle, st: Representation, s
 
 def search_solver(instance: Instance, *, time_limit: float = 60.0, workers: int = 1, seed: int = 0,
                   log: Callable[[str], None] | None = None, patterns: bool = True,
-                  oracle: MotionOracle | None = None) -> Result:
+                  oracle: MotionOracle | None = None, direction: str = "both") -> Result:
     """:func:`solve_search` with the calling convention of ``dp3 solve``'s solver table
     (``workers`` is accepted and ignored: the search is sequential)."""
     del workers
-    return solve_search(instance, time_limit=time_limit, patterns=patterns, seed=seed, log=log, oracle=oracle)
+    return solve_search(instance, time_limit=time_limit, patterns=patterns, seed=seed, log=log, oracle=oracle,
+                        direction=direction)
