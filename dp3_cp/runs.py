@@ -35,6 +35,9 @@ from typing import Callable, Iterator, Mapping, Sequence
 
 
 MAX_IMBALANCE = 0.5  #: splits whose (largest - smallest) / mean run work exceeds this are tried late
+#: cut combinations enumerated at most per split count (past it, each cut keeps the positions nearest its
+#: balanced position: 213 holes for 5 rigs enumerated 1.6 M combinations, 4 s, where no deadline can stop it)
+MAX_SPLITS = 10_000
 
 
 @dataclass(frozen=True)
@@ -59,7 +62,8 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
 
     Each item is (runs, imbalance, closed ends). Only cuts within ``window`` holes of
     the evenly balanced cut positions are tried (default: a third of a mean run, at least 2),
-    and the open cuts (:func:`open_cuts`) anywhere. Every cut position in ``required`` (a run
+    and the open cuts (:func:`open_cuts`) anywhere, unless that makes more than :data:`MAX_SPLITS`
+    combinations: then each cut keeps only its positions nearest its balanced one. Every cut position in ``required`` (a run
     boundary before ``order[c]``) is one of the cuts of every split.
     Ranked by (closed ends, imbalance rounded to 5 %, imbalance).
     """
@@ -80,6 +84,10 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
         return []
     extra = open_cuts(order, open_set) | set(required)
     ranges = [sorted(set(range(max(1, c - window), min(n - 1, c + window) + 1)) | extra) for c in ideal]
+    if math.prod(len(r) for r in ranges) > MAX_SPLITS:  # many rigs on a long order: the cuts nearest the ideal
+        keep = max(3, int(MAX_SPLITS ** (1.0 / len(ranges))))
+        ranges = [sorted(set(sorted(r, key=lambda x: (abs(x - c), x))[:keep]) | set(required))
+                  for r, c in zip(ranges, ideal)]
     out = []
     for cuts in itertools.product(*ranges):
         if any(b <= a for a, b in zip(cuts, cuts[1:])) or not set(required) <= set(cuts):

@@ -91,3 +91,16 @@ def test_unbalanced_split_at_an_open_cut_comes_first():
     assert first.imbalance > MAX_IMBALANCE and first.closed_ends == 2
     runs = sorted(first.runs.values(), key=lambda r: order.index(r[0]))
     assert runs[1][-1] == "B2" and runs[2][0] == "C2"
+
+
+def test_many_rigs_on_a_long_order_enumerate_a_bounded_number_of_splits():
+    from dp3_cp.runs import MAX_SPLITS
+
+    order = [f"H{i}" for i in range(240)]
+    open_set = set(order[::3])  # open cuts everywhere (a pattern open on a long side)
+    splits = contiguous_splits(order, 5, open_set=open_set, required={100})
+    assert 0 < len(splits) <= MAX_SPLITS
+    assert all(is_contiguous_partition(order, runs) and len(runs) == 5 for runs, _, _ in splits)
+    assert all(100 in {sum(map(len, runs[:j])) for j in range(1, 5)} for runs, _, _ in splits)
+    sizes = [len(r) for r in splits[0][0]]
+    assert max(sizes) - min(sizes) <= 12  # still close to balanced first
