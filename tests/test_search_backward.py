@@ -91,8 +91,8 @@ def test_both_directions_fall_back_to_backward():
     assert res.status == FEASIBLE, res.diagnosis
     assert verify(inst, res.plan) == []
     phases = res.stats["phases"]
-    assert [p["direction"] for p in phases] == ["forward", "backward"]
-    assert not phases[0]["found"] and phases[1]["found"]
+    assert [p["direction"] for p in phases] == ["forward", "forward with breaks", "backward"]
+    assert not phases[0]["found"] and not phases[1]["found"] and phases[2]["found"]
     assert any(d.startswith("forward: time limit of") for d in res.diagnosis)
 
 

@@ -50,10 +50,11 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     sequencing heuristic (along each row, then the next planned row) and fixes the allocation
     (the paper's ad-hoc heuristic of its start-row experiment).
     ``direction``: how the order is grown: ``"forward"`` (from its first hole, with the sequence
-    patterns), ``"backward"`` (from its last hole, the paper's own formulation, see
-    :mod:`.sequencing`), or ``"both"`` (the default): forward for ``forward_share`` of the time
-    limit, then, without a plan, backward in the time left (a fresh search; the oracle's motions
-    are kept). A row plan is always driven forward.
+    patterns; without breaks for 60 % of the time limit, then a fresh search with them, see
+    :mod:`.motion`), ``"backward"`` (from its last hole, the paper's own formulation, see
+    :mod:`.sequencing`), or ``"both"`` (the default): forward as above in ``forward_share`` of the
+    time limit, then, without a plan, backward in the time left (each phase a fresh search; the
+    oracle's motions are kept). A row plan is always driven forward, without breaks.
     Status FEASIBLE with a verified
     plan, or NO_PLAN (time limit reached, search space exhausted, or a plan that failed the
     verifier; ``diagnosis`` says which).
@@ -63,18 +64,24 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
         oracle = default_oracle(instance)
     pats = _patterns(patterns)
     counting = CountingOracle(oracle)
-    plans = {"forward": [False], "backward": [True], "both": [False, True]}
+    # (backward, breaks, share of the time limit): forward without breaks first (on the bundled
+    # benches a break taken at a local dead end commits the allocation to a cut that fails: bench76
+    # no plan in 60 s with breaks, 4 s without), then with them, then backward
+    fwd = [(False, False, 0.6), (False, True, 0.4)]
+    plans = {"forward": fwd, "backward": [(True, True, 1.0)],
+             "both": [(b, k, f * forward_share) for b, k, f in fwd] + [(True, True, 1.0 - forward_share)]}
     if direction not in plans:
         raise ValueError(f"direction: expected one of {sorted(plans)}, got {direction!r}")
-    legs = plans[direction] if row_plan is None else [False]  # a row plan is driven forward
+    legs = plans[direction] if row_plan is None else [(False, False, 1.0)]  # a row plan is driven forward
     deadline = t_start + time_limit
     diagnosis: list[str] = []
     plan: Plan | None = None
     phases: list[dict] = []
-    for i, backward in enumerate(legs):
-        share = forward_share if (len(legs) > 1 and i == 0) else 1.0
-        phase_deadline = min(deadline, time.monotonic() + share * max(0.0, deadline - time.monotonic()))
-        ph = _Phase(instance, counting, pats, seed, row_plan, backward, phase_deadline)
+    for i, (backward, breaks, share) in enumerate(legs):
+        rest = sum(f for _, _, f in legs[i:])
+        left = max(0.0, deadline - time.monotonic())
+        phase_deadline = min(deadline, time.monotonic() + (share / rest if rest > 0 else 1.0) * left)
+        ph = _Phase(instance, counting, pats, seed, row_plan, backward, breaks, phase_deadline)
         ph.run(log, t_start)
         if ph.found:
             plan, problems_found = realise_plan(instance, oracle, ph.st, {
@@ -119,7 +126,7 @@ class _Phase:
     until ``deadline`` (``time.monotonic()``); the oracle (and its memory of motions) is shared."""
 
     def __init__(self, instance: Instance, counting: CountingOracle, pats: Sequence[SequencePattern], seed: int,
-                 row_plan: Mapping[str, Sequence[int]] | None, backward: bool, deadline: float):
+                 row_plan: Mapping[str, Sequence[int]] | None, backward: bool, breaks: bool, deadline: float):
         self.instance, self.counting, self.deadline = instance, counting, deadline
         self.st = st = build_representation(instance, counting, pats, seed)
         st.backward = backward
@@ -134,9 +141,9 @@ class _Phase:
                 raise InputError(f"row_plan: expected every row 1..{n_rows} exactly once over known rigs; "
                                  f"got {dict(row_plan)}" + (f" (unknown rigs {unknown})" if unknown else ""))
             st.row_plan = {r: [k - 1 for k in ks] for r, ks in row_plan.items()}
-        self.direction = "backward" if backward else "forward"
+        self.direction = ("backward" if backward else "forward") + (" with breaks" if breaks and not backward else "")
         self.stats = SearchStats()
-        self.alloc, self.seq, self.motion = AllocationProblem(), Sequencing(), Motion()
+        self.alloc, self.seq, self.motion = AllocationProblem(), Sequencing(), Motion(breaks=breaks)
         self.found = False
         self.diagnosis: list[str] = []
         self.t0 = time.monotonic()
