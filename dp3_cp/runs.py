@@ -63,8 +63,8 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
     Each item is (runs, imbalance, closed ends). Only cuts within ``window`` holes of
     the evenly balanced cut positions are tried (default: a third of a mean run, at least 2),
     and the open cuts (:func:`open_cuts`) anywhere, unless that makes more than :data:`MAX_SPLITS`
-    combinations: then each cut keeps only its positions nearest its balanced one. Every cut position in ``required`` (a run
-    boundary before ``order[c]``) is one of the cuts of every split.
+    combinations: then each cut keeps only its positions nearest its balanced one. Every cut
+    position in ``required`` (a run boundary before ``order[c]``) is one of the cuts of every split.
     Ranked by (closed ends, imbalance rounded to 5 %, imbalance).
     """
     n = len(order)
@@ -80,17 +80,18 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
     for j in range(1, k):  # cut j: the first index of run j, where the work passes j/k of the total
         target = total * j / k
         ideal.append(min(range(1, n), key=lambda c: abs(cum[c - 1] - target)) if n > 1 else 1)
+    required = set(required)
     if len(required) > k - 1:
         return []
-    extra = open_cuts(order, open_set) | set(required)
+    extra = open_cuts(order, open_set) | required
     ranges = [sorted(set(range(max(1, c - window), min(n - 1, c + window) + 1)) | extra) for c in ideal]
     if math.prod(len(r) for r in ranges) > MAX_SPLITS:  # many rigs on a long order: the cuts nearest the ideal
         keep = max(3, int(MAX_SPLITS ** (1.0 / len(ranges))))
-        ranges = [sorted(set(sorted(r, key=lambda x: (abs(x - c), x))[:keep]) | set(required))
+        ranges = [sorted(set(sorted(r, key=lambda x: (abs(x - c), x))[:keep]) | required)
                   for r, c in zip(ranges, ideal)]
     out = []
     for cuts in itertools.product(*ranges):
-        if any(b <= a for a, b in zip(cuts, cuts[1:])) or not set(required) <= set(cuts):
+        if any(b <= a for a, b in zip(cuts, cuts[1:])) or not required.issubset(cuts):
             continue
         bounds = (0, *cuts, n)
         runs = tuple(tuple(order[a:b]) for a, b in zip(bounds, bounds[1:]))

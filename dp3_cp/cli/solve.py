@@ -54,8 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--log", metavar="FILE", help="write the solver's detailed log to this file")
     p.add_argument("--no-patterns", action="store_true", help="search: plan without the sequence patterns")
     p.add_argument("--direction", choices=("both", "forward", "backward"), default="both",
-                   help="search: grow the hole order forward, backward, or forward for half the time limit "
-                        "and then backward (default both; docs/SEARCH.md)")
+                   help="search: grow the hole order forward (without breaks, then with them), backward, "
+                        "or forward for half the time limit and then backward (default both; docs/SEARCH.md)")
     p.add_argument("--target-ttc", type=float, metavar="S",
                    help="cp: stop as soon as a verified plan with a TTC of at most S seconds is found")
     p.add_argument("--first", action="store_true",

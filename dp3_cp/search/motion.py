@@ -137,7 +137,7 @@ class Motion:
             return math.atan2(sign * (my - y), sign * (mx - x))
 
         i = st.order.index(hole)
-        done = set(st.order[:i]) if not st.backward else {t.id for t in st.instance.targets} - st.in_order
+        done = set(st.order[:i]) if not st.backward else st.unsequenced
         if st.rows.structured:
             nbrs = st.rows.neighbours_in_row(hole)
             if other is not None and other in nbrs:
@@ -199,10 +199,7 @@ class Motion:
         here = Endpoint.hole(var, value)
         if not st.backward:
             return rig, decided, here, frozenset(st.order[:-1]), var
-        piles = frozenset(t.id for t in st.instance.targets) - st.in_order
-        if decided.is_hole:
-            return rig, here, decided, piles, decided.ref
-        return rig, here, decided, piles, None
+        return rig, here, decided, frozenset(st.unsequenced), decided.ref if decided.is_hole else None
 
     def _break_ok(self, st: Representation, var: str, k: int) -> str | None:
         """Whether the order may be cut between ``var`` (heading ``k``) and the hole beside it: the
@@ -222,7 +219,7 @@ class Motion:
             return None
         if st.backward:  # forward, allocation checks the park leg of the run that ends here
             rig_out = self.nearest_rig(st, before, park=True)
-            piles = frozenset(t.id for t in st.instance.targets) - st.in_order
+            piles = frozenset(st.unsequenced)
             if st.oracle.transition(rig_out, Endpoint.hole(before, k_before), Endpoint.park(rig_out),
                                     piles) is None:
                 return None

@@ -139,6 +139,11 @@ class Representation:
         return set(self.order)
 
     @property
+    def unsequenced(self) -> set[str]:
+        """The holes not yet in the order (backward: every one of them is drilled before the order's holes)."""
+        return {t.id for t in self.instance.targets} - set(self.order)
+
+    @property
     def growing(self) -> str | None:
         """The hole the order grows from: its last (forward) or its first (backward); None when empty."""
         if not self.order:

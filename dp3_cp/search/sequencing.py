@@ -70,7 +70,7 @@ class Sequencing:
         return variables[0]
 
     def values(self, st: Representation, var: str | None) -> Iterator[str]:
-        left = {t.id for t in st.instance.targets} - st.in_order
+        left = st.unsequenced
         last = set(st.instance.rules.drill_last)
         if st.backward:
             finishing = bool(last & left)  # drill_last holes end the order: sequenced first, from anywhere
