@@ -2,7 +2,7 @@
 
 This is the pattern analysis behind the search heuristics of Mansouri et al.
 2016 (section 5): holes closer than a distance threshold are neighbours
-(``networkx`` graph, radius query by ``scikit-learn``); the directions of the
+(``networkx`` graph; the distances by numpy in blocks of rows, see :func:`near_pairs`); the directions of the
 neighbour edges are clustered by K-means (``scikit-learn``) and the cluster
 whose edges chain the holes into the fewest, longest lines gives the rows.
 Edge directions are axial (an edge has no sense), so K-means runs on the
@@ -36,14 +36,50 @@ def hole_points(instance: Instance) -> tuple[list[str], np.ndarray]:
     return ids, pts
 
 
+#: rows of the distance matrix computed at once by :func:`near_pairs` (memory: this many x n floats)
+BLOCK = 1024
+
+
+def _distance_blocks(points: np.ndarray):
+    """(first row, distances (rows, n) m) of ``points`` (n, 2) to all of them, in blocks of :data:`BLOCK` rows,
+    each point's distance to itself set to infinity."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    for a in range(0, len(pts), BLOCK):
+        d = np.hypot(pts[a:a + BLOCK, None, 0] - pts[None, :, 0], pts[a:a + BLOCK, None, 1] - pts[None, :, 1])
+        d[np.arange(len(d)), np.arange(a, a + len(d))] = np.inf
+        yield a, d
+
+
+def nearest_distances(points: np.ndarray) -> np.ndarray:
+    """Each point's distance (m) to its nearest other point (inf for a single point)."""
+    return np.concatenate([d.min(axis=1) for _, d in _distance_blocks(points)]) if len(points) else np.zeros(0)
+
+
+def near_pairs(points: np.ndarray, radius: float, k: int = 0) -> list[tuple[int, int]]:
+    """Ordered index pairs (i, j), i != j, sorted, where j is within ``radius`` m of i or among the ``k``
+    nearest other points of i, every point tied with the k-th included (distances compared to within
+    1 um, so that rounding never decides).
+
+    Written with numpy, not a spatial index: a bench holds at most a few thousand holes, whose distances
+    in blocks of rows take milliseconds, where importing scikit-learn's neighbour search takes seconds
+    (before the first motion table is built)."""
+    tol = 1e-6
+    out: list[tuple[int, int]] = []
+    for a, d in _distance_blocks(points):
+        hit = d <= radius + tol
+        if k > 0 and d.shape[1] > 1:
+            kth = np.partition(d, min(k, d.shape[1] - 1) - 1, axis=1)[:, min(k, d.shape[1] - 1) - 1]
+            hit |= d <= kth[:, None] + tol
+        rows, cols = np.nonzero(hit)
+        out += [(a + int(i), int(j)) for i, j in zip(rows, cols) if a + i != j]
+    return out
+
+
 def neighbour_threshold(points: np.ndarray, factor: float = DEFAULT_NEIGHBOUR_FACTOR) -> float:
     """A neighbour distance (m): ``factor`` times the median nearest-neighbour distance."""
     if len(points) < 2:
         return 0.0
-    from sklearn.neighbors import NearestNeighbors  # (scikit-learn: imported when used, seconds at start-up)
-    nn = NearestNeighbors(n_neighbors=2).fit(points)
-    dist, _ = nn.kneighbors(points)
-    return float(np.median(dist[:, 1]) * factor)
+    return float(np.median(nearest_distances(points)) * factor)
 
 
 def neighbour_graph(ids: Sequence[str], points: np.ndarray, threshold: float | None = None) -> nx.Graph:
@@ -61,13 +97,8 @@ def neighbour_graph(ids: Sequence[str], points: np.ndarray, threshold: float | N
         return g
     r = neighbour_threshold(points) if threshold is None else float(threshold)
     g.graph["threshold"] = r
-    from sklearn.neighbors import NearestNeighbors
-    nn = NearestNeighbors(radius=r).fit(points)
-    _, neigh = nn.radius_neighbors(points)
-    for i, js in enumerate(neigh):
-        for j in js:
-            if j <= i:
-                continue
+    for i, j in near_pairs(points, r):
+        if j > i:
             d = points[j] - points[i]
             g.add_edge(ids[i], ids[j], length=float(math.hypot(*d)),
                        angle=float(math.atan2(d[1], d[0]) % math.pi))

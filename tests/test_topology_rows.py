@@ -8,6 +8,7 @@ from hypothesis import given, settings, strategies as st
 from shapely.geometry import Polygon
 
 from dp3_cp.instance import Instance, Target
+from dp3_cp import topology
 from dp3_cp.topology import (fence_distance, find_rows, instance_rows, neighbour_graph, open_holes,
                              order_rows)
 
@@ -62,6 +63,38 @@ def test_neighbour_graph_threshold_and_edge_angles():
     assert not g.has_edge("H0_0", "H0_2")
     assert math.isclose(g.edges["H0_0", "H0_1"]["angle"], 0.0, abs_tol=1e-9)
     assert math.isclose(g.edges["H0_0", "H1_0"]["length"], math.hypot(8, 14))
+
+
+def brute_near_pairs(pts: np.ndarray, radius: float, k: int) -> set[tuple[int, int]]:
+    """near_pairs by its definition, pair by pair."""
+    n = len(pts)
+    out = set()
+    for i in range(n):
+        d = sorted((math.dist(pts[i], pts[j]), j) for j in range(n) if j != i)
+        kth = d[min(k, n - 1) - 1][0] if k else -1.0
+        out |= {(i, j) for dist, j in d if dist <= radius + 1e-6 or dist <= kth + 1e-6}
+    return out
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(2, 40), k=st.integers(0, 5), radius=st.floats(0.0, 30.0), grid=st.booleans(),
+       seed=st.integers(0, 10_000), block=st.integers(1, 8))
+def test_near_pairs_is_its_definition(n, k, radius, grid, seed, block):
+    """Within the radius (inclusive) or among the k nearest, every point tied with the k-th included,
+    whatever the block size of the distance rows; nearest_distances is the smallest of a row."""
+    rng = np.random.default_rng(seed)
+    pts = (np.array([(16.0 * (i % 5), 14.0 * (i // 5)) for i in range(n)]) if grid  # ties everywhere
+           else rng.uniform(0, 60, size=(n, 2)))
+    old = topology.BLOCK
+    topology.BLOCK = block
+    try:
+        got = topology.near_pairs(pts, radius, k)
+        near = topology.nearest_distances(pts)
+    finally:
+        topology.BLOCK = old
+    assert got == sorted(got) and len(set(got)) == len(got)
+    assert set(got) == brute_near_pairs(pts, radius, k)
+    assert np.allclose(near, [min(math.dist(p, q) for j, q in enumerate(pts) if j != i) for i, p in enumerate(pts)])
 
 
 def fenced_instance(rot: float = 0.0, start_margin: float = 8.0, end_margin: float = 40.0) -> Instance:

@@ -28,6 +28,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 import numpy as np
 
 from ..instance import Pose, RigModel
+from ..topology import near_pairs, nearest_distances
 from .api import Endpoint, Transition, TransitionTable
 from . import screen, store
 
@@ -87,27 +88,16 @@ class TableBuilder:
         xy = np.array([(t.x, t.y) for t in self.instance.targets])
         if len(xy) < 2:
             return 0.0
-        from sklearn.neighbors import NearestNeighbors
-        d, _ = NearestNeighbors(n_neighbors=2).fit(xy).kneighbors(xy)
-        return float(self.params.radius_factor * np.median(d[:, 1]))
+        return float(self.params.radius_factor * np.median(nearest_distances(xy)))
 
     def hole_arcs(self) -> list[tuple[str, str]]:
         """Ordered hole pairs (i, j) of the table: within the radius, and each hole's nearest ``min_arcs``."""
-        from sklearn.neighbors import NearestNeighbors
         ts = self.instance.targets
-        xy = np.array([(t.x, t.y) for t in ts])
         if len(ts) < 2:
             return []
-        nn = NearestNeighbors().fit(xy)
-        _, within = nn.radius_neighbors(xy, radius=self.neighbour_radius())
-        k = min(self.params.min_arcs + 1, len(ts))
-        _, nearest = nn.kneighbors(xy, n_neighbors=k)
-        pairs: set[tuple[int, int]] = set()
-        for i in range(len(ts)):
-            for j in list(within[i]) + list(nearest[i]):
-                if i != j:
-                    pairs.add((i, int(j)))
-                    pairs.add((int(j), i))
+        xy = np.array([(t.x, t.y) for t in ts])
+        pairs = set(near_pairs(xy, self.neighbour_radius(), self.params.min_arcs))
+        pairs |= {(j, i) for i, j in pairs}
         return [(ts[i].id, ts[j].id) for i, j in sorted(pairs)]
 
     def _nearest_holes(self, pose: Pose, n: int) -> list[str]:
