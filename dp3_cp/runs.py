@@ -118,14 +118,16 @@ def allocations(order: Sequence[str], rigs: Sequence[str], *,
                 distance: Callable[[str, str, str], float] | None = None,
                 may_drill: Callable[[str, str], bool] | None = None,
                 per_split: int = 2, window: int | None = None,
-                required: frozenset[int] | set[int] = frozenset()) -> Iterator[Allocation]:
+                required: frozenset[int] | set[int] = frozenset(),
+                may_take: Callable[[str, tuple[str, ...]], bool] | None = None) -> Iterator[Allocation]:
     """Complete assignments of ``rigs`` to the holes of ``order``, best first (see module docstring).
 
     ``distance(rig, first, last)``: metres from the rig's start to ``first`` plus from ``last``
     to its park pose; ``may_drill(rig, hole)``: the forbid rules. At most ``per_split``
     rig permutations are proposed per split. Rigs left without a run (fewer holes than
     rigs, or a split into fewer runs) get empty runs. ``required``: cut positions every split
-    has (see :func:`contiguous_splits`).
+    has (see :func:`contiguous_splits`). ``may_take(rig, run)``: False when the rig cannot drill that
+    run whatever else is decided (asked lazily, the nearest permutations first).
     """
     k_max = max(1, min(len(rigs), len(order)))
     splits = []
@@ -149,7 +151,13 @@ def allocations(order: Sequence[str], rigs: Sequence[str], *,
             d = sum(distance(r, run[0], run[-1]) for r, run in zip(perm, runs)) if distance else 0.0
             options.append((d, perm))
         options.sort(key=lambda o: o[0])
-        for d, perm in options[:per_split]:
+        taken = 0
+        for d, perm in options:
+            if taken >= per_split:
+                break
+            if may_take is not None and not all(may_take(r, run) for r, run in zip(perm, runs)):
+                continue
+            taken += 1
             assigned = dict(zip(perm, runs))
             full = {r: assigned.get(r, ()) for r in rigs}
             yield Allocation(full, imbalance, closed, d)

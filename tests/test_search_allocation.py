@@ -76,6 +76,29 @@ def test_allocations_assign_runs_to_nearest_rigs_and_respect_forbid():
     assert sorted(len(r) for r in few.runs.values()) == [0, 1, 1]
 
 
+def test_runs_a_rig_cannot_take_are_not_proposed_and_the_next_nearest_rig_is():
+    order = [f"H{i}" for i in range(9)]
+    pos = {h: (10.0 * i, 0.0) for i, h in enumerate(order)}
+    starts = {"R1": (90.0, 0.0), "R2": (0.0, 0.0), "R3": (45.0, 0.0)}
+
+    def dist(rig, first, last):
+        return abs(starts[rig][0] - pos[first][0]) + abs(starts[rig][0] - pos[last][0])
+
+    def may_take(rig, run):  # R2 cannot take a run that ends at H2 (say, no way out of H2 to its park)
+        return not (rig == "R2" and run[-1] == "H2")
+
+    base = list(allocations(order, ["R1", "R2", "R3"], distance=dist, per_split=1))
+    got = list(allocations(order, ["R1", "R2", "R3"], distance=dist, per_split=1, may_take=may_take))
+    assert base[0].runs["R2"] == ("H0", "H1", "H2")  # the nearest rig, refused below
+    assert got and all(may_take(r, run) for a in got for r, run in a.runs.items() if run)
+    # the same split still comes first, with the nearest rig that may take each run
+    assert sorted(got[0].runs.values()) == sorted(base[0].runs.values()) and got[0].runs["R2"] != ("H0", "H1", "H2")
+    # with every permutation allowed per split, refusing is filtering: same proposals, same order
+    every = list(allocations(order, ["R1", "R2", "R3"], distance=dist, per_split=6))
+    assert list(allocations(order, ["R1", "R2", "R3"], distance=dist, per_split=6, may_take=may_take)) == \
+        [a for a in every if all(may_take(r, run) for r, run in a.runs.items() if run)]
+
+
 def test_unbalanced_split_at_an_open_cut_comes_first():
     # four rows of three holes driven as a serpentine from the open east end (bench53 in small):
     # the open holes are the rows' east ends; 3 rigs

@@ -73,3 +73,33 @@ def test_no_park_leg_at_all_rejects_the_allocation_and_leaves_the_state():
     prob_fwd = AllocationProblem(reverse_runs=False)
     assert prob_fwd.apply(_state({("T001", 4)}), "order", Allocation({"R1": ("T001", "T002", "T003", "T004")},
                                                                      0.0, 0, 0.0)) is None
+
+
+def test_a_run_with_no_park_leg_at_either_end_is_refused_before_its_motions_are_searched():
+    st = _state({("T002", 0)})  # a park leg only from an inner hole of the run
+    prob = AllocationProblem()
+    searched = []
+    prob._run_legs = lambda *a, **k: searched.append(a)
+    assert prob.apply(st, "order", Allocation({"R1": tuple(st.order)}, 0.0, 0, 0.0)) is None
+    assert searched == []
+    asked = {o.ref for o, d in st.oracle.inner.asked if d.kind == "park"}
+    assert asked == {"T001", "T004"}  # the run's two ends, each at every heading
+    assert prob.refused and "T001..T004" in next(iter(prob.refused))
+
+
+def test_a_run_is_searched_once_per_order_and_rig():
+    st = _state({("T004", 1)})
+    prob = AllocationProblem()
+    calls = []
+    real = prob._run_legs
+    prob._run_legs = lambda *a, **k: calls.append(a[2]) or real(*a, **k)
+    value = next(prob.values(st, "order"))  # a new order: nothing known
+    token = prob.apply(st, "order", value)
+    first = (st.start_tr["R1"], list(st.run_tr["R1"]), st.park_tr["R1"])
+    prob.undo(st, token)
+    token = prob.apply(st, "order", value)  # e.g. after coordination refused it: the same legs, no search
+    assert token is not None and len(calls) == 1
+    assert (st.start_tr["R1"], list(st.run_tr["R1"]), st.park_tr["R1"]) == first
+    prob.undo(st, token)
+    next(prob.values(st, "order"))  # the order reached again (it may have changed): searched again
+    assert prob.apply(st, "order", value) is not None and len(calls) == 2

@@ -10,7 +10,6 @@ cheap part of what coordination would find out later.
 """
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from typing import Any, Iterator, Sequence
@@ -37,13 +36,22 @@ class AllocationProblem:
     of at most ``reverse_checks_per_hole`` motions per hole: the run then ends where the
     sequence began it, usually next to the open area the rigs start from (the constructive
     serpentine of the CP planner drives its runs the same way). Both are counted in the
-    statistics (``run_end_headings``, ``reversed_runs``)."""
+    statistics (``run_end_headings``, ``reversed_runs``).
+
+    A run's motions depend on the order only (the other runs are every other hole), so they are
+    searched for once per order and rig, and a run none of whose two ends has a park leg is not
+    proposed (nor searched for). ``max_values`` counts the allocations that needed a new
+    search; at most ``cheap_factor`` times as many are proposed in all."""
 
     name = "allocation"
 
     def __init__(self, max_values: int = 60, per_split: int = 6, tail_depth: int = 1, max_checks: int = 2000,
-                 reverse_runs: bool = True, reverse_checks_per_hole: int = 12):
+                 reverse_runs: bool = True, reverse_checks_per_hole: int = 12, cheap_factor: int = 20):
         self.max_values = max_values
+        self.cheap_factor = cheap_factor
+        self.fresh = 0  #: runs whose motions were searched for at the current order
+        self._legs: dict[tuple[str, tuple[str, ...]], Any] = {}  #: (rig, run) -> its legs (None: none), this order
+        self._parkable: dict[tuple[str, str], bool] = {}  #: (rig, hole) -> a park leg from it (this order)
         self.per_split = per_split
         self.end_changes = 0  #: run-end headings re-chosen by accepted allocations (statistics)
         self.tail_depth = tail_depth
@@ -57,12 +65,19 @@ class AllocationProblem:
     def _refuse(self, why: str) -> None:
         self.refused[why] = self.refused.get(why, 0) + 1
 
+    def _refuse_run(self, rig: str, run: Sequence[str]) -> None:
+        self._refuse(f"{rig} has no start, run and park motions for its run {run[0]}..{run[-1]} ({len(run)} holes)")
+
     def describe(self, st: Representation, var: Any) -> str:
         """The dead end in words (for the diagnosis)."""
         orphans = [t.id for t in st.instance.targets
                    if not any(st.instance.may_drill(r.id, t.id) for r in st.instance.rigs)]
         if orphans:
             return f"no rig may drill {', '.join(orphans)} (rules.forbid)"
+        stuck = sorted({h for (_, h), ok in self._parkable.items() if not ok})
+        if not self.proposed and stuck:
+            return (f"no split of the order ends every run at a hole its rig can leave for its park pose "
+                    f"around the piles (none from {', '.join(stuck[:8])}{', ...' if len(stuck) > 8 else ''})")
         if not self.proposed:
             return ("no split of the order into contiguous runs gives every rig only holes it may drill "
                     "(rules.forbid)")
@@ -91,6 +106,7 @@ class AllocationProblem:
         if any(not any(inst.may_drill(r, t.id) for r in rigs) for t in inst.targets):
             # no order can help: give the whole search up at once (describe names the holes)
             raise Backjump({"sequencing", "motion", "allocation"}, "a hole no rig may drill")
+        self.proposed, self.refused, self.fresh, self._legs, self._parkable = 0, {}, 0, {}, {}
         if st.row_plan:  # the operator's row plan fixes the allocation
             row_of = st.rows.row_of()
             runs = {r: tuple(h for h in st.order if row_of[h] in set(st.row_plan.get(r, ()))) for r in rigs}
@@ -99,9 +115,11 @@ class AllocationProblem:
         index = {h: i for i, h in enumerate(st.order)}
         gen = allocations(st.order, rigs, weights=weights, open_set=st.open_set, distance=distance,
                           may_drill=inst.may_drill, per_split=self.per_split,
-                          required={index[b] for b in st.breaks})
-        self.proposed, self.refused = 0, {}
-        for value in itertools.islice(gen, self.max_values):
+                          required={index[b] for b in st.breaks},
+                          may_take=lambda r, run: self._may_park(st, inst.rig(r), run))
+        for value in gen:
+            if self.fresh >= self.max_values or self.proposed >= self.max_values * self.cheap_factor:
+                return
             self.proposed += 1
             yield value
 
@@ -112,6 +130,10 @@ class AllocationProblem:
         run_tr: dict[str, list[Transition]] = {}
         ends: dict[str, int] = {}  # holes whose approach heading this allocation re-chose
         reversed_runs: dict[str, tuple[str, ...]] = {}
+        for rig in inst.rigs:  # first the runs known (or seen at once) to have no way to a park pose
+            run = value.runs[rig.id]
+            if run and not self._may_park(st, rig, run):
+                return self._refuse_run(rig.id, run)
         for rig in inst.rigs:
             run = value.runs[rig.id]
             if not run:
@@ -126,15 +148,12 @@ class AllocationProblem:
                     return None
                 start_tr[rig.id], park_tr[rig.id], run_tr[rig.id] = None, tr, []
                 continue
-            legs = self._run_legs(st, rig, run)
-            if legs is None and self.reverse_runs and not st.row_plan and len(run) > 1:  # a row plan fixes the sense
-                legs = self._run_legs(st, rig, run[::-1], reverse=True)
-                if legs is not None:
-                    reversed_runs[rig.id] = tuple(run[::-1])
-            if legs is None:
-                self._refuse(f"{rig.id} has no start, run and park motions for its run "
-                             f"{run[0]}..{run[-1]} ({len(run)} holes)")
-                return None
+            found = self._legs_of(st, rig, run)
+            if found is None:
+                return self._refuse_run(rig.id, run)
+            legs, backwards = found
+            if backwards:
+                reversed_runs[rig.id] = tuple(run[::-1])
             start_tr[rig.id], run_tr[rig.id], park_tr[rig.id], heads = legs
             ends.update({h: k for h, k in heads.items() if k != st.heading[h]})
         saved = {h: st.heading[h] for h in ends}
@@ -147,6 +166,52 @@ class AllocationProblem:
         st.coord_failures = {}
         self.end_changes += len(ends)
         return saved
+
+    def _reversible(self, st: Representation, run: Sequence[str]) -> bool:
+        return self.reverse_runs and not st.row_plan and len(run) > 1  # a row plan fixes the sense
+
+    def _may_park(self, st: Representation, rig, run: tuple[str, ...]) -> bool:
+        """Whether the run can end at a park pose at all, driven as sequenced or in reverse: the rig has
+        a motion to its park pose around every pile of the order from some heading of the run's last
+        hole (of its first, reversed). Necessary for :meth:`_park_leg` (a leg around the run's own piles
+        that touches no other hole keeps clear of every pile); asked once per rig and hole for one order,
+        so the allocations that end a run where no rig can leave are refused without a search."""
+        if time.monotonic() > st.deadline:
+            raise Timeout()
+        ends = [run[-1]] + ([run[0]] if self._reversible(st, run) else [])
+        return any(self._can_park(st, rig, end) for end in ends)
+
+    def _can_park(self, st: Representation, rig, hole: str) -> bool:
+        key = (rig.id, hole)
+        if key not in self._parkable:
+            everything = frozenset(st.order)
+            self._parkable[key] = any(
+                st.oracle.transition(rig.id, Endpoint.hole(hole, h), Endpoint.park(rig.id), everything) is not None
+                for h in self._heading_options(st, hole))
+        return self._parkable[key]
+
+    def _legs_of(self, st: Representation, rig, run: tuple[str, ...]
+                 ) -> tuple[tuple[Transition, list[Transition], Transition, dict[str, int]], bool] | None:
+        """:meth:`_run_legs` of the run as sequenced, else reversed (and whether it is), or None; kept for the
+        other allocations of the same order (:meth:`values` starts afresh for each order)."""
+        key = (rig.id, run)
+        if key not in self._legs:
+            self.fresh += 1
+            legs = self._run_legs(st, rig, run)
+            found = None if legs is None else (legs, False)
+            if legs is None and self._reversible(st, run):
+                legs = self._run_legs(st, rig, run[::-1], reverse=True)
+                found = None if legs is None else (legs, True)
+            self._legs[key] = found
+        return self._legs[key]
+
+    def _park_leg(self, st: Representation, rig, run: Sequence[str], hole: str, h: int) -> Transition | None:
+        """The motion from the run's last ``hole`` at heading ``h`` to the rig's park pose, clear of every
+        pile (at the sequence's heading, of the run's own piles without touching another rig's holes)."""
+        everything = frozenset(st.order)
+        park_sets = [everything, frozenset(run)] if h == st.heading[hole] else [everything]
+        trp = _first_found(st.oracle, rig.id, Endpoint.hole(hole, h), Endpoint.park(rig.id), park_sets)
+        return None if trp is None or trp.touches & (everything - frozenset(run)) else trp
 
     def _run_legs(self, st: Representation, rig, run: Sequence[str], reverse: bool = False
                   ) -> tuple[Transition, list[Transition], Transition, dict[str, int]] | None:
@@ -164,7 +229,6 @@ class AllocationProblem:
         ref_model = inst.rig(st.reference_rig).model
         index = {h: i for i, h in enumerate(st.order)}
         others = frozenset(st.order) - frozenset(run)
-        everything = frozenset(st.order)
 
         def move(a: str, ha: int, b: str, hb: int, j: int) -> Transition | None:
             """The motion from run[j] = a to b (run[j + 1]) with these headings."""
@@ -202,9 +266,8 @@ class AllocationProblem:
                 if tr is None:
                     continue
                 if i == n - 1:
-                    park_sets = [everything, frozenset(run)] if h == st.heading[hole] else [everything]
-                    trp = _first_found(st.oracle, rig.id, Endpoint.hole(hole, h), Endpoint.park(rig.id), park_sets)
-                    if trp is None or trp.touches & others:
+                    trp = self._park_leg(st, rig, run, hole, h)
+                    if trp is None:
                         continue
                     return [tr], trp, {hole: h}
                 rest = dfs(i + 1, h)
