@@ -2,7 +2,7 @@
 
 This is the pattern analysis behind the search heuristics of Mansouri et al.
 2016 (section 5): holes closer than a distance threshold are neighbours
-(``networkx`` graph; the distances by numpy in blocks of rows, see :func:`near_pairs`); the directions of the
+(``networkx`` graph; distances by numpy, :func:`near_pairs`); the directions of the
 neighbour edges are clustered by K-means (``scikit-learn``) and the cluster
 whose edges chain the holes into the fewest, longest lines gives the rows.
 Edge directions are axial (an edge has no sense), so K-means runs on the
@@ -67,8 +67,9 @@ def near_pairs(points: np.ndarray, radius: float, k: int = 0) -> list[tuple[int,
     out: list[tuple[int, int]] = []
     for a, d in _distance_blocks(points):
         hit = d <= radius + tol
-        if k > 0 and d.shape[1] > 1:
-            kth = np.partition(d, min(k, d.shape[1] - 1) - 1, axis=1)[:, min(k, d.shape[1] - 1) - 1]
+        kk = min(k, d.shape[1] - 1)
+        if kk > 0:
+            kth = np.partition(d, kk - 1, axis=1)[:, kk - 1]
             hit |= d <= kth[:, None] + tol
         rows, cols = np.nonzero(hit)
         out += [(a + int(i), int(j)) for i, j in zip(rows, cols) if a + i != j]
