@@ -103,3 +103,15 @@ def test_a_run_is_searched_once_per_order_and_rig():
     prob.undo(st, token)
     next(prob.values(st, "order"))  # the order reached again (it may have changed): searched again
     assert prob.apply(st, "order", value) is not None and len(calls) == 2
+
+
+def test_the_diagnosis_names_the_run_ends_no_rig_can_leave():
+    st = _state({("T002", 0)})
+    prob = AllocationProblem()
+    assert list(prob.values(st, "order")) == []  # the only split ends at T004 (or, reversed, T001): no way out
+    assert prob.tried_any()
+    assert prob.describe(st, "order") == ("no split of the order ends every run at a hole its rig can leave for its "
+                                          "park pose around the piles (none from T001, T004)")
+    ok = _state({("T004", 0)})
+    prob = AllocationProblem()
+    assert len(list(prob.values(ok, "order"))) == 1 and not prob.tried_any()

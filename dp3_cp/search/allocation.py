@@ -75,14 +75,20 @@ class AllocationProblem:
         if orphans:
             return f"no rig may drill {', '.join(orphans)} (rules.forbid)"
         stuck = sorted({h for (_, h), ok in self._parkable.items() if not ok})
-        if not self.proposed and stuck:
+        if self.refused:
+            why = max(self.refused.items(), key=lambda kv: kv[1])[0]
+            return f"none of {self.proposed} allocations tried has the motions it needs; most often: {why}"
+        if stuck:
             return (f"no split of the order ends every run at a hole its rig can leave for its park pose "
                     f"around the piles (none from {', '.join(stuck[:8])}{', ...' if len(stuck) > 8 else ''})")
         if not self.proposed:
             return ("no split of the order into contiguous runs gives every rig only holes it may drill "
                     "(rules.forbid)")
-        why = max(self.refused.items(), key=lambda kv: kv[1])[0] if self.refused else "?"
-        return f"none of {self.proposed} allocations tried has the motions it needs; most often: {why}"
+        return f"none of {self.proposed} allocations tried could be coordinated"
+
+    def tried_any(self) -> bool:
+        """Whether the current order's allocations were refused, or run ends found with no way out, yet."""
+        return bool(self.refused) or not all(self._parkable.values())
 
     def variables(self, st: Representation) -> list:
         n = len(st.instance.targets)

@@ -171,6 +171,8 @@ class _Phase:
             self.diagnosis.append(f"time limit of {self.deadline - self.t0:.3g} s reached "
                                   f"({len(st.order)}/{n} holes sequenced, {len(st.heading)} with a heading"
                                   + (f", deciding {stats.current}" if stats.current else "") + ")")
+            if stats.current == "allocation" and self.alloc.tried_any():  # what the unfinished one has seen
+                self.diagnosis.append(f"allocation so far: {self.alloc.describe(st, 'order')}")
             self.diagnosis += stats.stuck()
         self.wall_s = time.monotonic() - self.t0
 
