@@ -31,6 +31,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ..topology import nearest_distances
+
 STEP_DEG = 0.25  #: resolution of the direction search (degrees)
 GAP = 2.5  #: sub-patterns are separated by gaps of more than this many median hole distances
 
@@ -51,9 +53,7 @@ def compass(direction_deg: float) -> float:
 
 def _spacing(pts: np.ndarray) -> float:
     """Median nearest-neighbour distance (m)."""
-    from sklearn.neighbors import NearestNeighbors  # (scikit-learn: imported when used, seconds at start-up)
-    dist, _ = NearestNeighbors(n_neighbors=2).fit(pts).kneighbors(pts)
-    return float(np.median(dist[:, 1]))
+    return float(np.median(nearest_distances(pts)))
 
 
 def row_direction(xy: Sequence[tuple[float, float]]) -> tuple[float, float]:

@@ -28,7 +28,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 import numpy as np
 
 from ..instance import Pose, RigModel
-from ..topology import near_pairs, nearest_distances
+from ..topology import near_pairs, neighbour_threshold
 from .api import Endpoint, Transition, TransitionTable
 from . import screen, store
 
@@ -85,10 +85,7 @@ class TableBuilder:
         """Neighbour radius (m) of the hole arcs: the parameter, else a multiple of the median spacing."""
         if self.params.radius is not None:
             return float(self.params.radius)
-        xy = np.array([(t.x, t.y) for t in self.instance.targets])
-        if len(xy) < 2:
-            return 0.0
-        return float(self.params.radius_factor * np.median(nearest_distances(xy)))
+        return neighbour_threshold(np.array([(t.x, t.y) for t in self.instance.targets]), self.params.radius_factor)
 
     def hole_arcs(self) -> list[tuple[str, str]]:
         """Ordered hole pairs (i, j) of the table: within the radius, and each hole's nearest ``min_arcs``."""
