@@ -318,8 +318,14 @@ class Router:
                 seq = [h for h in initial.get(r, []) if h not in drop]
                 ks = self._choose_nodes(arcs.group_of[r], r, seq) if self.heading_nodes else \
                     [self.of_hole[h][0] for h in seq]
-                routes.append([manager.NodeToIndex(k) for k in ks])
-            init = routing.ReadAssignmentFromRoutes(routes, True)
+                routes.append(ks)
+            init = None
+            if drop:  # put the neighbourhood back first: the local search of a large bench may not get to it
+                full = self._reinserted(rigs, routes, [h for h in self.of_hole if h in drop])
+                init = routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(k) for k in ks] for ks in full], True)
+            if init is None:
+                init = routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(k) for k in ks] for ks in routes],
+                                                        True)
             if init is not None:
                 sol = routing.SolveFromAssignmentWithParameters(init, params)
         if sol is None:
@@ -442,6 +448,41 @@ class Router:
                     i = len(out[q])
                 out[q].insert(i, h)
         return out
+
+    def _reinserted(self, rigs: list[str], routes: list[list[int]], holes: list[str]) -> list[list[int]]:
+        """``routes`` (the node lists of ``rigs``, in order) with the holes of ``holes`` inserted one by one
+        where the routing's objective (``SPAN_WEIGHT`` x the makespan + the total transit, on the
+        matrices) grows least: over the rigs that may drill the hole, its nodes and every place in the
+        route that keeps the drill-last rule (a drill-last node followed only by another or the end).
+        A hole that fits nowhere is left out (the local search may still insert it)."""
+        last = set(self.instance.rules.drill_last)
+        last_nodes = np.array(sorted(k for h in last for k in self.of_hole.get(h, [])), dtype=np.int64)
+        paths = [np.array([self.start_node[r], *ks, self.end_node[r]], dtype=np.int64) for r, ks in zip(rigs, routes)]
+        mats = [self.matrix(self.arcs.group_of[r]) for r in rigs]
+        ends = np.array([float(m[p[:-1], p[1:]].sum()) for p, m in zip(paths, mats)])
+        for h in holes:
+            nodes = np.array(self.of_hole[h], dtype=np.int64)
+            best = None
+            for v, r in enumerate(rigs):
+                if not self._may(r, h):
+                    continue
+                p, m = paths[v], mats[v]
+                a, b = p[:-1], p[1:]
+                delta = m[np.ix_(a, nodes)] + m[np.ix_(nodes, b)].T - m[a, b][:, None]  # (place, node)
+                fits = (b == p[-1]) | np.isin(b, last_nodes) if h in last else ~np.isin(a, last_nodes)
+                if not fits.any():
+                    continue
+                others = float(np.delete(ends, v).max()) if len(ends) > 1 else 0.0
+                score = SPAN_WEIGHT * np.maximum(others, ends[v] + delta) + delta
+                score[~fits] = np.inf
+                i, k = np.unravel_index(int(np.argmin(score)), score.shape)
+                if best is None or score[i, k] < best[0]:
+                    best = (float(score[i, k]), v, int(i), int(nodes[k]), float(delta[i, k]))
+            if best is not None:
+                _, v, i, k, d = best
+                paths[v] = np.insert(paths[v], i + 1, k)
+                ends[v] += d
+        return [p[1:-1].tolist() for p in paths]
 
     def _may(self, rig: str, hole: str) -> bool:
         return self.instance.may_drill(rig, hole) and (rig, hole) not in self.banned

@@ -13,7 +13,7 @@ from dp3_cp.cp import solve_cp
 from dp3_cp.cp.arcs import build_arcs
 from dp3_cp.cp.bounds import assignment_bound, lower_bound, routing_bound
 from dp3_cp.cp.headings import Steps, prefer_routed, route_dp
-from dp3_cp.cp.route import Router
+from dp3_cp.cp.route import SPAN_WEIGHT, Router
 
 from .conftest import ROOT, oracle_for
 
@@ -167,6 +167,45 @@ def test_routing_reinserts_a_dropped_neighbourhood(bench):
     again = router.solve(2.0, initial=routes.sequences(), drop=drop)
     assert again is not None
     _routes_ok(inst, again)
+
+
+def test_dropped_holes_go_back_where_the_routing_objective_grows_least(bench):
+    """The greedy re-insertion that starts the local search of a neighbourhood: every dropped hole back
+    once, the rules kept, and each at the cheapest place (checked by trying every rig, place and node)."""
+    inst = bench("tiny_rules")
+    arcs = build_arcs(inst, oracle_for(inst))
+    router = Router(inst, arcs)
+    rigs = [r.id for r in inst.rigs]
+    seqs = router.solve(2.0).sequences()
+    last = set(inst.rules.drill_last)
+    drop = [seqs[rigs[0]][0], next(h for h in last)]  # a first hole and a drill-last one
+    kept = [[router.of_hole[h][0] for h in seqs[r] if h not in drop] for r in rigs]
+    full = router._reinserted(rigs, kept, drop)
+    holes = [[router.nodes[k][0] for k in ks] for ks in full]
+    assert sorted(h for hs in holes for h in hs) == sorted(t.id for t in inst.targets)
+    for r, hs in zip(rigs, holes):
+        assert all(inst.may_drill(r, h) for h in hs)
+        tail = [h in last for h in hs]
+        assert tail == sorted(tail)
+
+    def objective(routes):
+        ends = []
+        for r, ks in zip(rigs, routes):
+            m, p = router.matrix(arcs.group_of[r]), [router.start_node[r], *ks, router.end_node[r]]
+            ends.append(sum(int(m[a, b]) for a, b in zip(p, p[1:])))
+        return SPAN_WEIGHT * max(ends) + sum(ends)
+    first = router._reinserted(rigs, kept, drop[:1])  # one hole: brute force over every insertion
+    tries = []
+    for v, r in enumerate(rigs):
+        if not inst.may_drill(r, drop[0]):
+            continue
+        for i in range(len(kept[v]) + 1):
+            for k in router.of_hole[drop[0]]:
+                trial = [list(ks) for ks in kept]
+                trial[v].insert(i, k)
+                if not any(router.nodes[q][0] in last for q in trial[v][:i]):
+                    tries.append(objective(trial))
+    assert objective(first) == min(tries)
 
 
 def test_heading_dp_never_drives_over_its_own_piles(bench):
