@@ -324,16 +324,16 @@ class Oracle(TableBuilder):
         scr = self._tier_screen(model, lst, leave)
         blocked = None
         for idx in range(max_checks):
-            cand = lst.get(idx)
-            if cand is None:
+            j = lst.index(idx)
+            if j is None:
                 return None
-            j = cand.sol_index
             if scr.origin[j]:
                 continue
             if blocked is None:
                 blocked = scr.world_blocked(self._world_from(model, origin), o.x, o.y, o.heading)
             if blocked[j]:
                 continue
+            cand = lst.get(idx)
             if gkey is None:
                 lp = self._sample_local(model, goal, leave, cand, self.params.step, screened=bool(scr.has_tail[j]))
             else:
@@ -376,15 +376,18 @@ class Oracle(TableBuilder):
         for tier in range(1, max_tier + 1):
             if not len(left):  # every member answered: the deeper tiers' candidates are not needed
                 break
-            scr = self._tier_screen(model, planner._tier_list(goal0, True, tier), True)
-            for idx, cand in enumerate(planner.iter_candidates(goal0, True, tier, max_checks)):
-                if not len(left):
+            lst = planner._tier_list(goal0, True, tier)
+            scr = self._tier_screen(model, lst, True)
+            for idx in range(max_checks):
+                j = lst.index(idx)
+                if j is None or not len(left):
                     break
-                if scr.origin[cand.sol_index]:
+                if scr.origin[j]:
                     continue
-                sub = left[~scr.world_blocked_many(world, cand.sol_index, ox[left], oy[left], oh[left])]
+                sub = left[~scr.world_blocked_many(world, j, ox[left], oy[left], oh[left])]
                 if not len(sub):
                     continue
+                cand = lst.get(idx)
                 lp = self._cached_local(model, gkey, goal0, True, tier, idx, cand,
                                         bool(scr.has_tail[cand.sol_index]))
                 if not lp.origin_clear:

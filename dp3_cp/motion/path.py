@@ -83,17 +83,36 @@ def duration(segments, model: RigModel) -> float:
     return float(t + _cusps(segs) * model.gear_change_s)
 
 
+#: what :func:`measure` has summed after some segments: driving time (s), length (m), cusps, last gear
+Tally = tuple[float, float, int, "int | None"]
+NO_TALLY: Tally = (0.0, 0.0, 0, None)
+
+
+def tally(state: Tally, gear: int, lengths, model: RigModel) -> Tally:
+    """``state`` after driving on in ``gear`` over the segments of ``lengths`` (m) that are not empty
+    (the same sums, in the same order, as :func:`measure` over the clean word)."""
+    t, length, cusps, prev = state
+    for ln in lengths:
+        if ln > EPS_LEN:
+            t += ln / (model.max_speed if gear > 0 else model.reverse_speed)
+            length += ln
+            if prev is not None and prev != gear:
+                cusps += 1
+            prev = gear
+    return t, length, cusps, prev
+
+
 def measure(segs: tuple[Segment, ...], model: RigModel) -> tuple[float, float, int]:
     """:func:`duration` (s), :func:`length` (m) and :func:`cusps` of a clean word in one pass."""
-    t = length = 0.0
-    cusps = 0
-    prev = None
+    state = NO_TALLY
     for sg in segs:
-        t += sg.length / (model.max_speed if sg.gear > 0 else model.reverse_speed)
-        length += sg.length
-        if prev is not None and prev != sg.gear:
-            cusps += 1
-        prev = sg.gear
+        state = tally(state, sg.gear, (sg.length,), model)
+    return measured(state, model)
+
+
+def measured(state: Tally, model: RigModel) -> tuple[float, float, int]:
+    """A tally's duration (s, gear changes included), length (m) and cusps."""
+    t, length, cusps, _ = state
     return float(t + cusps * model.gear_change_s), float(length), cusps
 
 

@@ -114,6 +114,7 @@ class _Prefix:
     segments: tuple[Segment, ...]
     family: str
     exempt: int
+    tally: pth.Tally = pth.NO_TALLY  #: what :func:`.path.measure` has summed at its end (set with its data)
 
 
 class LocalPlanner:
@@ -171,6 +172,9 @@ class LocalPlanner:
         hit = self._prefix_cache.get(key)
         if hit is None:
             prefixes = self._prefixes(leave_hole, tier)
+            for pf in prefixes:
+                for sg in pth.clean(pf.segments):
+                    pf.tally = pth.tally(pf.tally, sg.gear, (sg.length,), self.model)
             hit = self._prefix_cache[key] = (
                 prefixes, np.array([pth.end_pose(pf.segments) for pf in prefixes]),
                 np.array([pth.duration(pf.segments, self.model) for pf in prefixes]),
@@ -205,14 +209,33 @@ class LocalPlanner:
         gl = np.repeat(np.asarray(goals, float).reshape(ng, 3), nr, axis=0)
         sol = solve_sls(np.tile(ends[row_pf], (ng, 1)), gl, np.tile(row_gear, ng), m.max_curvature, p)
         owner = sol.k // nr
-        order = np.argsort(owner, kind="stable")  # per goal: its lines, then its roots, rows in order
-        cut = np.searchsorted(owner[order], np.arange(ng + 1))
+        by = np.argsort(owner, kind="stable")  # per goal: its lines, then its roots, rows in order
+        own = owner[by]
+        cut = np.searchsorted(own, np.arange(ng + 1))
+        allsol = SlsSolutions(sol.k[by] - own * nr, *(getattr(sol, f)[by] for f in ("a1", "l1", "d", "a2", "l2", "q")))
+        # the ordering arrays of every goal's list at once (each goal's rows stay together and in order)
+        pk, gk = row_pf[allsol.k], row_gear[allsol.k]
+        speed = np.where(gk > 0, m.max_speed, m.reverse_speed)
+        dur_nogc = pre_dur[pk] + allsol.length / speed
+        dur = dur_nogc + np.where((pre_gear[pk] != 0) & (pre_gear[pk] != gk), m.gear_change_s, 0.0)
+        rdur = np.round(dur, 6)
+        order = np.lexsort((-gk, rdur, own))  # per goal: fastest first, forward gear first
+        twin = _twins(dur[order], dur_nogc[order], own[order]).tolist()
+        odur, ordur = dur[order].tolist(), rdur[order].tolist()
+        local = (order - cut[own[order]]).tolist()  # each goal's rows numbered from 0
+        pkl, gkl = pk.tolist(), gk.tolist()
+        cols = [getattr(allsol, f).tolist() for f in ("a1", "l1", "d", "a2", "l2")]
         out = []
         for gi in range(ng):
-            sel = order[cut[gi]:cut[gi + 1]]
-            sub = SlsSolutions(sol.k[sel] - gi * nr, sol.a1[sel], sol.l1[sel], sol.d[sel], sol.a2[sel],
-                               sol.l2[sel], sol.q[sel])
-            out.append(_TierList(self, prefixes, row_pf, row_gear, sub, pre_dur, pre_gear, ends))
+            a, b = int(cut[gi]), int(cut[gi + 1])
+            sub = SlsSolutions(*(getattr(allsol, f)[a:b] for f in ("k", "a1", "l1", "d", "a2", "l2", "q")))
+            lst = _TierList(self, prefixes, sub, pk[a:b], gk[a:b], ends)
+            if b > a:
+                lst.limit = odur[a] * p.slack_factor + p.slack_s
+                lst._order, lst._odur, lst._ordur, lst._twin = local[a:b], odur[a:b], ordur[a:b], twin[a:b]
+                lst._pk, lst._gk = pkl[a:b], gkl[a:b]
+                lst._cols = [c[a:b] for c in cols]
+            out.append(lst)
         return out
 
     def candidates(self, goal: tuple[float, float, float], leave_hole: bool, tier: int = 1) -> list[Candidate]:
@@ -260,17 +283,19 @@ class LocalPlanner:
         return len(self._cache)
 
 
-def _twins(dur: np.ndarray, dur_nogc: np.ndarray, tol: float = 1e-7) -> np.ndarray:
-    """Per solution: it may have the path of another one of the list. A word's duration is its vectorised
+def _twins(dur: np.ndarray, dur_nogc: np.ndarray, group: np.ndarray | None = None, tol: float = 1e-7) -> np.ndarray:
+    """Per solution: it may have the path of another one of its list. A word's duration is its vectorised
     one, ``dur`` (to far less than 1e-8 s), or ``dur_nogc`` (that one less the gear change between prefix and
     word) when its word has no length; one path has one duration, so a solution none of whose two values
-    comes within ``tol`` of a value of another one has no twin (and needs no path signature)."""
+    comes within ``tol`` of a value of another one of the same ``group`` (its list; None: one list) has no
+    twin (and needs no path signature)."""
     n = len(dur)
     vals = np.concatenate([dur, dur_nogc])
     owner = np.concatenate([np.arange(n), np.arange(n)])
-    order = np.argsort(vals, kind="stable")
-    v, o = vals[order], owner[order]
-    close = (np.diff(v) < tol) & (o[1:] != o[:-1])
+    grp = np.zeros(2 * n, int) if group is None else np.concatenate([group, group])
+    order = np.lexsort((vals, grp))
+    v, o, g = vals[order], owner[order], grp[order]
+    close = (np.diff(v) < tol) & (o[1:] != o[:-1]) & (g[1:] == g[:-1])
     twin = np.zeros(n, bool)
     twin[o[1:][close]] = True
     twin[o[:-1][close]] = True
@@ -278,78 +303,81 @@ def _twins(dur: np.ndarray, dur_nogc: np.ndarray, tol: float = 1e-7) -> np.ndarr
 
 
 class _TierList:
-    """The candidates of one tier for one goal, built in order of the vectorised durations as far as asked.
+    """The candidates of one tier for one goal, generated in order of the vectorised durations as far as asked.
 
     ``all()`` is the list :meth:`LocalPlanner.candidates` always gave: candidates generated fastest first
     (durations rounded to 1e-6 s, forward gear first), duplicates of one path dropped, at most
     ``max_candidates`` and within the slack, then sorted by (duration rounded to 1e-6 s, cusps).
-    ``get(i)`` builds only until the i-th of that list is certain: a candidate not built yet has a
+    ``index(i)`` generates only until the i-th of that list is certain: a candidate not generated yet has a
     vectorised duration of at least the next one's, which is more than 2e-6 s above the i-th (the
-    vectorised and the exact durations differ by far less than 1e-9 s), so it sorts after.
+    vectorised and the exact durations differ by far less than 1e-9 s), so it sorts after. Generating a
+    candidate sums its exact duration and cusps (:func:`.path.tally`, the sums of :func:`.path.measure`)
+    without making its word; ``get(i)`` makes the i-th :class:`Candidate` when a caller reads it (the
+    oracle reads only those its screen passes).
     """
 
-    def __init__(self, planner: LocalPlanner, prefixes, row_pf, row_gear, sol: SlsSolutions, pre_dur, pre_gear,
+    def __init__(self, planner: LocalPlanner, prefixes, sol: SlsSolutions, pk: np.ndarray, gk: np.ndarray,
                  ends: np.ndarray):
+        """A list of the solutions ``sol`` (their prefixes ``pk`` and gears ``gk``); its ordering lists
+        (``limit``, ``_order``, ...) are set by :meth:`LocalPlanner.tier_lists`, which computes them for
+        a batch of goals at once."""
         self.planner, self.prefixes, self.sol = planner, prefixes, sol
+        self.pk, self.gk = pk, gk  #: per solution: its prefix and gear (read by the screens)
         self.ends = ends  #: (P, 3) end poses of the prefixes
         self.screen = None  #: its :class:`~.screen.TierScreen`, made by the oracle when first needed
-        self.built: list[Candidate] = []
-        self.sorted: list[Candidate] = []  #: the built ones in the order of :meth:`all`
+        self.built: list[int] = []  #: the solution rows generated (duplicates dropped), in order
+        self.sorted: list[int] = []  #: the same rows in the order of :meth:`all`
         self._keys: list[tuple[float, int]] = []  #: their sort keys (duration rounded to 1e-6 s, cusps)
+        self._made: dict[int, Candidate] = {}  #: the candidates made, by row
+        self._tallies: dict[int, pth.Tally] = {}  #: the rows' sums
         self.seen: set[tuple] = set()
         self.pos = 0
         self.done = not len(sol.k)
-        if not self.done:
-            m, p = planner.model, planner.params
-            pk, gk = row_pf[sol.k], row_gear[sol.k]
-            speed = np.where(gk > 0, m.max_speed, m.reverse_speed)
-            dur_nogc = pre_dur[pk] + sol.length / speed
-            dur = dur_nogc + np.where((pre_gear[pk] != 0) & (pre_gear[pk] != gk), m.gear_change_s, 0.0)
-            self.rdur = np.round(dur, 6)
-            self.order = np.lexsort((-gk, self.rdur))
-            self.dur, self.pk, self.gk = dur, pk, gk
-            self.limit = dur[self.order[0]] * p.slack_factor + p.slack_s
-            # the same values as Python lists, read one at a time while building
-            self._order = self.order.tolist()
-            self._odur = dur[self.order].tolist()
-            self._ordur = self.rdur[self.order].tolist()
-            self._cols = [getattr(sol, f).tolist() for f in ("a1", "l1", "d", "a2", "l2")]
-            self._twin = _twins(dur[self.order], dur_nogc[self.order]).tolist()
+        #: rows in generation order, their vectorised durations (exact, rounded to 1e-6 s), whether
+        #: each may have a twin (:func:`_twins`), the slowest duration kept (s); per row: prefix, gear, turns
+        self._order: list[int] = []
+        self._odur: list[float] = []
+        self._ordur: list[float] = []
+        self._twin: list[bool] = []
+        self.limit = 0.0
+        self._pk: list[int] = []
+        self._gk: list[int] = []
+        self._cols: list[list[float]] = []
+
+    def _word(self, j: int) -> tuple[Segment, ...]:
+        gear = self._gk[j]
+        a1, l1, d, a2, l2 = (c[j] for c in self._cols)
+        return pth.clean(self.prefixes[self._pk[j]].segments +
+                         (Segment(gear, a1, l1), Segment(gear, 0.0, d), Segment(gear, a2, l2)))
 
     def _build_one(self) -> None:
         """Generate the next candidate in order (or find that there is none)."""
-        m, p, sol = self.planner.model, self.planner.params, self.sol
+        m, p = self.planner.model, self.planner.params
         while self.pos < len(self._order):
             if self._odur[self.pos] > self.limit or len(self.built) >= p.max_candidates:
                 break
             j = self._order[self.pos]
             twin = self._twin[self.pos]
             self.pos += 1
-            gear = int(self.gk[j])
-            pf = self.prefixes[int(self.pk[j])]
-            a1, l1, d, a2, l2 = (c[j] for c in self._cols)
-            word = pth.clean(pf.segments + (Segment(gear, a1, l1), Segment(gear, 0.0, d), Segment(gear, a2, l2)))
             if twin:
-                sig = _canonical(word)
+                sig = _canonical(self._word(j))
                 if sig in self.seen:  # one path found twice (a line, a root on a grid point, back-out lengths)
                     continue
                 self.seen.add(sig)
-            gname = "F" if gear > 0 else "R"
-            fam = f"{pf.family}+sls-{gname}" if pf.family else f"sls-{gname}"
-            qj = int(sol.q[j])
-            duration, length, cusps = pth.measure(word, m)
-            cand = Candidate(word, duration, length, cusps, fam, pf.exempt, pf.segments, gear,
-                             p.spiral_scales[qj] if qj >= 0 else None, a1, float(sol.a1[j] + sol.a2[j]), j)
-            self.built.append(cand)
+            _, l1, d, _, l2 = (c[j] for c in self._cols)
+            tally = self._tallies[j] = pth.tally(self.prefixes[self._pk[j]].tally, self._gk[j], (l1, d, l2), m)
+            duration, _, cusps = pth.measured(tally, m)
+            self.built.append(j)
             key = (round(duration, 6), cusps)
             at = bisect.bisect_right(self._keys, key)  # after equal keys: the order of a stable sort
             self._keys.insert(at, key)
-            self.sorted.insert(at, cand)
+            self.sorted.insert(at, j)
             return
         self.done = True
 
-    def get(self, i: int) -> Candidate | None:
-        """The i-th candidate of :meth:`all` (None past its end), building no more than needed."""
+    def index(self, i: int) -> int | None:
+        """The solution row of the i-th candidate of :meth:`all` (None past its end), generating no more
+        than needed and making no candidate."""
         while not self.done:
             if len(self.sorted) > i and self.pos < len(self._order) and \
                     self._ordur[self.pos] > self._keys[i][0] + 2e-6:
@@ -357,7 +385,26 @@ class _TierList:
             self._build_one()
         return self.sorted[i] if i < len(self.sorted) else None
 
+    def get(self, i: int) -> Candidate | None:
+        """The i-th candidate of :meth:`all` (None past its end)."""
+        j = self.index(i)
+        return None if j is None else self._make(j)
+
+    def _make(self, j: int) -> Candidate:
+        cand = self._made.get(j)
+        if cand is None:
+            m, p, sol = self.planner.model, self.planner.params, self.sol
+            gear, pf = self._gk[j], self.prefixes[self._pk[j]]
+            duration, length, cusps = pth.measured(self._tallies[j], m)
+            gname = "F" if gear > 0 else "R"
+            qj = int(sol.q[j])
+            cand = self._made[j] = Candidate(
+                self._word(j), duration, length, cusps, f"{pf.family}+sls-{gname}" if pf.family else f"sls-{gname}",
+                pf.exempt, pf.segments, gear, p.spiral_scales[qj] if qj >= 0 else None, self._cols[0][j],
+                float(sol.a1[j] + sol.a2[j]), j)
+        return cand
+
     def all(self) -> list[Candidate]:
         while not self.done:
             self._build_one()
-        return self.sorted
+        return [self._make(j) for j in self.sorted]

@@ -87,7 +87,7 @@ def test_duplicate_paths_dropped_as_when_every_word_is_compared(pv311, monkeypat
     goals = [((-16.0, 0.0, 0.0), True), ((-30.0, 0.0, 0.0), True), ((16.0, 0.0, 0.0), False),
              ((-8.0, 14.0, math.pi), True), ((-12.0, 12.0, math.pi / 2), True), ((5.0, -20.0, -2.0), True)]
     fast = {(g, leave, tier): LocalPlanner(pv311).candidates(g, leave, tier) for g, leave in goals for tier in (1, 2)}
-    monkeypatch.setattr(planner, "_twins", lambda dur, nogc, tol=1e-7: np.ones(len(dur), bool))
+    monkeypatch.setattr(planner, "_twins", lambda dur, nogc, group=None, tol=1e-7: np.ones(len(dur), bool))
     dropped = 0
     for (g, leave, tier), got in fast.items():
         lst = LocalPlanner(pv311)._tier_list(g, leave, tier)
@@ -96,3 +96,16 @@ def test_duplicate_paths_dropped_as_when_every_word_is_compared(pv311, monkeypat
                                                                         for c in ref]
         dropped += lst.pos - len(lst.built)
     assert dropped > 0  # some duplicates were met (and dropped alike)
+
+
+def test_candidates_are_measured_exactly_without_their_words(pv311):
+    """A list sums each candidate's duration, length and cusps without making its word (``path.tally``):
+    bit for bit what ``path.measure`` gives on the word; and a candidate is made only when read."""
+    for goal, leave in [((-16.0, 0.0, 0.0), True), ((-8.0, 14.0, math.pi), True), ((24.0, 4.0, 0.3), False),
+                        ((5.0, -20.0, -2.0), True), ((-3.0, 9.0, math.pi / 2), True)]:
+        for tier in (1, 2):
+            lst = LocalPlanner(pv311)._tier_list(goal, leave, tier)
+            assert lst.index(0) is not None and not lst._made  # rows ordered, nothing made
+            for c in lst.all():
+                assert (c.duration_s, c.length_m, c.cusps) == pth.measure(c.segments, pv311)
+                assert c.duration_s == pth.duration(c.segments, pv311)
