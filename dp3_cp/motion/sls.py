@@ -93,9 +93,10 @@ def _brackets(RX: np.ndarray, RY: np.ndarray, cosg: np.ndarray, sing: np.ndarray
         f = RY[a:b, None] * cosg[None, :]
         f -= RX[a:b, None] * sing[None, :]
         f -= shared[inv[a:b]]
-        pos, neg = f > 0.0, f < 0.0
-        # a sign change between two grid points, or a zero on the first of them
-        brk = (pos[:, :-1] & neg[:, 1:]) | (neg[:, :-1] & pos[:, 1:]) | ~(pos[:, :-1] | neg[:, :-1])
+        # a sign change between two grid points (sign bits differ, the second not zero), or a zero on
+        # the first of them (f is finite: the residual of finite poses on a bounded grid)
+        zero, neg = f == 0.0, np.signbit(f)
+        brk = ((neg[:, :-1] != neg[:, 1:]) & ~zero[:, 1:]) | zero[:, :-1]
         flat = np.flatnonzero(brk)
         r, c = flat // (w - 1), flat % (w - 1)
         rows.append(r + a)
