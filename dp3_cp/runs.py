@@ -63,7 +63,8 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
     Each item is (runs, imbalance, closed ends). Only cuts within ``window`` holes of
     the evenly balanced cut positions are tried (default: a third of a mean run, at least 2),
     and the open cuts (:func:`open_cuts`) anywhere, unless that makes more than :data:`MAX_SPLITS`
-    combinations: then each cut keeps only its positions nearest its balanced one. Every cut
+    combinations: then each cut keeps only a few positions, the open cuts within the window nearest its
+    balanced position first, then the other positions nearest it. Every cut
     position in ``required`` (a run boundary before ``order[c]``) is one of the cuts of every split.
     Ranked by (closed ends, imbalance rounded to 5 %, imbalance).
     """
@@ -85,9 +86,11 @@ def contiguous_splits(order: Sequence[str], n_runs: int, weights: Mapping[str, f
         return []
     extra = open_cuts(order, open_set) | required
     ranges = [sorted(set(range(max(1, c - window), min(n - 1, c + window) + 1)) | extra) for c in ideal]
-    if math.prod(len(r) for r in ranges) > MAX_SPLITS:  # many rigs on a long order: the cuts nearest the ideal
+    if math.prod(len(r) for r in ranges) > MAX_SPLITS:  # many rigs on a long order: the open cuts within the
+        # window nearest the ideal, then the other cuts nearest it (the ranking prefers open run ends)
         keep = max(3, int(MAX_SPLITS ** (1.0 / len(ranges))))
-        ranges = [sorted(set(sorted(r, key=lambda x: (abs(x - c), x))[:keep]) | required)
+        ranges = [sorted(set(sorted(r, key=lambda x: (not (x in extra and abs(x - c) <= window), abs(x - c), x))
+                             [:keep]) | required)
                   for r, c in zip(ranges, ideal)]
     out = []
     for cuts in itertools.product(*ranges):

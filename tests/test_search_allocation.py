@@ -127,3 +127,20 @@ def test_many_rigs_on_a_long_order_enumerate_a_bounded_number_of_splits():
     assert all(100 in {sum(map(len, runs[:j])) for j in range(1, 5)} for runs, _, _ in splits)
     sizes = [len(r) for r in splits[0][0]]
     assert max(sizes) - min(sizes) <= 12  # still close to balanced first
+
+
+def test_many_rigs_keep_the_open_cuts_near_the_balanced_ones():
+    """With too many combinations to enumerate, each cut keeps the open cuts within its window before the
+    other positions nearest its balanced one: on rows of 11 and 12 holes driven as a serpentine for 6
+    rigs (c43 in the corpus), the best split cuts only where one row ends and the next begins, both open."""
+    rows, k = [], 0
+    for r in range(15):
+        n = 12 if r % 2 == 0 else 11
+        rows.append([f"H{k + i}" for i in range(n)])
+        k += n
+    order = [h for row in rows for h in row]
+    open_set = {row[0] for row in rows} | {row[-1] for row in rows}
+    splits = contiguous_splits(order, 6, open_set=open_set)
+    runs, imbalance, closed = splits[0]
+    assert closed == 0 and imbalance <= MAX_IMBALANCE
+    assert all(run[0] in open_set and run[-1] in open_set for run in runs)
