@@ -155,9 +155,11 @@ def _dask(fn: Callable, items: Sequence, shared: dict, retries: int, progress: P
     import dask
     import distributed  # noqa: F401 - its config defaults loaded before the override below, not undone by it
 
-    # local workers forked from here (restarts too, so for the whole map); no effect on a remote cluster
+    # local workers forked from here (restarts too, so for the whole map), without the statistical profiler
+    # (a thread walking the task's stack every 10 ms); no effect on a remote cluster
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+    with dask.config.set({"distributed.worker.multiprocessing-method": method,
+                          "distributed.worker.profile.enabled": False}):
         _dask_run(fn, items, shared, retries, progress, out, scheduler, workers)
 
 
