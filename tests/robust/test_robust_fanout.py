@@ -65,6 +65,19 @@ def test_a_worker_killed_mid_run_or_a_raising_task_loses_no_run(tiny8, serial, t
     assert comparable(res.results) == comparable(serial[:3])
 
 
+def profiling(x: int) -> bool:
+    """Whether Dask's statistical profiler is on where this runs."""
+    import dask
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_local_workers_run_without_the_statistical_profiler():
+    """The local cluster's workers do not sample every task's stack (about 7 % of a run's CPU)."""
+    res = fanout.map(profiling, range(2), workers=2)
+    assert res.where.startswith("local Dask cluster") and res.n_done == 2
+    assert res.results == [False, False]
+
+
 def flaky(x: int, *, marker: str) -> int:
     """Raises on the first call for x == 3, always for x == 5; else squares."""
     flag = Path(marker) / f"tried-{x}"
