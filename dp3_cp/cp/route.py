@@ -319,13 +319,14 @@ class Router:
                 ks = self._choose_nodes(arcs.group_of[r], r, seq) if self.heading_nodes else \
                     [self.of_hole[h][0] for h in seq]
                 routes.append(ks)
+            def read(node_routes: list[list[int]]):
+                return routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(k) for k in ks] for ks in node_routes],
+                                                        True)
             init = None
             if drop:  # put the neighbourhood back first: the local search of a large bench may not get to it
-                full = self._reinserted(rigs, routes, [h for h in self.of_hole if h in drop])
-                init = routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(k) for k in ks] for ks in full], True)
+                init = read(self._reinserted(rigs, routes, [h for h in self.of_hole if h in drop]))
             if init is None:
-                init = routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(k) for k in ks] for ks in routes],
-                                                        True)
+                init = read(routes)
             if init is not None:
                 sol = routing.SolveFromAssignmentWithParameters(init, params)
         if sol is None:

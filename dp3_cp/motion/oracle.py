@@ -388,8 +388,7 @@ class Oracle(TableBuilder):
                 if not len(sub):
                     continue
                 cand = lst.get(idx)
-                lp = self._cached_local(model, gkey, goal0, True, tier, idx, cand,
-                                        bool(scr.has_tail[cand.sol_index]))
+                lp = self._cached_local(model, gkey, goal0, True, tier, idx, cand, bool(scr.has_tail[j]))
                 if not lp.origin_clear:
                     continue
                 lx, ly, lh = lp.path[:, 1], lp.path[:, 2], lp.path[:, 3]

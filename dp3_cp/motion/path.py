@@ -102,12 +102,17 @@ def tally(state: Tally, gear: int, lengths, model: RigModel) -> Tally:
     return t, length, cusps, prev
 
 
-def measure(segs: tuple[Segment, ...], model: RigModel) -> tuple[float, float, int]:
-    """:func:`duration` (s), :func:`length` (m) and :func:`cusps` of a clean word in one pass."""
+def tally_of(segs, model: RigModel) -> Tally:
+    """The :data:`Tally` of a whole word (its empty segments skipped)."""
     state = NO_TALLY
     for sg in segs:
         state = tally(state, sg.gear, (sg.length,), model)
-    return measured(state, model)
+    return state
+
+
+def measure(segs: tuple[Segment, ...], model: RigModel) -> tuple[float, float, int]:
+    """:func:`duration` (s), :func:`length` (m) and :func:`cusps` of a clean word in one pass."""
+    return measured(tally_of(segs, model), model)
 
 
 def measured(state: Tally, model: RigModel) -> tuple[float, float, int]:

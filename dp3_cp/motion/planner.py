@@ -173,8 +173,7 @@ class LocalPlanner:
         if hit is None:
             prefixes = self._prefixes(leave_hole, tier)
             for pf in prefixes:
-                for sg in pth.clean(pf.segments):
-                    pf.tally = pth.tally(pf.tally, sg.gear, (sg.length,), self.model)
+                pf.tally = pth.tally_of(pf.segments, self.model)
             hit = self._prefix_cache[key] = (
                 prefixes, np.array([pth.end_pose(pf.segments) for pf in prefixes]),
                 np.array([pth.duration(pf.segments, self.model) for pf in prefixes]),
@@ -229,13 +228,9 @@ class LocalPlanner:
         for gi in range(ng):
             a, b = int(cut[gi]), int(cut[gi + 1])
             sub = SlsSolutions(*(getattr(allsol, f)[a:b] for f in ("k", "a1", "l1", "d", "a2", "l2", "q")))
-            lst = _TierList(self, prefixes, sub, pk[a:b], gk[a:b], ends)
-            if b > a:
-                lst.limit = odur[a] * p.slack_factor + p.slack_s
-                lst._order, lst._odur, lst._ordur, lst._twin = local[a:b], odur[a:b], ordur[a:b], twin[a:b]
-                lst._pk, lst._gk = pkl[a:b], gkl[a:b]
-                lst._cols = [c[a:b] for c in cols]
-            out.append(lst)
+            ordering = _Ordering(local[a:b], odur[a:b], ordur[a:b], twin[a:b], pkl[a:b], gkl[a:b],
+                                 [c[a:b] for c in cols], odur[a] * p.slack_factor + p.slack_s if b > a else 0.0)
+            out.append(_TierList(self, prefixes, sub, pk[a:b], gk[a:b], ends, ordering))
         return out
 
     def candidates(self, goal: tuple[float, float, float], leave_hole: bool, tier: int = 1) -> list[Candidate]:
@@ -302,6 +297,22 @@ def _twins(dur: np.ndarray, dur_nogc: np.ndarray, group: np.ndarray | None = Non
     return twin
 
 
+@dataclass
+class _Ordering:
+    """What a tier list reads one at a time while it generates, as Python lists: its rows in generation
+    order, their vectorised durations (s; exact, rounded to 1e-6 s), whether each may have a twin
+    (:func:`_twins`); per row its prefix, gear and turns (a1, l1, d, a2, l2); the slowest duration kept (s)."""
+
+    order: list[int]
+    odur: list[float]
+    ordur: list[float]
+    twin: list[bool]
+    pk: list[int]
+    gk: list[int]
+    cols: list[list[float]]
+    limit: float
+
+
 class _TierList:
     """The candidates of one tier for one goal, generated in order of the vectorised durations as far as asked.
 
@@ -317,10 +328,9 @@ class _TierList:
     """
 
     def __init__(self, planner: LocalPlanner, prefixes, sol: SlsSolutions, pk: np.ndarray, gk: np.ndarray,
-                 ends: np.ndarray):
-        """A list of the solutions ``sol`` (their prefixes ``pk`` and gears ``gk``); its ordering lists
-        (``limit``, ``_order``, ...) are set by :meth:`LocalPlanner.tier_lists`, which computes them for
-        a batch of goals at once."""
+                 ends: np.ndarray, ordering: _Ordering):
+        """A list of the solutions ``sol`` (their prefixes ``pk`` and gears ``gk``) in the ``ordering`` that
+        :meth:`LocalPlanner.tier_lists` computes for a batch of goals at once."""
         self.planner, self.prefixes, self.sol = planner, prefixes, sol
         self.pk, self.gk = pk, gk  #: per solution: its prefix and gear (read by the screens)
         self.ends = ends  #: (P, 3) end poses of the prefixes
@@ -333,16 +343,9 @@ class _TierList:
         self.seen: set[tuple] = set()
         self.pos = 0
         self.done = not len(sol.k)
-        #: rows in generation order, their vectorised durations (exact, rounded to 1e-6 s), whether
-        #: each may have a twin (:func:`_twins`), the slowest duration kept (s); per row: prefix, gear, turns
-        self._order: list[int] = []
-        self._odur: list[float] = []
-        self._ordur: list[float] = []
-        self._twin: list[bool] = []
-        self.limit = 0.0
-        self._pk: list[int] = []
-        self._gk: list[int] = []
-        self._cols: list[list[float]] = []
+        o = ordering
+        self._order, self._odur, self._ordur, self._twin = o.order, o.odur, o.ordur, o.twin
+        self._pk, self._gk, self._cols, self.limit = o.pk, o.gk, o.cols, o.limit
 
     def _word(self, j: int) -> tuple[Segment, ...]:
         gear = self._gk[j]
