@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import pytest
 
 from dp3_cp.generate import GeneratorParams, Margins, generate
@@ -122,3 +124,24 @@ def test_rows_of_an_arched_pattern():
     rows = find_rows(neighbour_graph(ids, np.array(pts)))
     assert rows.structured
     assert sorted(tuple(sorted(r)) for r in rows.rows) == sorted(tuple(sorted(r)) for r in truth)
+
+
+def test_the_search_asks_a_quick_oracle_for_hole_steps_whatever_oracle_it_is_given(instances_dir):
+    """dp3 solve and dp3 bench corpus --cache-dir pass an Oracle with its tables: the search keeps it
+    for the start and park motions and asks the quick one (the tables' limits) for hole-to-hole
+    steps, as it does with no oracle given; any other oracle is used as it is."""
+    from dp3_cp.instance import load_instance
+    from dp3_cp.motion.oracle import Oracle, OracleParams
+    from dp3_cp.search.solve import HoleStepOracle, default_oracle
+
+    inst = load_instance(instances_dir / "tiny1.json")
+    given = Oracle(inst)
+    wrapped = default_oracle(inst, given)
+    assert isinstance(wrapped, HoleStepOracle) and wrapped.full is given
+    base = OracleParams()
+    assert (wrapped.quick.params.max_tier, wrapped.quick.params.max_checks) == (base.table_max_tier,
+                                                                              base.table_max_checks)
+    assert isinstance(default_oracle(inst), HoleStepOracle)
+    assert default_oracle(inst, wrapped) is wrapped
+    deep = Oracle(inst, params=OracleParams(max_tier=base.max_tier + 1))
+    assert default_oracle(inst, deep) is deep

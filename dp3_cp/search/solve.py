@@ -60,8 +60,7 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     verifier; ``diagnosis`` says which).
     """
     t_start = time.monotonic()
-    if oracle is None:
-        oracle = default_oracle(instance)
+    oracle = default_oracle(instance, oracle)
     pats = _patterns(patterns)
     counting = CountingOracle(oracle)
     # (backward, breaks, share of the time limit): forward without breaks first (on the bundled
@@ -183,13 +182,18 @@ class _Phase:
                 "sequenced": len(self.st.order)}
 
 
-def default_oracle(instance: Instance) -> MotionOracle:
-    """The oracle the search uses by default: :class:`HoleStepOracle` over two
-    :class:`~dp3_cp.motion.oracle.Oracle` of the instance."""
+def default_oracle(instance: Instance, given: MotionOracle | None = None) -> MotionOracle:
+    """The oracle the search uses: :class:`HoleStepOracle` over ``given`` (default: an
+    :class:`~dp3_cp.motion.oracle.Oracle` of the instance) and a quick Oracle for the hole-to-hole
+    motions. A given oracle that is not an Oracle with the single-query defaults (a test's stub, a
+    HoleStepOracle) is used as it is; an Oracle, as ``dp3 solve`` and ``dp3 bench corpus
+    --cache-dir`` pass one with its tables, keeps its tables, start and park motions."""
     from ..motion.oracle import Oracle, OracleParams
     base = OracleParams()
+    if given is not None and not (type(given) is Oracle and given.params == base):
+        return given
     quick = Oracle(instance, params=OracleParams(max_tier=base.table_max_tier, max_checks=base.table_max_checks))
-    return HoleStepOracle(Oracle(instance), quick)
+    return HoleStepOracle(given if given is not None else Oracle(instance), quick)
 
 
 class HoleStepOracle:
