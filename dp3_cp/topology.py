@@ -4,7 +4,11 @@ This is the pattern analysis behind the search heuristics of Mansouri et al.
 2016 (section 5): holes closer than a distance threshold are neighbours
 (``networkx`` graph; distances by numpy, :func:`near_pairs`); the directions of the
 neighbour edges are clustered by K-means (``scikit-learn``) and the cluster
-whose edges chain the holes into the fewest, longest lines gives the rows.
+whose edges chain the holes into the fewest, longest lines gives the rows;
+where the order the holes are listed in runs along fewer rows (drill plans
+number holes row by row; :func:`listed_rows`), those are the rows: rows bent
+far along arcs have no one axis, and the straight diagonals of a square grid
+look like rows near the arcs' feet.
 Edge directions are axial (an edge has no sense), so K-means runs on the
 doubled-angle unit vectors ``(cos 2a, sin 2a)``.
 
@@ -208,19 +212,24 @@ def find_rows(graph: nx.Graph, n_clusters: int | None = None, seed: int = 0,
                 continue
             s = sorted(comp, key=lambda h: float(pos[h] @ u))
             ends.append((s[0], s[-1]))
-        if ends:
-            boundary = fence.exterior
-            first = np.mean([boundary.distance(shapely.Point(*pos[a])) for a, _ in ends])
-            last = np.mean([boundary.distance(shapely.Point(*pos[b])) for _, b in ends])
-            if last < first:
-                u = -u
-                theta = (theta + math.pi) % (2 * math.pi)
+        if ends and _last_nearer(fence, pos, [list(e) for e in ends]):
+            u = -u
+            theta = (theta + math.pi) % (2 * math.pi)
     n = np.array([-u[1], u[0]])
     ordered = [sorted(comp, key=lambda h: float(pos[h] @ u)) for comp in comps]
     chained = chain_rows(pos, theta)
     if len(chained) < len(ordered):  # jitter or curvature broke the cluster's lines: the chains hold
         ordered = chained
     structured = row_structure(ordered, len(nodes), pos)
+    listed = listed_rows(pos)  # drill plans list holes row by row: rows however far they bend
+    if (not structured or len(listed) < len(ordered)) and row_structure(listed, len(nodes), pos,
+                                                                        2 * MIN_ROW_HOLES):
+        theta, structured = _listed_direction(pos, listed), True
+        u = np.array([math.cos(theta), math.sin(theta)])
+        ordered = [r if pos[r[0]] @ u <= pos[r[-1]] @ u else r[::-1] for r in listed]
+        if fence is not None and _last_nearer(fence, pos, ordered):  # position 0 nearest the fence
+            ordered, theta = [r[::-1] for r in ordered], (theta + math.pi) % (2 * math.pi)
+        n = np.array([-math.sin(theta), math.cos(theta)])
     if not structured:  # a scatter: sweep bands along its long axis stand in for rows
         theta, ordered = sweep_bands(pos, float(graph.graph.get("threshold", 0.0)))
         u, n = np.array([math.cos(theta), math.sin(theta)]), np.array([-math.sin(theta), math.cos(theta)])
@@ -295,6 +304,50 @@ def chain_rows(pos: Mapping[str, np.ndarray], theta: float, cone: float = math.r
     return rows
 
 
+def _last_nearer(fence: Polygon, pos: Mapping[str, np.ndarray], rows: Sequence[Sequence[str]]) -> bool:
+    """Whether the last holes of the ``rows`` (of two holes or more) are nearer the fence boundary,
+    on average, than their first holes."""
+    rows = [r for r in rows if len(r) > 1]
+    if not rows:
+        return False
+    boundary = fence.exterior
+    first = np.mean([boundary.distance(shapely.Point(*pos[r[0]])) for r in rows])
+    last = np.mean([boundary.distance(shapely.Point(*pos[r[-1]])) for r in rows])
+    return bool(last < first)
+
+
+def listed_rows(pos: Mapping[str, np.ndarray], cone: float = math.radians(35.0),
+                gap_factor: float = 1.6) -> list[list[str]]:
+    """Rows from the order the holes are listed in (``pos`` in that order), as drill plans number
+    them row by row: consecutive holes stay in one row while each step is at most ``gap_factor``
+    times the median step long and turns by at most ``cone`` rad from the step before it. This
+    follows rows however far they bend; for holes listed in no row order it gives short fragments,
+    which :func:`row_structure` refuses."""
+    ids = list(pos)
+    if len(ids) < 2:
+        return [ids]
+    steps = np.diff(np.array([pos[h] for h in ids], dtype=float), axis=0)
+    length = np.hypot(steps[:, 0], steps[:, 1])
+    limit = gap_factor * float(np.median(length))
+    rows, last = [[ids[0]]], None
+    for k, (step, size) in enumerate(zip(steps, length)):
+        turn_ok = last is None or float(step @ last) >= math.cos(cone) * size * float(np.hypot(*last))
+        if 0.0 < size <= limit and turn_ok:
+            rows[-1].append(ids[k + 1])
+            last = step
+        else:
+            rows.append([ids[k + 1]])
+            last = None
+    return rows
+
+
+def _listed_direction(pos: Mapping[str, np.ndarray], rows: Sequence[Sequence[str]]) -> float:
+    """The mean axial direction (rad, in [0, pi)) of the links of ``rows``."""
+    d = np.concatenate([np.diff(np.array([pos[h] for h in r], dtype=float), axis=0) for r in rows if len(r) > 1])
+    a = 2.0 * np.arctan2(d[:, 1], d[:, 0])
+    return float((0.5 * math.atan2(float(np.sin(a).sum()), float(np.cos(a).sum()))) % math.pi)
+
+
 MIN_ROW_HOLES = 3  #: rows shorter than this do not count as row structure
 MIN_ROW_SHARE = 0.75  #: share of the holes that must lie in such rows for the pattern to have rows
 
@@ -303,16 +356,16 @@ MAX_ROW_TURN = math.radians(20.0)  #: median turn between consecutive links of a
 
 
 def row_structure(rows: Sequence[Sequence[str]], n_holes: int,
-                  pos: Mapping[str, np.ndarray] | None = None) -> bool:
+                  pos: Mapping[str, np.ndarray] | None = None, min_holes: int = MIN_ROW_HOLES) -> bool:
     """Whether ``rows`` are a row structure worth sequencing along: at least
-    :data:`MIN_ROW_SHARE` of the holes in rows of :data:`MIN_ROW_HOLES` holes or more (a random
+    :data:`MIN_ROW_SHARE` of the holes in rows of ``min_holes`` holes or more (a random
     scatter chains into many short fragments) and, with the positions ``pos``, rows that run
     straight: the median turn between consecutive links of the rows is at most
     :data:`MAX_ROW_TURN` (jittered or arched rows turn by a few degrees, chains through a
     scatter by tens)."""
     if n_holes < 2 * MIN_ROW_HOLES:
         return any(len(r) > 1 for r in rows)
-    in_rows = sum(len(r) for r in rows if len(r) >= MIN_ROW_HOLES)
+    in_rows = sum(len(r) for r in rows if len(r) >= min_holes)
     if in_rows < MIN_ROW_SHARE * n_holes:
         return False
     if pos is None:

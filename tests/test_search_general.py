@@ -126,6 +126,37 @@ def test_rows_of_an_arched_pattern():
     assert sorted(tuple(sorted(r)) for r in rows.rows) == sorted(tuple(sorted(r)) for r in truth)
 
 
+def test_rows_bent_past_any_one_axis_come_from_the_holes_listed_order():
+    """Rows on arcs sweeping about 84 deg (c07's layout): no single axis chains them, and the
+    straight diagonals of the square grid at the arcs' feet look like rows; the listed order, row
+    by row as drill plans number holes, gives the true rows. Holes listed in a shuffled order
+    give no rows that way: the geometric result (sweep bands) stays."""
+    import random
+
+    from dp3_cp.instance import Instance
+    from dp3_cp.topology import instance_rows, listed_rows, row_structure
+
+    params = GeneratorParams(name="arch", holes_per_row=(14,) * 5, pattern="square", spacing=16.0, burden=14.0,
+                             arc_radius=131.5, seed=350)
+    inst = generate(params)
+    truth = [tuple(t.id for t in inst.targets[k * 14:(k + 1) * 14]) for k in range(5)]
+    _, rows = instance_rows(inst)
+    assert rows.structured
+    assert sorted(tuple(sorted(r)) for r in rows.rows) == sorted(tuple(sorted(r)) for r in truth)
+    for row in rows.rows:  # in order along the arc, every row the same way round
+        k = next(j for j, t in enumerate(truth) if set(t) == set(row))
+        assert list(row) in (list(truth[k]), list(truth[k])[::-1])
+    assert len({row[0] in {t[0] for t in truth} for row in rows.rows}) == 1
+    shuffled = list(inst.targets)
+    random.Random(1).shuffle(shuffled)
+    mixed = Instance(name="mixed", geofence=inst.geofence, targets=tuple(shuffled), rigs=inst.rigs,
+                     models=inst.models, settings=inst.settings)
+    pos = {t.id: np.array([t.x, t.y]) for t in shuffled}
+    assert not row_structure(listed_rows(pos), len(shuffled), pos, 6)
+    _, rows = instance_rows(mixed)
+    assert not rows.structured
+
+
 def test_the_search_asks_a_quick_oracle_for_hole_steps_whatever_oracle_it_is_given(instances_dir):
     """dp3 solve and dp3 bench corpus --cache-dir pass an Oracle with its tables: the search keeps it
     for the start and park motions and asks the quick one (the tables' limits) for hole-to-hole
