@@ -148,6 +148,12 @@ def _client(scheduler: str | None, workers: int):
     return Client(cluster), cluster
 
 
+def _apply(fn: Callable, item: Any, shared: dict) -> Any:
+    """``fn(item, **shared)`` on a worker: the shared values travel as one dict, so that none of their
+    names (``workers``, ``key``, ``resources``, ...) is taken by ``Client.submit`` for itself."""
+    return fn(item, **shared)
+
+
 def _dask(fn: Callable, items: Sequence, shared: dict, retries: int, progress: ProgressFn | None,
           out: MapResult, scheduler: str | None, workers: int) -> None:
     import multiprocessing
@@ -175,7 +181,7 @@ def _dask_run(fn: Callable, items: Sequence, shared: dict, retries: int, progres
         scattered = {k: client.scatter(v, broadcast=True, hash=False) for k, v in shared.items()}
         index = {}
         for i, item in enumerate(items):
-            f = client.submit(fn, item, **scattered, retries=retries, pure=False)
+            f = client.submit(_apply, fn, item, scattered, retries=retries, pure=False)
             index[f.key] = i
             futures.append(f)
         finished = 0

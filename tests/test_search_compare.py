@@ -85,3 +85,27 @@ def test_corpus_table_plot_and_table1(tmp_path):
     png = tmp_path / "r.png"
     ax.figure.savefig(png)
     assert png.stat().st_size > 1000
+
+
+def test_corpus_compare_fans_the_benches_out_and_verifies_every_plan(instances_dir, tmp_path):
+    """dp3 bench compare --corpus --jobs 2: two benches at once on a local Dask cluster, each with both
+    solvers (run_solver verifies every plan: a plan that breaks a rule is a status, not a TTC), one
+    table row per bench in name order, the CP-SAT threads reaching the task (a shared value named
+    ``workers`` once went to Client.submit instead)."""
+    import shutil
+
+    folder = tmp_path / "corpus"
+    folder.mkdir()
+    for name in ("tiny2_row", "tiny1"):
+        shutil.copy(instances_dir / f"{name}.json", folder / f"{name}.json")
+    out = tmp_path / "out"
+    assert main(["bench", "compare", "--corpus", str(folder), "--time-limit", "8", "--jobs", "2", "--workers", "1",
+                 "--out", str(out)]) == 0
+    with open(out / "compare_corpus.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["bench"] for r in rows] == ["tiny1", "tiny2_row"]
+    for r in rows:
+        assert r["search_status"] == "FEASIBLE" and r["cp_status"] == "FEASIBLE", r
+        assert float(r["bound_s"]) <= min(float(r["search_ttc_s"]), float(r["cp_ttc_s"])) + 1e-6
+    assert [r["holes"] for r in rows] == ["1", "2"]
+    assert "2 benches at a time" in (out / "compare_corpus.md").read_text()

@@ -130,6 +130,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"(default {DEFAULT_CORPUS.relative_to(tables.INSTANCES.parent)}); "
                         "compare_corpus.md/.csv")
     p.add_argument("--plot", metavar="FILE", help="with --corpus: write the TTC ratio against holes to FILE")
+    p.add_argument("--jobs", type=int, default=1, metavar="K",
+                   help="with --corpus: benches run at once on a local Dask cluster of K processes (default 1: "
+                        "one after the other, each solver in a fresh process)")
     add_force(p)
     p.set_defaults(func=run)
 
@@ -257,11 +260,17 @@ def bound_of(path: str) -> float | None:
     return float(lower_bound(load_instance(path)).ttc_s)
 
 
-def corpus_row(path: Path, expected: str, time_limit: float, workers: int, seed: int) -> dict:
-    """The table row of one corpus bench: both solvers, each in a fresh process, and the bound."""
+def corpus_row(path: Path, expected: str, time_limit: float, workers: int, seed: int,
+               isolated: bool = True) -> dict:
+    """The table row of one corpus bench: both solvers and the bound, each in a fresh process
+    (``isolated``; in this process otherwise, as in a Dask worker, which may not start any)."""
     from ..errors import InputError
     from ..instance import load_instance
 
+    def call(fn, call_args: tuple) -> dict:
+        return tables.run_isolated(fn, call_args, {}) if isolated else fn(*call_args)
+
+    path = Path(path)
     row: dict = {"bench": path.stem, "expected": expected}
     try:
         inst = load_instance(path)
@@ -269,12 +278,12 @@ def corpus_row(path: Path, expected: str, time_limit: float, workers: int, seed:
         return {**row, "search_status": "invalid", "cp_status": "invalid", "search_note": str(exc)[:120]}
     row.update(holes=len(inst.targets), rigs=len(inst.rigs))
     for solver, key in (("search", "search"), ("cp-sat", "cp")):
-        got = tables.run_isolated(run_solver, (str(path), solver, time_limit, workers, seed), {})
+        got = call(run_solver, (str(path), solver, time_limit, workers, seed))
         row[f"{key}_status"] = got.get("status")
         row[f"{key}_first_s"], row[f"{key}_ttc_s"] = got.get("first_s"), got.get("ttc_s")
         if key == "search":
             row["search_note"] = got.get("note", "")
-    row["bound_s"] = tables.run_isolated(_bound_row, (str(path),), {}).get("bound_s")
+    row["bound_s"] = call(_bound_row, (str(path),)).get("bound_s")
     if row.get("cp_ttc_s") and row.get("search_ttc_s"):
         row["ratio_cp_search"] = round(row["cp_ttc_s"] / row["search_ttc_s"], 3)
     return row
@@ -284,14 +293,21 @@ def _bound_row(path: str) -> dict:
     return {"bound_s": bound_of(path)}
 
 
-def corpus_markdown(rows: list[dict], time_limit: float, folder: Path) -> str:
+def _corpus_task(path: str, *, expected: dict[str, str], time_limit: float, threads: int, seed: int) -> dict:
+    """:func:`corpus_row` of one bench as a Dask task (:mod:`dp3_cp.fanout`); ``expected``: path ->
+    expected outcome, ``threads``: CP-SAT's workers (Dask's task calls take ``workers`` for themselves)."""
+    return corpus_row(Path(path), expected.get(path, ""), time_limit, threads, seed, isolated=False)
+
+
+def corpus_markdown(rows: list[dict], time_limit: float, folder: Path, jobs: int = 1) -> str:
     """The corpus table, a summary line (verified plans per solver on the feasible benches) and
-    the paper's Table 1 with the machine."""
+    the paper's Table 1 with the machine (and how many benches ran at once, ``jobs``)."""
     feasible = [r for r in rows if r.get("expected") != "infeasible"]
     planned = {k: sum(1 for r in feasible if r.get(f"{k}_ttc_s")) for k in ("search", "cp")}
     ratios = sorted(r["ratio_cp_search"] for r in rows if r.get("ratio_cp_search"))
     median = f"{ratios[len(ratios) // 2]:.3f}" if ratios else "-"
-    head = (f"Corpus {folder}, {len(rows)} benches; time limit {time_limit:g} s per solver and bench; "
+    at_once = f"; {jobs} benches at a time" if jobs > 1 else ""
+    head = (f"Corpus {folder}, {len(rows)} benches; time limit {time_limit:g} s per solver and bench{at_once}; "
             f"machine: {machine()}\n\nVerified plans on the {len(feasible)} benches not infeasible on purpose: "
             f"search {planned['search']}, CP-SAT {planned['cp']}; median TTC ratio CP-SAT / search {median} "
             f"over the {len(ratios)} benches both planned.\n\n")
@@ -311,11 +327,25 @@ def run_corpus(args: argparse.Namespace) -> int:
     csv_path = output_path(out / "compare_corpus.csv", args.force)
     png_path = output_path(Path(args.plot), args.force) if args.plot else None
     rows: list[dict] = []
-    for path, expected in benches:
-        rows.append(corpus_row(path, expected, args.time_limit, args.workers, args.seed))
-        print(" ".join(f"{c}={tables.fmt(rows[-1].get(c))}" for c in CORPUS_COLUMNS[:-1]), flush=True)
-        md_path.write_text(corpus_markdown(rows, args.time_limit, folder), encoding="utf-8")
+
+    def finish(row: dict) -> None:
+        rows.append(row)
+        rows.sort(key=lambda r: r["bench"])
+        print(" ".join(f"{c}={tables.fmt(row.get(c))}" for c in CORPUS_COLUMNS[:-1]), flush=True)
+        md_path.write_text(corpus_markdown(rows, args.time_limit, folder, args.jobs), encoding="utf-8")
         tables.write_csv(rows, CORPUS_COLUMNS, csv_path)
+
+    if args.jobs > 1:  # benches fanned out on a local Dask cluster (dp3_cp.fanout), each task both solvers
+        from .. import fanout
+        fanout.map(_corpus_task, [str(path) for path, _ in benches], workers=args.jobs,
+                   shared={"expected": {str(path): e for path, e in benches}, "time_limit": args.time_limit,
+                           "threads": args.workers, "seed": args.seed},
+                   progress=lambda done, total, i, res, err: finish(
+                       res if res is not None else {"bench": benches[i][0].stem, "expected": benches[i][1],
+                                                    "search_status": f"error: {err}", "cp_status": "-"}))
+    else:
+        for path, expected in benches:
+            finish(corpus_row(path, expected, args.time_limit, args.workers, args.seed))
     if png_path is not None:
         from ..plotting.compare import plot_ttc_ratio
         plot_rows = [{"holes": r.get("holes"), "cp_ttc_s": r.get("cp_ttc_s"), "search_ttc_s": r.get("search_ttc_s"),

@@ -65,17 +65,18 @@ def test_a_worker_killed_mid_run_or_a_raising_task_loses_no_run(tiny8, serial, t
     assert comparable(res.results) == comparable(serial[:3])
 
 
-def profiling(x: int) -> bool:
-    """Whether Dask's statistical profiler is on where this runs."""
+def profiling(x: int, *, workers: int, key: str) -> tuple[bool, int, str]:
+    """Whether Dask's statistical profiler is on where this runs, and the shared values it got."""
     import dask
-    return bool(dask.config.get("distributed.worker.profile.enabled"))
+    return bool(dask.config.get("distributed.worker.profile.enabled")), workers, key
 
 
 def test_local_workers_run_without_the_statistical_profiler():
-    """The local cluster's workers do not sample every task's stack (about 7 % of a run's CPU)."""
-    res = fanout.map(profiling, range(2), workers=2)
-    assert res.where.startswith("local Dask cluster") and res.n_done == 2
-    assert res.results == [False, False]
+    """The local cluster's workers do not sample every task's stack (about 7 % of a run's CPU); shared
+    values named like Client.submit's own keywords (workers, key) reach the task as they are."""
+    res = fanout.map(profiling, range(2), shared={"workers": 3, "key": "k"}, workers=2)
+    assert res.where.startswith("local Dask cluster") and res.n_done == 2, res.errors
+    assert res.results == [(False, 3, "k"), (False, 3, "k")]
 
 
 def flaky(x: int, *, marker: str) -> int:
