@@ -270,7 +270,6 @@ def corpus_row(path: Path, expected: str, time_limit: float, workers: int, seed:
     def call(fn, call_args: tuple) -> dict:
         return tables.run_isolated(fn, call_args, {}) if isolated else fn(*call_args)
 
-    path = Path(path)
     row: dict = {"bench": path.stem, "expected": expected}
     try:
         inst = load_instance(path)

@@ -44,7 +44,8 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     ``time_limit``: wall seconds for the search. ``patterns``: True (or None) for the bundled
     sequence patterns, False or ``[]`` for none, a list of :class:`SequencePattern` or of
     pattern files / folders. ``seed`` seeds K-means of the topology. ``oracle``: the motion oracle
-    (default: :func:`default_oracle`); ``log`` receives a progress line every few seconds.
+    (an Oracle with the single-query defaults is wrapped as :func:`default_oracle` says; default:
+    :func:`default_oracle`); ``log`` receives a progress line every few seconds.
     ``row_plan``: an operator's plan, rig id -> the rows (1-based, numbered as
     :func:`dp3_cp.topology.instance_rows` finds them) it drills, in order; it replaces the
     sequencing heuristic (along each row, then the next planned row) and fixes the allocation
