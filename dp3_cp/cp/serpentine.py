@@ -10,14 +10,19 @@ row after row in alternating directions so that its last row runs from the
 tight end to the open end: it ends next to its park pose, and its park leg
 need not cross piles (a block with an odd number of rows starts by driving
 out along its undrilled first row). Benches of more than ``LARGE_HOLES`` holes
-first get *reverse-out* runs (:func:`_reverse_out`): balanced runs in which every
-row piece is entered from the open end and drilled backing out towards it, so
-that no rig turns at the tight end; :func:`timed_construction` routes a
+next get the same blocks of whole rows drilled towards each rig's own side
+(:func:`_own_side_blocks`: every row entered from its end nearer that rig's start
+and park poses and drilled backing out towards it, so rigs that start at either
+end of the rows each work from their own), then *reverse-out* runs
+(:func:`_reverse_out`): balanced runs in which every row piece is entered from
+the open end and drilled backing out towards it, so that no rig turns at the
+tight end; :func:`timed_construction` routes a
 candidate around each rig's own piles and times it without CP-SAT
 (:mod:`.timing`), re-routing where piles close a cycle.
 
 Headings: a depth-first search per rig over the grid headings of each hole,
-preferring headings along the row pointing back at the drilled holes (the rig
+preferring headings along the row pointing back at the drilled holes (read off
+the positions: :func:`_back_bearings`; the rig
 backs into undrilled ground), then the other along-row heading, then the rest;
 a step is allowed when a motion from the previous endpoint touches none of the
 piles the rig has drilled so far nor any pile of the other rigs' blocks (so the
@@ -56,7 +61,7 @@ POOL_SHARE = 0.25  #: share of the time to the deadline that gathering candidate
 
 def _oriented_rows(instance: Instance) -> tuple[list[list[str]], float] | None:
     """Rows across the bench, each from its open end to its tight end, and the direction (rad) from
-    the open to the tight end (along which :func:`_preferred` reads "pointing back")."""
+    the open to the tight end (the bearing :func:`_back_bearings` gives a hole alone in its row)."""
     if len(instance.targets) < 2:
         return None
     _, rows = instance_rows(instance)
@@ -110,35 +115,59 @@ def _block_sequence(block: list[list[str]]) -> tuple[list[str], list[int]]:
     return seq, sense
 
 
-def _assign(instance: Instance, blocks: list[list[list[str]]]) -> dict[str, list[list[str]]]:
-    """Blocks to rigs: the permutation with the shortest start and park legs (forbid rules kept)."""
+def _assign(instance: Instance, blocks: list[list[list[str]]], route=None) -> dict[str, list[list[str]]]:
+    """Blocks to rigs: the permutation with the shortest start and park legs (forbid rules kept);
+    ``route(rig, block)``: the block's holes in that rig's drilling order (default: its serpentine)."""
     rigs = [r.id for r in instance.rigs]
     pos = {t.id: (t.x, t.y) for t in instance.targets}
-
-    def cost(r: str, block: list[list[str]]) -> float:
-        seq, _ = _block_sequence(block)
+    route = route or (lambda r, block: _block_sequence(block)[0])
+    cost = {}
+    for r in rigs:
         rg = instance.rig(r)
-        a, b = pos[seq[0]], pos[seq[-1]]
-        return math.hypot(a[0] - rg.start.x, a[1] - rg.start.y) + math.hypot(b[0] - rg.park.x, b[1] - rg.park.y)
-
-    best, best_c = None, math.inf
+        for k, block in enumerate(blocks):
+            seq = route(r, block)
+            a, b = pos[seq[0]], pos[seq[-1]]
+            bad = sum(not instance.may_drill(r, h) for h in seq)
+            cost[r, k] = bad * 1e6 + math.hypot(a[0] - rg.start.x, a[1] - rg.start.y) \
+                + math.hypot(b[0] - rg.park.x, b[1] - rg.park.y)
     perms = itertools.permutations(rigs, len(blocks)) if len(rigs) <= 6 else [tuple(rigs[:len(blocks)])]
-    for perm in perms:
-        bad = sum(not instance.may_drill(r, h) for r, blk in zip(perm, blocks) for row in blk for h in row)
-        c = bad * 1e6 + sum(cost(r, blk) for r, blk in zip(perm, blocks))
-        if c < best_c:
-            best, best_c = perm, c
+    best = min(perms, key=lambda perm: sum(cost[r, k] for k, r in enumerate(perm)))
     out = {r: [] for r in rigs}
     for r, blk in zip(best, blocks):
         out[r] = blk
     return out
 
 
-def _preferred(instance: Instance, heads: tuple[int, ...], direction: float, sense: int) -> list[int]:
-    """Grid headings ordered: pointing back along the row at the drilled holes, the other along-row
-    heading, then by angle to the row axis."""
+def _own_side_blocks(instance: Instance, blocks: list[list[list[str]]]) -> dict[str, list[str]]:
+    """Rig id -> holes in drilling order: blocks of whole rows (:func:`_split_rows`), each drilled
+    by :func:`_own_side` (no rig turns at a row's far end, and where rigs start at either end of the
+    rows each works from its own), blocks to rigs by the shortest start and park legs."""
+    own = _assign(instance, blocks, route=lambda r, b: _own_side(instance, r, b))
+    return {r: _own_side(instance, r, b) if b else [] for r, b in own.items()}
+
+
+def _own_side(instance: Instance, rig: str, block: list[list[str]]) -> list[str]:
+    """A block of whole rows drilled reverse-out towards ``rig``'s own side: each row entered from
+    its end nearer the rig's start and park poses, driven through to its far end and drilled backing
+    out towards the near end; the rows taken across the block in the sense that gives the shorter
+    start and park legs (m)."""
+    pos = {t.id: (t.x, t.y) for t in instance.targets}
+    rg = instance.rig(rig)
+    ends = ((rg.start.x, rg.start.y), (rg.park.x, rg.park.y))
+
+    def near(h: str) -> float:
+        return sum(math.dist(pos[h], e) for e in ends)
+
+    rows = [list(row) if near(row[0]) > near(row[-1]) else list(row[::-1]) for row in block]  # far end first
+    ways = [[h for row in order for h in row] for order in (rows, rows[::-1])]
+    return min(ways, key=lambda seq: math.dist(ends[0], pos[seq[0]]) + math.dist(pos[seq[-1]], ends[1]))
+
+
+def _preferred(instance: Instance, heads: tuple[int, ...], back: float) -> list[int]:
+    """Grid headings ordered: pointing ``back`` (rad: along the row at the drilled holes), the other
+    along-row heading, then by angle to the row axis."""
     grid = instance.settings.heading_grid_deg()
-    back = math.degrees(direction) + (180.0 if sense > 0 else 0.0)
+    back = math.degrees(back)
 
     def key(k: int) -> tuple[float, float]:
         d = abs((grid[k] - back + 180.0) % 360.0 - 180.0)
@@ -159,27 +188,30 @@ def _drill_ends(instance: Instance, rig: str, seq: list[str], options: list[Opti
     return out
 
 
-def _sense_of(rows: list[list[str]], seq: list[str]) -> list[int]:
-    """Per hole of ``seq``: +1 when the rig moves towards the tight end there, -1 otherwise (read
-    off the next hole of the same row, or the previous one for a row's last hole)."""
-    where = {h: (k, i) for k, row in enumerate(rows) for i, h in enumerate(row)}
+def _back_bearings(instance: Instance, rows: list[list[str]], seq: list[str], direction: float) -> list[float]:
+    """Per hole of ``seq``: the bearing (rad) along its row back at the holes of that row drilled
+    before it (towards the previous hole of the same row in ``seq``; at a row's first hole, away
+    from the next one; ``direction``, the open -> tight bearing, for a hole alone in its row). Read
+    off the holes' positions, so that it holds whichever end of the row a rig works from."""
+    row_of = {h: k for k, row in enumerate(rows) for h in row}
+    pos = {t.id: (t.x, t.y) for t in instance.targets}
     out = []
     for j, h in enumerate(seq):
-        k, i = where[h]
-        nxt = seq[j + 1] if j + 1 < len(seq) and where[seq[j + 1]][0] == k else None
-        prv = seq[j - 1] if j > 0 and where[seq[j - 1]][0] == k else None
-        if nxt is not None:
-            out.append(1 if where[nxt][1] > i else -1)
-        elif prv is not None:
-            out.append(1 if i > where[prv][1] else -1)
+        prv = seq[j - 1] if j > 0 and row_of[seq[j - 1]] == row_of[h] else None
+        nxt = seq[j + 1] if j + 1 < len(seq) and row_of[seq[j + 1]] == row_of[h] else None
+        if prv is not None:
+            out.append(math.atan2(pos[prv][1] - pos[h][1], pos[prv][0] - pos[h][0]))
+        elif nxt is not None:
+            out.append(math.atan2(pos[h][1] - pos[nxt][1], pos[h][0] - pos[nxt][0]))
         else:
-            out.append(-1)
+            out.append(direction)
     return out
 
 
 def _candidates(instance: Instance, rows: list[list[str]]):
     """Rig id -> holes in drilling order, best first: the row blocks (when there are at least as
-    many rows as rigs), then the allocations of :func:`dp3_cp.runs.allocations` over
+    many rows as rigs; on benches of more than ``LARGE_HOLES`` holes next drilled towards each
+    rig's own side, :func:`_own_side_blocks`), then the allocations of :func:`dp3_cp.runs.allocations` over
     the serpentine of the rows (contiguous runs, open run ends first; on benches of more than
     ``LARGE_HOLES`` holes one balanced split, :func:`_balanced_runs`), each run driven in the
     direction that ends it nearer the open end."""
@@ -187,9 +219,11 @@ def _candidates(instance: Instance, rows: list[list[str]]):
     from ..topology import instance_rows as _rows, open_holes
 
     rigs = [r.id for r in instance.rigs]
+    large = len(instance.targets) > LARGE_HOLES
     late = None
-    if len(rows) >= len(rigs):
-        blocks = _assign(instance, _split_rows(instance, rows, len(rigs)))
+    split = _split_rows(instance, rows, len(rigs)) if len(rows) >= len(rigs) else None
+    if split is not None:
+        blocks = _assign(instance, split)
         by_rows = {r: _block_sequence(b)[0] if b else [] for r, b in blocks.items()}
         sizes = [len(v) for v in by_rows.values()]
         if (max(sizes) - min(sizes)) / (sum(sizes) / len(sizes)) <= BLOCK_IMBALANCE:
@@ -212,7 +246,9 @@ def _candidates(instance: Instance, rows: list[list[str]]):
     def driven(runs: dict[str, list[str]]) -> dict[str, list[str]]:
         return {r: (run[::-1] if run and depth[run[0]] < depth[run[-1]] else list(run)) for r, run in runs.items()}
 
-    if len(order) > LARGE_HOLES:  # enumerating every split (the search's allocations) takes minutes
+    if large:  # enumerating every split (the search's allocations) takes minutes
+        if split is not None:  # whole rows, each drilled back towards its own rig's side
+            yield _own_side_blocks(instance, split)
         for across in (rows[::-1], rows):  # the runs' shared rows either way round
             yield _reverse_out(instance, across, rigs, weights, distance)
         if late is not None:  # whole rows end at the open end, next to the park poses
@@ -304,7 +340,7 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
     lo = min((work(c) for c in pool), default=0.0)
     pool.sort(key=lambda c: round((work(c) - lo) / max(1.0, 0.05 * lo)))  # balanced first, stable
     seen: set = set()
-    for cand, facing in itertools.product(pool[:limit], (direction, direction + math.pi)):
+    for cand, flip in itertools.product(pool[:limit], (0.0, math.pi)):
         if deadline is not None and time.monotonic() > deadline:
             return
         opts, parks, ok = {}, {}, True
@@ -313,9 +349,9 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
             for rig in instance.rigs:
                 r = rig.id
                 seq = cand[r]
-                sense = _sense_of(rows, seq)
+                back = _back_bearings(instance, rows, seq, direction)
                 heads = arcs.headings
-                prefer = (lambda i, h, sense=sense: _preferred(instance, heads[h], facing, sense[i]))
+                prefer = (lambda i, h, back=back: _preferred(instance, heads[h], back[i] + flip))
                 found = None
                 for pile_time in ({h: 0.0 for q, e in ends.items() if q != r for h in e},
                                   {h: t for q, e in ends.items() if q != r for h, t in e.items()}):
@@ -343,15 +379,25 @@ def candidates(instance: Instance):
 
 
 def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand: dict[str, list[str]],
-                       deadline: float | None = None, log=None):
-    """:func:`.coordinate.coordinate` for a candidate of this module, headings preferred along the
-    rows pointing back at the drilled holes: ``(Serpentine, Timed)`` or None."""
+                       deadline: float | None = None, log=None, dp: bool | None = None):
+    """:func:`.coordinate.coordinate` for a candidate of this module: ``(Serpentine, Timed)`` or None.
+    Headings by the depth-first search in the order of the preferences (along the rows pointing back
+    at the drilled holes), and where that gives no timed routes (on long routes it runs out of its
+    node budget), by the coordination's dynamic programme (exact for each rig's own piles, the
+    preferences breaking ties; it takes the fastest park legs, which may cross each other's park
+    poses); ``dp`` True or False: that one only."""
     got = _oriented_rows(instance)
     if got is None:
         return None
     rows, direction = got
     heads = arcs.headings
-    prefer = {r: (lambda i, h, sense=_sense_of(rows, seq): _preferred(instance, heads[h], direction, sense[i]))
-              for r, seq in cand.items()}
-    out = coordinate(instance, oracle, arcs, space, cand, prefer, deadline=deadline, log=log)
-    return out if isinstance(out, tuple) else None
+    backs = {r: _back_bearings(instance, rows, seq, direction) for r, seq in cand.items()}
+    prefer = {r: (lambda i, h, back=backs[r]: _preferred(instance, heads[h], back[i])) for r in cand}
+    for by_dp in ((False, True) if dp is None else (dp,)):
+        if deadline is not None and time.monotonic() > deadline:
+            break
+        out = coordinate(instance, oracle, arcs, space, {r: list(seq) for r, seq in cand.items()}, prefer,
+                         deadline=deadline, log=log, dp=by_dp)  # (the coordination may re-order a copy)
+        if isinstance(out, tuple):
+            return out
+    return None

@@ -64,9 +64,10 @@ def test_serpentine_on_two_rigs_gives_a_verified_plan(two_rows, oracle):
 
 
 def test_timed_construction_repairs_pile_cycles_and_verifies_without_cp_sat(bench, oracle):
-    """bench76's first row-block candidate routed around own piles only has routes whose motions
-    touch each other's holes both ways round (a cycle of pile precedences); the timed construction
-    re-routes around them, times the routes by precedences alone and the plan verifies."""
+    """bench76's first row-block candidate routed around own piles only (headings by depth-first
+    search) has routes whose motions touch each other's holes both ways round (a cycle of pile
+    precedences); the timed construction re-routes around them, times the routes by precedences
+    alone and the plan verifies. With the headings by dynamic programming it verifies too."""
     import itertools
 
     from dp3_cp.cp.serpentine import candidates, timed_construction
@@ -79,10 +80,12 @@ def test_timed_construction_repairs_pile_cycles_and_verifies_without_cp_sat(benc
     space = build_space(inst, orc, arcs)
     cand = next(itertools.islice(candidates(inst), 0, None))
     notes: list[str] = []
-    got = timed_construction(inst, orc, arcs, space, cand, log=notes.append)
+    got = timed_construction(inst, orc, arcs, space, cand, log=notes.append, dp=False)
     assert got is not None, notes
     snake, tm = got
     assert any("piles broken" in n for n in notes)  # the first routes could not be timed
+    by_dp = timed_construction(inst, orc, arcs, space, cand, dp=True)
+    assert by_dp is not None and verify(inst, realise(inst, orc, by_dp[1].schedules).plan) == []
     assert snake.sequences == {r: list(v) for r, v in cand.items()}
     rz = realise(inst, orc, tm.schedules)
     assert rz.ok and not rz.replanned and verify(inst, rz.plan) == []
@@ -158,3 +161,37 @@ def test_reverse_out_construction_is_timed_without_cp_sat_and_verifies(three_row
         assert sorted(a.target for rp in rz.plan.rigs for a in rp.activities() if a.kind == "drill") == \
             sorted(t.id for t in inst.targets)
         assert rz.plan.ttc_s >= tm.nowait_ttc_s - 1e-6
+
+
+def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle):
+    """Two rigs starting and parking at opposite ends of the rows: each takes whole rows, drives in
+    from its own end and drills back towards it; the construction is timed and verified."""
+    from dp3_cp.cp.serpentine import _own_side_blocks, timed_construction
+    from dp3_cp.cp.space import build_space
+
+    from dp3_cp.generate import Margins
+
+    inst = generate(GeneratorParams(name="cp-own-side-4x6", holes_per_row=(6, 6, 6, 6), rigs=2,
+                                    margins=Margins(x_min=40.0, x_max=40.0), start_sides=("ends", "starts")))
+    rows, _ = _oriented_rows(inst)
+    cand = _own_side_blocks(inst, _split_rows(inst, rows, 2))
+    assert sorted(h for seq in cand.values() for h in seq) == sorted(t.id for t in inst.targets)
+    pos = {t.id: (t.x, t.y) for t in inst.targets}
+    row_of = {h: k for k, row in enumerate(rows) for h in row}
+    for rig in inst.rigs:
+        seq = cand[rig.id]
+        mine = [k for k in dict.fromkeys(row_of[h] for h in seq)]
+        assert len(mine) == 2 and all(sum(row_of[h] == k for h in seq) == len(rows[k]) for k in mine)
+        home = (rig.park.x, rig.park.y)
+        for k in mine:
+            piece = [h for h in seq if row_of[h] == k]
+            d = [math.dist(pos[h], home) for h in piece]
+            assert d == sorted(d, reverse=True), "from the far end back towards the rig's own end"
+    ends = {r.id: r.park.x for r in inst.rigs}
+    assert len({round(x) for x in ends.values()}) == 2, "the rigs park at opposite ends"
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    got = timed_construction(inst, orc, arcs, build_space(inst, orc, arcs), cand)
+    assert got is not None
+    rz = realise(inst, orc, got[1].schedules)
+    assert rz.ok and verify(inst, rz.plan) == []
