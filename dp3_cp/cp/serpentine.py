@@ -10,19 +10,19 @@ row after row in alternating directions so that its last row runs from the
 tight end to the open end: it ends next to its park pose, and its park leg
 need not cross piles (a block with an odd number of rows starts by driving
 out along its undrilled first row). Benches of more than ``LARGE_HOLES`` holes
-next get the same blocks of whole rows drilled towards each rig's own side
-(:func:`_own_side_blocks`: every row entered from its end nearer that rig's start
-and park poses and drilled backing out towards it, so rigs that start at either
-end of the rows each work from their own), then *reverse-out* runs
-(:func:`_reverse_out`): balanced runs in which every row piece is entered from
-the open end and drilled backing out towards it, so that no rig turns at the
-tight end; :func:`timed_construction` routes a
+also get *reverse-out* runs (:func:`_reverse_out`): balanced runs in which every
+row piece is entered from the open end and drilled backing out towards it, so
+that no rig turns at the tight end, and the same blocks of whole rows drilled
+towards each rig's own side (:func:`_own_side_blocks`: every row entered from
+its end nearer that rig's start and park poses and drilled backing out towards
+it; before the reverse-out runs when rigs start at both ends of the rows, so
+that each works from its own); :func:`timed_construction` routes a
 candidate around each rig's own piles and times it without CP-SAT
 (:mod:`.timing`), re-routing where piles close a cycle.
 
 Headings: a depth-first search per rig over the grid headings of each hole,
-preferring headings along the row pointing back at the drilled holes (read off
-the positions: :func:`_back_bearings`; the rig
+preferring headings along the row pointing back at the drilled holes (which way
+the rig moves along the row read off the positions: :func:`_sense_of`; the rig
 backs into undrilled ground), then the other along-row heading, then the rest;
 a step is allowed when a motion from the previous endpoint touches none of the
 piles the rig has drilled so far nor any pile of the other rigs' blocks (so the
@@ -61,7 +61,7 @@ POOL_SHARE = 0.25  #: share of the time to the deadline that gathering candidate
 
 def _oriented_rows(instance: Instance) -> tuple[list[list[str]], float] | None:
     """Rows across the bench, each from its open end to its tight end, and the direction (rad) from
-    the open to the tight end (the bearing :func:`_back_bearings` gives a hole alone in its row)."""
+    the open to the tight end (along which :func:`_preferred` reads "pointing back")."""
     if len(instance.targets) < 2:
         return None
     _, rows = instance_rows(instance)
@@ -146,6 +146,21 @@ def _own_side_blocks(instance: Instance, blocks: list[list[list[str]]]) -> dict[
     return {r: _own_side(instance, r, b) if b else [] for r, b in own.items()}
 
 
+def _both_ends(instance: Instance, rows: list[list[str]]) -> bool:
+    """Whether some rigs start and park beyond one end of the rows and others beyond the other end
+    (the midpoint of a rig's start and park, measured along the longest row from the holes'
+    centroid, more than half that row's length away on either side)."""
+    pos = {t.id: (t.x, t.y) for t in instance.targets}
+    row = max(rows, key=lambda r: math.dist(pos[r[0]], pos[r[-1]]))
+    half = math.dist(pos[row[0]], pos[row[-1]]) / 2.0
+    if half <= 0.0:
+        return False
+    ux, uy = ((pos[row[-1]][i] - pos[row[0]][i]) / (2.0 * half) for i in (0, 1))
+    cx, cy = (sum(p[i] for p in pos.values()) / len(pos) for i in (0, 1))
+    along = [((r.start.x + r.park.x) / 2 - cx) * ux + ((r.start.y + r.park.y) / 2 - cy) * uy for r in instance.rigs]
+    return any(a > half for a in along) and any(a < -half for a in along)
+
+
 def _own_side(instance: Instance, rig: str, block: list[list[str]]) -> list[str]:
     """A block of whole rows drilled reverse-out towards ``rig``'s own side: each row entered from
     its end nearer the rig's start and park poses, driven through to its far end and drilled backing
@@ -163,11 +178,11 @@ def _own_side(instance: Instance, rig: str, block: list[list[str]]) -> list[str]
     return min(ways, key=lambda seq: math.dist(ends[0], pos[seq[0]]) + math.dist(pos[seq[-1]], ends[1]))
 
 
-def _preferred(instance: Instance, heads: tuple[int, ...], back: float) -> list[int]:
-    """Grid headings ordered: pointing ``back`` (rad: along the row at the drilled holes), the other
-    along-row heading, then by angle to the row axis."""
+def _preferred(instance: Instance, heads: tuple[int, ...], direction: float, sense: int) -> list[int]:
+    """Grid headings ordered: pointing back along the row at the drilled holes, the other along-row
+    heading, then by angle to the row axis."""
     grid = instance.settings.heading_grid_deg()
-    back = math.degrees(back)
+    back = math.degrees(direction) + (180.0 if sense > 0 else 0.0)
 
     def key(k: int) -> tuple[float, float]:
         d = abs((grid[k] - back + 180.0) % 360.0 - 180.0)
@@ -188,30 +203,32 @@ def _drill_ends(instance: Instance, rig: str, seq: list[str], options: list[Opti
     return out
 
 
-def _back_bearings(instance: Instance, rows: list[list[str]], seq: list[str], direction: float) -> list[float]:
-    """Per hole of ``seq``: the bearing (rad) along its row back at the holes of that row drilled
-    before it (towards the previous hole of the same row in ``seq``; at a row's first hole, away
-    from the next one; ``direction``, the open -> tight bearing, for a hole alone in its row). Read
-    off the holes' positions, so that it holds whichever end of the row a rig works from."""
+def _sense_of(instance: Instance, rows: list[list[str]], seq: list[str], direction: float) -> list[int]:
+    """Per hole of ``seq``: +1 when the rig moves along ``direction`` (open -> tight end) there, -1
+    otherwise, read off the positions of the next hole of the same row (or the previous one for a
+    row's last hole), so that it holds whichever end of the row a rig works from."""
     row_of = {h: k for k, row in enumerate(rows) for h in row}
     pos = {t.id: (t.x, t.y) for t in instance.targets}
+    ux, uy = math.cos(direction), math.sin(direction)
+
+    def along(a: str, b: str) -> int:
+        return 1 if (pos[b][0] - pos[a][0]) * ux + (pos[b][1] - pos[a][1]) * uy > 0.0 else -1
     out = []
     for j, h in enumerate(seq):
-        prv = seq[j - 1] if j > 0 and row_of[seq[j - 1]] == row_of[h] else None
-        nxt = seq[j + 1] if j + 1 < len(seq) and row_of[seq[j + 1]] == row_of[h] else None
-        if prv is not None:
-            out.append(math.atan2(pos[prv][1] - pos[h][1], pos[prv][0] - pos[h][0]))
-        elif nxt is not None:
-            out.append(math.atan2(pos[h][1] - pos[nxt][1], pos[h][0] - pos[nxt][0]))
+        if j + 1 < len(seq) and row_of[seq[j + 1]] == row_of[h]:
+            out.append(along(h, seq[j + 1]))
+        elif j > 0 and row_of[seq[j - 1]] == row_of[h]:
+            out.append(along(seq[j - 1], h))
         else:
-            out.append(direction)
+            out.append(-1)
     return out
 
 
 def _candidates(instance: Instance, rows: list[list[str]]):
     """Rig id -> holes in drilling order, best first: the row blocks (when there are at least as
-    many rows as rigs; on benches of more than ``LARGE_HOLES`` holes next drilled towards each
-    rig's own side, :func:`_own_side_blocks`), then the allocations of :func:`dp3_cp.runs.allocations` over
+    many rows as rigs; on benches of more than ``LARGE_HOLES`` holes also drilled towards each
+    rig's own side, :func:`_own_side_blocks`: next when the rigs start at both ends of the rows,
+    else after the reverse-out runs), then the allocations of :func:`dp3_cp.runs.allocations` over
     the serpentine of the rows (contiguous runs, open run ends first; on benches of more than
     ``LARGE_HOLES`` holes one balanced split, :func:`_balanced_runs`), each run driven in the
     direction that ends it nearer the open end."""
@@ -247,10 +264,13 @@ def _candidates(instance: Instance, rows: list[list[str]]):
         return {r: (run[::-1] if run and depth[run[0]] < depth[run[-1]] else list(run)) for r, run in runs.items()}
 
     if large:  # enumerating every split (the search's allocations) takes minutes
-        if split is not None:  # whole rows, each drilled back towards its own rig's side
-            yield _own_side_blocks(instance, split)
+        own = _own_side_blocks(instance, split) if split is not None else None
+        if own is not None and _both_ends(instance, rows):  # each rig works from its own end
+            yield own
         for across in (rows[::-1], rows):  # the runs' shared rows either way round
             yield _reverse_out(instance, across, rigs, weights, distance)
+        if own is not None:
+            yield own
         if late is not None:  # whole rows end at the open end, next to the park poses
             yield late
         yield driven(_balanced_runs(instance, order, rigs, weights, distance))
@@ -340,7 +360,7 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
     lo = min((work(c) for c in pool), default=0.0)
     pool.sort(key=lambda c: round((work(c) - lo) / max(1.0, 0.05 * lo)))  # balanced first, stable
     seen: set = set()
-    for cand, flip in itertools.product(pool[:limit], (0.0, math.pi)):
+    for cand, facing in itertools.product(pool[:limit], (direction, direction + math.pi)):
         if deadline is not None and time.monotonic() > deadline:
             return
         opts, parks, ok = {}, {}, True
@@ -349,9 +369,9 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
             for rig in instance.rigs:
                 r = rig.id
                 seq = cand[r]
-                back = _back_bearings(instance, rows, seq, direction)
+                sense = _sense_of(instance, rows, seq, direction)
                 heads = arcs.headings
-                prefer = (lambda i, h, back=back: _preferred(instance, heads[h], back[i] + flip))
+                prefer = (lambda i, h, sense=sense: _preferred(instance, heads[h], facing, sense[i]))
                 found = None
                 for pile_time in ({h: 0.0 for q, e in ends.items() if q != r for h in e},
                                   {h: t for q, e in ends.items() if q != r for h, t in e.items()}):
@@ -391,8 +411,8 @@ def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, spa
         return None
     rows, direction = got
     heads = arcs.headings
-    backs = {r: _back_bearings(instance, rows, seq, direction) for r, seq in cand.items()}
-    prefer = {r: (lambda i, h, back=backs[r]: _preferred(instance, heads[h], back[i])) for r in cand}
+    senses = {r: _sense_of(instance, rows, seq, direction) for r, seq in cand.items()}
+    prefer = {r: (lambda i, h, sense=senses[r]: _preferred(instance, heads[h], direction, sense[i])) for r in cand}
     for by_dp in ((False, True) if dp is None else (dp,)):
         if deadline is not None and time.monotonic() > deadline:
             break
