@@ -121,7 +121,10 @@ def _reverse_out_candidates(inst):
 def test_reverse_out_runs_drill_every_row_piece_back_to_the_open_end(three_rows):
     """Balanced runs; each row piece from its tight-end hole towards the open end; the row two runs
     share: its tight part is the first piece of one run, its open part the last piece of the other."""
+    from dp3_cp.cp.serpentine import _both_ends
+
     rows, cands = _reverse_out_candidates(three_rows)
+    assert not _both_ends(three_rows, rows)  # both rigs start beyond the same end
     where = {h: (k, i) for k, row in enumerate(rows) for i, h in enumerate(row)}  # i = 0 at the open end
     for cand in cands:
         assert sorted(h for seq in cand.values() for h in seq) == sorted(where)
@@ -166,7 +169,7 @@ def test_reverse_out_construction_is_timed_without_cp_sat_and_verifies(three_row
 def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle):
     """Two rigs starting and parking at opposite ends of the rows: each takes whole rows, drives in
     from its own end and drills back towards it; the construction is timed and verified."""
-    from dp3_cp.cp.serpentine import _own_side_blocks, timed_construction
+    from dp3_cp.cp.serpentine import _both_ends, _own_side_blocks, _preferred, _sense_of, timed_construction
     from dp3_cp.cp.space import build_space
 
     from dp3_cp.generate import Margins
@@ -174,6 +177,7 @@ def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle)
     inst = generate(GeneratorParams(name="cp-own-side-4x6", holes_per_row=(6, 6, 6, 6), rigs=2,
                                     margins=Margins(x_min=40.0, x_max=40.0), start_sides=("ends", "starts")))
     rows, _ = _oriented_rows(inst)
+    assert _both_ends(inst, rows)
     cand = _own_side_blocks(inst, _split_rows(inst, rows, 2))
     assert sorted(h for seq in cand.values() for h in seq) == sorted(t.id for t in inst.targets)
     pos = {t.id: (t.x, t.y) for t in inst.targets}
@@ -189,9 +193,21 @@ def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle)
             assert d == sorted(d, reverse=True), "from the far end back towards the rig's own end"
     ends = {r.id: r.park.x for r in inst.rigs}
     assert len({round(x) for x in ends.values()}) == 2, "the rigs park at opposite ends"
+    # the preferred heading points back along the row at the holes drilled before, whichever way it is listed
+    _, direction = _oriented_rows(inst)
+    grid = inst.settings.heading_grid_deg()
+    for rig in inst.rigs:
+        seq = cand[rig.id]
+        sense = _sense_of(inst, rows, seq, direction)
+        for i in range(1, len(seq)):
+            if row_of[seq[i]] != row_of[seq[i - 1]]:
+                continue
+            first = grid[_preferred(inst, tuple(range(len(grid))), direction, sense[i])[0]]
+            back = math.degrees(math.atan2(pos[seq[i - 1]][1] - pos[seq[i]][1], pos[seq[i - 1]][0] - pos[seq[i]][0]))
+            assert abs((first - back + 180.0) % 360.0 - 180.0) < 23.0
     orc = oracle(inst)
     arcs = build_arcs(inst, orc)
-    got = timed_construction(inst, orc, arcs, build_space(inst, orc, arcs), cand)
+    got = timed_construction(inst, orc, arcs, build_space(inst, orc, arcs), cand, dp=False)  # depth-first headings
     assert got is not None
     rz = realise(inst, orc, got[1].schedules)
     assert rz.ok and verify(inst, rz.plan) == []
