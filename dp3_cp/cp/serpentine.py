@@ -265,11 +265,12 @@ def _candidates(instance: Instance, rows: list[list[str]]):
 
     if large:  # enumerating every split (the search's allocations) takes minutes
         own = _own_side_blocks(instance, split) if split is not None else None
-        if own is not None and _both_ends(instance, rows):  # each rig works from its own end
+        first = own is not None and _both_ends(instance, rows)  # each rig works from its own end
+        if first:
             yield own
         for across in (rows[::-1], rows):  # the runs' shared rows either way round
             yield _reverse_out(instance, across, rigs, weights, distance)
-        if own is not None:
+        if own is not None and not first:
             yield own
         if late is not None:  # whole rows end at the open end, next to the park poses
             yield late
