@@ -171,12 +171,11 @@ def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle)
     from its own end and drills back towards it; the construction is timed and verified."""
     from dp3_cp.cp.serpentine import _both_ends, _own_side_blocks, _preferred, _sense_of, timed_construction
     from dp3_cp.cp.space import build_space
-
     from dp3_cp.generate import Margins
 
     inst = generate(GeneratorParams(name="cp-own-side-4x6", holes_per_row=(6, 6, 6, 6), rigs=2,
                                     margins=Margins(x_min=40.0, x_max=40.0), start_sides=("ends", "starts")))
-    rows, _ = _oriented_rows(inst)
+    rows, direction = _oriented_rows(inst)
     assert _both_ends(inst, rows)
     cand = _own_side_blocks(inst, _split_rows(inst, rows, 2))
     assert sorted(h for seq in cand.values() for h in seq) == sorted(t.id for t in inst.targets)
@@ -184,7 +183,7 @@ def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle)
     row_of = {h: k for k, row in enumerate(rows) for h in row}
     for rig in inst.rigs:
         seq = cand[rig.id]
-        mine = [k for k in dict.fromkeys(row_of[h] for h in seq)]
+        mine = list(dict.fromkeys(row_of[h] for h in seq))
         assert len(mine) == 2 and all(sum(row_of[h] == k for h in seq) == len(rows[k]) for k in mine)
         home = (rig.park.x, rig.park.y)
         for k in mine:
@@ -194,7 +193,6 @@ def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle)
     ends = {r.id: r.park.x for r in inst.rigs}
     assert len({round(x) for x in ends.values()}) == 2, "the rigs park at opposite ends"
     # the preferred heading points back along the row at the holes drilled before, whichever way it is listed
-    _, direction = _oriented_rows(inst)
     grid = inst.settings.heading_grid_deg()
     for rig in inst.rigs:
         seq = cand[rig.id]
