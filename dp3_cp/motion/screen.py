@@ -90,7 +90,14 @@ def place(x: np.ndarray, y: np.ndarray, h: np.ndarray, ox, oy, oh) -> tuple[np.n
 class PrefixKeys:
     """The key poses of a tier's manoeuvre prefixes (the same for every goal), flattened: ``x, y, h``
     with ``owner`` (prefix index) and ``after`` (on a segment past the prefix's straight back-out);
-    ``origin_min`` (P,): each prefix's least distance (m) from the origin hole past its back-out."""
+    ``origin_min`` (P,): each prefix's least distance (m) from the origin hole past its back-out, over
+    its key poses and over its samples.
+
+    The samples are those :func:`~.path.sample` puts on the prefix at the start of any word (a word's
+    sampling begins with its prefix's, to the last bit), so a prefix that comes within the pile
+    distance there fails the sampled origin test of every word made of it. More than half the origin
+    failures of small rigs' words lie on their prefix (turns right after the back-out); this finds
+    them once per prefix instead of once per word sampled."""
 
     def __init__(self, prefixes, model: RigModel, step: float):
         keys = [key_poses(pf.segments, step) for pf in prefixes]
@@ -102,6 +109,12 @@ class PrefixKeys:
         d = origin_pile_distance(self.x, self.y, self.h, model)
         self.origin_min = np.full(self.n, np.inf)
         np.minimum.at(self.origin_min, self.owner[self.after], d[self.after])
+        for p, pf in enumerate(prefixes):
+            if len(pth.clean(pf.segments)) > pf.exempt:
+                path, seg_of = pth.sample(pf.segments, model, step)
+                past = path[seg_of >= pf.exempt]
+                self.origin_min[p] = min(self.origin_min[p],
+                                         origin_pile_distance(past[:, 1], past[:, 2], past[:, 3], model).min())
 
 
 _PREFIX_KEYS: dict[tuple, PrefixKeys] = {}

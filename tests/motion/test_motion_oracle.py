@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -237,28 +238,41 @@ def test_jittered_bench_answers_from_rounded_relative_poses(pv311, mh):
     assert found >= 3
 
 
-def test_quick_origin_pile_test_rejects_only_what_sampling_rejects(pv311, mh, open_oracle):
+@pytest.mark.parametrize("model_file", ["pitviper-311.json", "smartroc-d65.json"])
+def test_quick_origin_pile_test_rejects_only_what_sampling_rejects(model_file, mh):
     """The screen looks at a few exact sample poses instead of sampling the word (one word at a time, and
-    every word of a tier list at once): every word it rejects fails the sampled origin-pile test too, and it
-    catches most of the words that fail it; both forms agree."""
+    every word of a tier list at once), and at the samples of each manoeuvre prefix (sampled once for every
+    word made of it): every word it rejects fails the sampled origin-pile test too, every word the key poses
+    reject it rejects, every word whose prefix's own samples come onto the pile it rejects, and it catches
+    most of the words that fail (small rigs: most of those failures lie on the turn after the back-out)."""
+    from dp3_cp.instance import load_rig_model
     from dp3_cp.motion import path as pth, screen
-    o, step = open_oracle, open_oracle.params.step
-    planner, touch = o.planner(pv311), pv311.pile_radius + o.params.margin
-    failing = caught = 0
+    model = load_rig_model(Path(__file__).resolve().parents[2] / "models" / model_file)
+    o = Oracle(mh.make_bench(model, rows=2, per_row=3, name=f"screen-{model.name}"))
+    step = o.params.step
+    planner, touch = o.planner(model), model.pile_radius + o.params.margin
+    failing = caught = on_prefix = 0
     for goal in [(-16.0, 0.0, 0.0), (-8.0, 14.0, 0.0), (8.0, 14.0, math.pi), (-8.0, -14.0, math.pi / 2),
-                 (16.0, 0.0, math.pi), (0.0, 28.0, -math.pi / 4)]:
+                 (16.0, 0.0, math.pi), (0.0, 28.0, -math.pi / 4), (-6.0, 5.2, 0.0), (3.0, 5.2, math.pi)]:
         for tier in (1, 2):
-            scr = o._tier_screen(pv311, planner._tier_list(goal, True, tier), True)
+            scr = o._tier_screen(model, planner._tier_list(goal, True, tier), True)
             for cand in planner.candidates(goal, True, tier)[:25]:
-                path, seg_of = pth.sample(cand.segments, pv311, step)
-                rest = path[int(np.argmax(seg_of >= cand.exempt_segments)):]
-                clear = mh.min_pile_distance(rest, pv311, 0.0, 0.0) >= touch - 1e-9
-                blocked = screen.origin_blocked(cand.segments, cand.exempt_segments, pv311, touch, step)
-                assert bool(scr.origin[cand.sol_index]) == blocked
-                assert not (blocked and clear), (goal, cand.family)
+                path, seg_of = pth.sample(cand.segments, model, step)
+                past = seg_of >= cand.exempt_segments
+                clear = mh.min_pile_distance(path[int(np.argmax(past)):], model, 0.0, 0.0) >= touch - 1e-9
+                pre = past & (seg_of < len(pth.clean(cand.prefix)))
+                prefix_fails = pre.any() and mh.min_pile_distance(path[pre], model, 0.0, 0.0) < touch - 1e-9
+                keys = screen.origin_blocked(cand.segments, cand.exempt_segments, model, touch, step)
+                rejected = bool(scr.origin[cand.sol_index])
+                assert not (rejected and clear), (goal, cand.family)
+                assert rejected or not keys, (goal, cand.family)
+                assert rejected or not prefix_fails, (goal, cand.family)
                 failing += not clear
-                caught += blocked
+                caught += rejected
+                on_prefix += prefix_fails and not keys
     assert failing > 20 and caught >= 0.6 * failing
+    if model.name == "smartroc-d65":
+        assert on_prefix > 0  # words the key poses alone would have let through to the sampling
 
 
 def test_spiral_points_at_agree_with_the_sampling():
