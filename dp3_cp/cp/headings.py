@@ -121,7 +121,7 @@ def route_headings(instance: Instance, steps: Steps, rig: str, seq: list[str], p
     heads = steps.arcs.headings
     model = instance.model_of(rig)
     budget = [NODE_FACTOR * (len(seq) + 1)]
-    quota = Quota(asks * (len(seq) + 1))  # new oracle queries left
+    quota = Quota(asks * (len(seq) + 1), deadline)  # new oracle queries left (none past the deadline)
     dead: set[tuple[int, Endpoint]] = set()  # (position, endpoint) from which the rest failed once
     everything = frozenset(t.id for t in instance.targets)
     pile_time = pile_time or {}
