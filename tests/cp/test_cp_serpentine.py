@@ -209,3 +209,66 @@ def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle)
     assert got is not None
     rz = realise(inst, orc, got[1].schedules)
     assert rz.ok and verify(inst, rz.plan) == []
+
+
+def test_smaller_benches_time_the_row_runs_and_hold_their_plan_for_the_routing(three_rows, oracle, monkeypatch):
+    """On a bench of at most ``SERPENTINE_HOLES`` holes the first plan times the large benches' row runs
+    and blocks before the serpentines. Their plan is held aside while the routing has its turn (a row
+    run is a poor plan on benches of other shapes); with every serpentine, route built backwards and
+    routing round failing here (long rows of small rigs, where the turns at the tight end sweep over the
+    neighbours' rows), the plan comes from a row run, verified."""
+    from dp3_cp.cp import firstplan
+    from dp3_cp.cp.route import Router
+    from dp3_cp.cp.serpentine import candidates
+
+    inst = three_rows
+    assert len(inst.targets) <= firstplan.SERPENTINE_HOLES
+    runs = list(candidates(inst, large=True))
+    assert runs[:2] == _reverse_out_candidates(inst)[1]  # the large benches' constructions, in their order
+    assert runs[0] not in list(candidates(inst))  # which the smaller benches' own list lacks
+    monkeypatch.setattr(firstplan, "serpentines", lambda *a, **k: iter(()))
+    monkeypatch.setattr(firstplan, "_backward", lambda *a, **k: None)
+    routed = []
+    monkeypatch.setattr(Router, "solve", lambda self, *a, **k: routed.append(a) and None)
+    notes: list[str] = []
+    res = solve_cp(inst, time_limit=10.0, workers=2, seed=0, oracle=oracle(inst), log=notes.append)
+    assert res.plan is not None and verify(inst, res.plan) == []
+    assert res.stats["stages"].get("row runs") == 1
+    held = next(k for k, n in enumerate(notes) if "row runs" in n and "held aside" in n)
+    taken = next(k for k, n in enumerate(notes) if "[row runs]" in n)
+    assert held < taken and routed  # the routing had its turn in between
+    start = float(notes[taken].split("TTC ")[1].split(" s")[0])
+    assert res.ttc_s <= start + 0.1  # the improvement starts from it
+
+
+def test_heading_search_asks_the_oracle_nothing_past_its_deadline(two_rows, oracle):
+    """The depth-first heading search of the serpentines gives up at its deadline, and asks the oracle
+    no new motion after it even within the hole it is at (each failing query is a full search: one
+    hole's asks overran a 19 s turn by 7 s on a 150-hole bench)."""
+    import time
+
+    from dp3_cp.cp.headings import Steps, route_headings
+    from dp3_cp.motion.api import Endpoint
+
+    inst = two_rows
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    rig = inst.rigs[0]
+    # the farthest hole first: no start leg into it in the tables, so the search must ask the oracle
+    seq = sorted((t.id for t in inst.targets), key=lambda h: -math.hypot(
+        inst.target(h).x - rig.start.x, inst.target(h).y - rig.start.y))
+    heads = list(range(len(inst.settings.heading_grid_deg())))
+    steps = Steps(arcs, orc)
+    asked = []
+    real = steps.ask
+    steps.ask = lambda *a: asked.append(a) or real(*a)
+    deadline = time.monotonic() + 0.2
+
+    def late(i, h):  # the deadline passes while the search is at its first hole
+        time.sleep(max(0.0, deadline - time.monotonic()) + 0.01)
+        return heads
+
+    assert route_headings(inst, steps, rig.id, seq, late, deadline=deadline) is None
+    assert asked == []
+    route_headings(inst, steps, rig.id, seq, lambda i, h: heads, deadline=time.monotonic() + 60.0)
+    assert asked and asked[0][1] == Endpoint.start(rig.id)  # with time, the same search asks for the start leg
