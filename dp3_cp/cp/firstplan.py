@@ -4,8 +4,8 @@ lazy loop, the serpentine constructions as extra warm starts.
 First every rig's route built backwards from the park poses (:mod:`.backward`: no motion over
 a pile that exists when it is driven, on any bench shape) from the tables, coordinated; then (on
 benches of at most ``SERPENTINE_HOLES`` holes) the large benches' row runs and blocks timed by
-precedences in a quick turn of their own (a plan from them held aside as a fallback, see
-:func:`first_plan`); then the
+precedences (a plan from them held aside, see :func:`first_plan`); then, in what is left of the same
+quick turn, the
 serpentine constructions of a bench with rows, as they are or timed by precedences (at most
 ``QUICK_S`` + ``QUICK_PER_HOLE_S`` per hole; when every one was tried and none was complete, the
 serpentines are not tried again later), the better plan kept; with no plan yet, the routes built
@@ -70,10 +70,10 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
                inc: Incumbent, verify: Callable, deadline: float, *, seed: int = 0,
                target_s: float | None = None) -> list[str]:
     """Find a first verified plan into ``inc``; returns what blocked it (empty when found). A plan of the
-    row runs and blocks of a smaller bench is held aside as a fallback: it becomes the start only when
-    the routing's first share of the time gave no plan, or at the end when nothing else did (a row run
-    is a poor plan on benches of other shapes, and the routing's rounds stop early once there is a
-    plan; where the other stages plan, their plans stay what they were)."""
+    row runs and blocks of a smaller bench is held aside: it becomes the start only when the routing's
+    first share of the time gave none (a row run is a poor plan on benches of other shapes, and the
+    routing's rounds stop early once there is a plan), and it is offered at the end in any case (the
+    better plan kept)."""
     aside = Incumbent(inc.t0, inc.bound_s)
     try:
         return _first_plan(instance, oracle, arcs, space, router, inc, verify, deadline, aside, seed=seed)
@@ -81,15 +81,9 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         _take(inc, aside)
 
 
-def _quick_end(instance: Instance, deadline: float) -> float:
-    """The end of a quick turn starting now (``time.monotonic()`` s)."""
-    now = time.monotonic()
-    return now + min(QUICK_SHARE * (deadline - now), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets))
-
-
 def _take(inc: Incumbent, aside: Incumbent) -> None:
-    """Offer the plan held ``aside`` to ``inc`` when it has none (once)."""
-    if aside.best is not None and inc.best is None:
+    """Offer the plan held ``aside`` to ``inc`` (once)."""
+    if aside.best is not None:
         inc.offer(aside.best, "row runs", aside.construction)
         aside.best = None
 
@@ -102,16 +96,17 @@ def _first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
     stuck: list[str] = []
     initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
         BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
+    t_quick = time.monotonic()
+    quick_end = t_quick + min(QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets))
     if len(instance.targets) <= SERPENTINE_HOLES:  # (larger benches time them in their serpentines' turn)
-        t_rows = time.monotonic()
-        _timed_rows(instance, oracle, arcs, space, aside, verify, _quick_end(instance, deadline), large=True)
+        _timed_rows(instance, oracle, arcs, space, aside, verify, quick_end, large=True)
         if log:
-            log(f"{time.monotonic() - inc.t0:6.1f} s  row runs ({time.monotonic() - t_rows:.1f} s): "
+            log(f"{time.monotonic() - inc.t0:6.1f} s  row runs ({time.monotonic() - t_quick:.1f} s): "
                 + (f"a verified plan, TTC {aside.best.plan.ttc_s:.1f} s, held aside" if aside.best else "none verified"))
-    t_quick, before = time.monotonic(), inc.best
-    again = _serpentines(instance, oracle, arcs, space, inc, verify, _quick_end(instance, deadline), quick=True)
+    t_snake, before = time.monotonic(), inc.best
+    again = _serpentines(instance, oracle, arcs, space, inc, verify, quick_end, quick=True)
     if log:
-        log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
+        log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_snake:.1f} s): "
             + ("a better verified plan" if inc.best is not before else "none better verified")
             + ("" if again or inc.best is not None else ", and no complete construction: not tried again"))
     if inc.best is not before:
