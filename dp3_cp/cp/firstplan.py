@@ -2,10 +2,7 @@
 lazy loop, the serpentine constructions as extra warm starts.
 
 First every rig's route built backwards from the park poses (:mod:`.backward`: no motion over
-a pile that exists when it is driven, on any bench shape) from the tables, coordinated; then (on
-benches of at most ``SERPENTINE_HOLES`` holes) the large benches' row runs and blocks timed by
-precedences (a plan from them held aside, see :func:`first_plan`); then, in what is left of the same
-quick turn, the
+a pile that exists when it is driven, on any bench shape) from the tables, coordinated; then the
 serpentine constructions of a bench with rows, as they are or timed by precedences (at most
 ``QUICK_S`` + ``QUICK_PER_HOLE_S`` per hole; when every one was tried and none was complete, the
 serpentines are not tried again later), the better plan kept; with no plan yet, the routes built
@@ -69,27 +66,7 @@ SWAPS = 4  #: first holes swapped between two rigs whose items no order fits, at
 def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, router: Router,
                inc: Incumbent, verify: Callable, deadline: float, *, seed: int = 0,
                target_s: float | None = None) -> list[str]:
-    """Find a first verified plan into ``inc``; returns what blocked it (empty when found). A plan of the
-    row runs and blocks of a smaller bench is held aside: it becomes the start only when the routing's
-    first share of the time gave none (a row run is a poor plan on benches of other shapes, and the
-    routing's rounds stop early once there is a plan), and it is offered at the end in any case (the
-    better plan kept)."""
-    aside = Incumbent(inc.t0, inc.bound_s)
-    try:
-        return _first_plan(instance, oracle, arcs, space, router, inc, verify, deadline, aside, seed=seed)
-    finally:
-        _take(inc, aside)
-
-
-def _take(inc: Incumbent, aside: Incumbent) -> None:
-    """Offer the plan held ``aside`` to ``inc`` (once)."""
-    if aside.best is not None:
-        inc.offer(aside.best, "row runs", aside.construction)
-        aside.best = None
-
-
-def _first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, router: Router,
-                inc: Incumbent, verify: Callable, deadline: float, aside: Incumbent, *, seed: int = 0) -> list[str]:
+    """Find a first verified plan into ``inc``; returns what blocked it (empty when found)."""
     log = inc.log
     steps = Steps(arcs, oracle, reuse=True)
     size = len(instance.settings.heading_grid_deg())
@@ -97,16 +74,11 @@ def _first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
     initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
         BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
     t_quick = time.monotonic()
-    quick_end = t_quick + min(QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets))
-    if len(instance.targets) <= SERPENTINE_HOLES:  # (larger benches time them in their serpentines' turn)
-        _timed_rows(instance, oracle, arcs, space, aside, verify, quick_end, large=True)
-        if log:
-            log(f"{time.monotonic() - inc.t0:6.1f} s  row runs ({time.monotonic() - t_quick:.1f} s): "
-                + (f"a verified plan, TTC {aside.best.plan.ttc_s:.1f} s, held aside" if aside.best else "none verified"))
-    t_snake, before = time.monotonic(), inc.best
-    again = _serpentines(instance, oracle, arcs, space, inc, verify, quick_end, quick=True)
+    before = inc.best
+    again = _serpentines(instance, oracle, arcs, space, inc, verify, t_quick + min(
+        QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets)), quick=True)
     if log:
-        log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_snake:.1f} s): "
+        log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
             + ("a better verified plan" if inc.best is not before else "none better verified")
             + ("" if again or inc.best is not None else ", and no complete construction: not tried again"))
     if inc.best is not before:
@@ -122,9 +94,6 @@ def _first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spa
     warm_done = not again or have_plan
     for rnd in range(ROUNDS):
         left = deadline - time.monotonic()
-        if not have_plan and aside.best is not None and rnd and time.monotonic() > phase_end:
-            _take(inc, aside)  # the routing's share passed with no plan: the row runs' plan is the start
-            have_plan = True
         if left < 1.0 or (have_plan and time.monotonic() > phase_end):
             break
         if not warm_done and rnd and time.monotonic() > phase_end:  # the serpentines, then routing again
@@ -335,7 +304,16 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     turn may help: False when every construction was tried, none gave a plan and (up to
     ``SERPENTINE_HOLES`` holes) none was complete, so that none can seed CP-SAT either."""
     if len(instance.targets) > SERPENTINE_HOLES:
-        return _timed_rows(instance, oracle, arcs, space, inc, verify, deadline) is not False
+        for cand in candidates(instance):
+            if time.monotonic() > deadline - 1.0:
+                return True
+            got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
+            if got is not None:
+                rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)
+                if not problems:
+                    inc.offer(rz, "serpentine", got[0])
+                    return True
+        return False
     hint = None
     for snake in serpentines(instance, oracle, arcs, deadline=deadline - 1.0):
         hint = hint or snake.hint(instance, arcs)
@@ -358,23 +336,6 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     if out.best is not None:
         inc.offer(out.best, "serpentine")
     return True
-
-
-def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                large: bool | None = None, stage: str = "serpentine") -> bool | None:
-    """The constructions of :func:`.serpentine.candidates` (``large``: the large benches' row runs and
-    blocks) routed and timed by :func:`.serpentine.timed_construction`, the first verified one into
-    ``inc`` (as ``stage``): True when one was, None when the deadline came first, False when none was."""
-    for cand in candidates(instance, large):
-        if time.monotonic() > deadline - 1.0:
-            return None
-        got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
-        if got is not None:
-            rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)
-            if not problems:
-                inc.offer(rz, stage, got[0])
-                return True
-    return False
 
 
 def _snake(instance, oracle, arcs, space, inc: Incumbent, verify, snake, deadline: float, quick: bool) -> bool:
