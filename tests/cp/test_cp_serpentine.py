@@ -209,3 +209,36 @@ def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle)
     assert got is not None
     rz = realise(inst, orc, got[1].schedules)
     assert rz.ok and verify(inst, rz.plan) == []
+
+
+def test_heading_search_asks_the_oracle_nothing_past_its_deadline(two_rows, oracle):
+    """The depth-first heading search of the serpentines gives up at its deadline, and asks the oracle
+    no new motion after it even within the hole it is at (each failing query is a full search: one
+    hole's asks overran a 19 s turn by 7 s on a 150-hole bench)."""
+    import time
+
+    from dp3_cp.cp.headings import Steps, route_headings
+    from dp3_cp.motion.api import Endpoint
+
+    inst = two_rows
+    orc = oracle(inst)
+    arcs = build_arcs(inst, orc)
+    rig = inst.rigs[0]
+    # the farthest hole first: no start leg into it in the tables, so the search must ask the oracle
+    seq = sorted((t.id for t in inst.targets), key=lambda h: -math.hypot(
+        inst.target(h).x - rig.start.x, inst.target(h).y - rig.start.y))
+    heads = list(range(len(inst.settings.heading_grid_deg())))
+    steps = Steps(arcs, orc)
+    asked = []
+    real = steps.ask
+    steps.ask = lambda *a: asked.append(a) or real(*a)
+    deadline = time.monotonic() + 0.2
+
+    def late(i, h):  # the deadline passes while the search is at its first hole
+        time.sleep(max(0.0, deadline - time.monotonic()) + 0.01)
+        return heads
+
+    assert route_headings(inst, steps, rig.id, seq, late, deadline=deadline) is None
+    assert asked == []
+    route_headings(inst, steps, rig.id, seq, lambda i, h: heads, deadline=time.monotonic() + 60.0)
+    assert asked and asked[0][1] == Endpoint.start(rig.id)  # with time, the same search asks for the start leg
