@@ -18,7 +18,13 @@ hole pair is forbidden to the routing; when the routes and piles block each
 other (a cycle the coordination cannot break), each blocking hole is given to
 the rig whose motion crosses it; then the routing is solved again from the
 routes it had. When the greedy times of the coordination do not verify, CP-SAT
-re-times the same routes (:mod:`.improve`'s ``times`` step). What is left when
+re-times the same routes (:mod:`.improve`'s ``times`` step). On a bench of at most
+``SERPENTINE_HOLES`` holes with no plan after the quick serpentines, the large benches' row runs
+and blocks are timed in a quick turn of their own (:func:`_row_runs`: on long rows of small rigs
+the serpentines' turns at the tight end sweep over the neighbours' rows); their plan is held
+aside and taken only when the routing's first share of the time passed with no plan, or at the
+end, because a row run is a poor plan on benches of other shapes and a plan in hand cuts the
+routing's rounds short. What is left when
 time runs out is returned as a diagnosis naming the rigs and holes.
 
 Units: seconds.
@@ -73,16 +79,17 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     stuck: list[str] = []
     initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
         BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
-    t_quick = time.monotonic()
-    before = inc.best
-    again = _serpentines(instance, oracle, arcs, space, inc, verify, t_quick + min(
-        QUICK_SHARE * (deadline - t_quick), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets)), quick=True)
+    t_quick, before = time.monotonic(), inc.best
+    again = _serpentines(instance, oracle, arcs, space, inc, verify, _quick_end(instance, deadline), quick=True)
     if log:
         log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
             + ("a better verified plan" if inc.best is not before else "none better verified")
             + ("" if again or inc.best is not None else ", and no complete construction: not tried again"))
     if inc.best is not before:
         return []
+    aside = None  # a fallback plan, taken only when the routing's first share of the time gives none
+    if inc.best is None and len(instance.targets) <= SERPENTINE_HOLES:  # (larger: in the quick turn)
+        aside = _row_runs(instance, oracle, arcs, space, inc, verify, deadline)
     if inc.best is None:
         initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[1:],
                             time.monotonic() + BACKWARD_SHARE * (deadline - time.monotonic())) or initial
@@ -93,6 +100,8 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     phase_end = time.monotonic() + share * (deadline - time.monotonic())
     warm_done = not again or have_plan
     for rnd in range(ROUNDS):
+        if not have_plan and rnd and time.monotonic() > phase_end:  # the routing's share passed with no plan
+            have_plan = _take(inc, aside)
         left = deadline - time.monotonic()
         if left < 1.0 or (have_plan and time.monotonic() > phase_end):
             break
@@ -120,7 +129,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
                 f"{routes.makespan_s:.0f} s, {len(routes.far)} hole pairs beyond the motion tables")
         seqs = routes.sequences()
         until = min(deadline - 0.5, time.monotonic() + max(5.0, COORDINATE_SHARE * left))
-        if have_plan:
+        if have_plan or (aside is not None and aside.best is not None):  # a plan in hand, or held aside
             until = min(until, max(phase_end, time.monotonic() + 1.0))
         before = inc.best  # the routing's allocation ordered backwards, then its own order
         _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], until,
@@ -179,6 +188,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             log(f"coordination: {stuck[0]}; " + (f"giving {', '.join(moved)}" if moved else "routing again"))
         if not moved:
             initial = None  # start the routing afresh
+    have_plan = _take(inc, aside) or have_plan
     if not warm_done or (again and have_plan and len(instance.targets) <= SERPENTINE_HOLES):
         # with a plan: every serpentine, re-timed by CP-SAT where it must be, and the lazy loop, the best kept
         _cp_turn(instance, oracle, arcs, space, inc, verify, deadline if inc.best is None else
@@ -304,16 +314,7 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     turn may help: False when every construction was tried, none gave a plan and (up to
     ``SERPENTINE_HOLES`` holes) none was complete, so that none can seed CP-SAT either."""
     if len(instance.targets) > SERPENTINE_HOLES:
-        for cand in candidates(instance):
-            if time.monotonic() > deadline - 1.0:
-                return True
-            got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
-            if got is not None:
-                rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)
-                if not problems:
-                    inc.offer(rz, "serpentine", got[0])
-                    return True
-        return False
+        return _timed_rows(instance, oracle, arcs, space, inc, verify, deadline) is not False
     hint = None
     for snake in serpentines(instance, oracle, arcs, deadline=deadline - 1.0):
         hint = hint or snake.hint(instance, arcs)
@@ -336,6 +337,48 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     if out.best is not None:
         inc.offer(out.best, "serpentine")
     return True
+
+
+def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
+                large: bool | None = None, stage: str = "serpentine") -> bool | None:
+    """The constructions of :func:`.serpentine.candidates` (``large``: the large benches' row runs and
+    blocks) routed and timed by :func:`.serpentine.timed_construction`, the first verified one into
+    ``inc`` (as ``stage``): True when one was, None when the deadline came first, False when none was."""
+    for cand in candidates(instance, large):
+        if time.monotonic() > deadline - 1.0:
+            return None
+        got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
+        if got is not None:
+            rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)
+            if not problems:
+                inc.offer(rz, stage, got[0])
+                return True
+    return False
+
+
+def _row_runs(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float) -> Incumbent:
+    """The fallback of a bench of at most ``SERPENTINE_HOLES`` holes with no plan after the quick
+    serpentines: the large benches' row runs and blocks (:func:`_timed_rows`), in a quick turn of
+    their own; their plan held aside (see :func:`_take`)."""
+    t, aside = time.monotonic(), Incumbent(inc.t0, inc.bound_s)
+    _timed_rows(instance, oracle, arcs, space, aside, verify, _quick_end(instance, deadline), large=True)
+    if inc.log:
+        inc.log(f"{t - inc.t0:6.1f} s  row runs ({time.monotonic() - t:.1f} s): " + (
+            f"a verified plan, TTC {aside.best.plan.ttc_s:.1f} s, held aside" if aside.best else "none verified"))
+    return aside
+
+
+def _take(inc: Incumbent, aside: Incumbent | None) -> bool:
+    """Offer the row runs' plan held ``aside`` to ``inc`` when it has none; whether ``inc`` has one."""
+    if aside is not None and aside.best is not None and inc.best is None:
+        inc.offer(aside.best, "row runs", aside.construction)
+    return inc.best is not None
+
+
+def _quick_end(instance: Instance, deadline: float) -> float:
+    """The end of a quick turn starting now (``time.monotonic()`` s)."""
+    now = time.monotonic()
+    return now + min(QUICK_SHARE * (deadline - now), QUICK_S + QUICK_PER_HOLE_S * len(instance.targets))
 
 
 def _snake(instance, oracle, arcs, space, inc: Incumbent, verify, snake, deadline: float, quick: bool) -> bool:

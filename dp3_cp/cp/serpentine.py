@@ -10,7 +10,8 @@ row after row in alternating directions so that its last row runs from the
 tight end to the open end: it ends next to its park pose, and its park leg
 need not cross piles (a block with an odd number of rows starts by driving
 out along its undrilled first row). Benches of more than ``LARGE_HOLES`` holes
-also get *reverse-out* runs (:func:`_reverse_out`): balanced runs in which every
+(and any bench when asked, ``candidates(instance, large=True)``: the first plan's
+quick turn) get *reverse-out* runs (:func:`_reverse_out`): balanced runs in which every
 row piece is entered from the open end and drilled backing out towards it, so
 that no rig turns at the tight end, and the same blocks of whole rows drilled
 towards each rig's own side (:func:`_own_side_blocks`: every row entered from
@@ -224,19 +225,19 @@ def _sense_of(instance: Instance, rows: list[list[str]], seq: list[str], directi
     return out
 
 
-def _candidates(instance: Instance, rows: list[list[str]]):
+def _candidates(instance: Instance, rows: list[list[str]], large: bool | None = None):
     """Rig id -> holes in drilling order, best first: the row blocks (when there are at least as
-    many rows as rigs; on benches of more than ``LARGE_HOLES`` holes also drilled towards each
-    rig's own side, :func:`_own_side_blocks`: next when the rigs start at both ends of the rows,
-    else after the reverse-out runs), then the allocations of :func:`dp3_cp.runs.allocations` over
-    the serpentine of the rows (contiguous runs, open run ends first; on benches of more than
-    ``LARGE_HOLES`` holes one balanced split, :func:`_balanced_runs`), each run driven in the
+    many rows as rigs; on ``large`` benches, by default those of more than ``LARGE_HOLES`` holes, also
+    drilled towards each rig's own side, :func:`_own_side_blocks`: next when the rigs start at both
+    ends of the rows, else after the reverse-out runs), then the allocations of
+    :func:`dp3_cp.runs.allocations` over the serpentine of the rows (contiguous runs, open run ends
+    first; on large benches one balanced split, :func:`_balanced_runs`), each run driven in the
     direction that ends it nearer the open end."""
     from ..runs import allocations
     from ..topology import instance_rows as _rows, open_holes
 
     rigs = [r.id for r in instance.rigs]
-    large = len(instance.targets) > LARGE_HOLES
+    large = len(instance.targets) > LARGE_HOLES if large is None else large
     late = None
     split = _split_rows(instance, rows, len(rigs)) if len(rows) >= len(rigs) else None
     if split is not None:
@@ -392,11 +393,12 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
             yield Serpentine({r: list(cand[r]) for r in cand}, opts, parks, True)
 
 
-def candidates(instance: Instance):
-    """Rig id -> holes in drilling order, best first (:func:`_candidates` over the oriented rows)."""
+def candidates(instance: Instance, large: bool | None = None):
+    """Rig id -> holes in drilling order, best first (:func:`_candidates` over the oriented rows;
+    ``large`` True: the large benches' row runs and blocks, whatever the bench's size)."""
     got = _oriented_rows(instance)
     if got is not None:
-        yield from _candidates(instance, got[0])
+        yield from _candidates(instance, got[0], large)
 
 
 def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand: dict[str, list[str]],

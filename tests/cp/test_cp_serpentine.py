@@ -211,6 +211,48 @@ def test_own_side_blocks_drill_whole_rows_back_towards_each_rigs_own_end(oracle)
     assert rz.ok and verify(inst, rz.plan) == []
 
 
+def test_smaller_benches_time_the_row_runs_when_the_serpentines_fail_and_hold_their_plan(three_rows, oracle,
+                                                                                           monkeypatch):
+    """On a bench of at most ``SERPENTINE_HOLES`` holes whose quick serpentines give no plan, the first
+    plan times the large benches' row runs and blocks. Their plan is held aside while the routing has
+    its turn (a row run is a poor plan on benches of other shapes); with every serpentine, route built
+    backwards and routing round failing here (long rows of small rigs, where the turns at the tight end
+    sweep over the neighbours' rows), the plan comes from a row run, verified."""
+    from dp3_cp.cp import firstplan
+    from dp3_cp.cp.route import Router
+    from dp3_cp.cp.serpentine import candidates
+
+    inst = three_rows
+    assert len(inst.targets) <= firstplan.SERPENTINE_HOLES
+    runs = list(candidates(inst, large=True))
+    assert runs[:2] == _reverse_out_candidates(inst)[1]  # the large benches' constructions, in their order
+    assert runs[0] not in list(candidates(inst))  # which the smaller benches' own list lacks
+    monkeypatch.setattr(firstplan, "serpentines", lambda *a, **k: iter(()))
+    monkeypatch.setattr(firstplan, "_backward", lambda *a, **k: None)
+    routed = []
+    monkeypatch.setattr(Router, "solve", lambda self, *a, **k: routed.append(a) and None)
+    notes: list[str] = []
+    res = solve_cp(inst, time_limit=10.0, workers=2, seed=0, oracle=oracle(inst), log=notes.append)
+    assert res.plan is not None and verify(inst, res.plan) == []
+    assert res.stats["stages"].get("row runs") == 1
+    held = next(k for k, n in enumerate(notes) if "row runs" in n and "held aside" in n)
+    taken = next(k for k, n in enumerate(notes) if "[row runs]" in n)
+    assert held < taken and routed  # the routing had its turn in between
+    start = float(notes[taken].split("TTC ")[1].split(" s")[0])
+    assert res.ttc_s <= start + 0.1  # the improvement starts from it
+
+
+def test_row_runs_are_not_timed_when_the_serpentines_plan(three_rows, oracle):
+    """Where the quick serpentines give a plan, the first plan is theirs and the row runs take no time
+    (the smaller benches' first plans stay what they were)."""
+    notes: list[str] = []
+    res = solve_cp(three_rows, time_limit=10.0, workers=2, seed=0, oracle=oracle(three_rows), log=notes.append,
+                   target_ttc_s=math.inf)
+    assert res.plan is not None and verify(three_rows, res.plan) == []
+    assert "serpentine" in res.stats["stages"]
+    assert not any("row runs" in n for n in notes)
+
+
 def test_heading_search_asks_the_oracle_nothing_past_its_deadline(two_rows, oracle):
     """The depth-first heading search of the serpentines gives up at its deadline, and asks the oracle
     no new motion after it even within the hole it is at (each failing query is a full search: one
