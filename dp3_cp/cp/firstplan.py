@@ -80,7 +80,9 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
         BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
     t_quick, before = time.monotonic(), inc.best
-    again = _serpentines(instance, oracle, arcs, space, inc, verify, _quick_end(instance, deadline), quick=True)
+    tried: set[int] = set()  # the large benches' row runs timed so far (a later turn goes on after them)
+    again = _serpentines(instance, oracle, arcs, space, inc, verify, _quick_end(instance, deadline), quick=True,
+                         tried=tried)
     if log:
         log(f"{time.monotonic() - inc.t0:6.1f} s  serpentines ({time.monotonic() - t_quick:.1f} s): "
             + ("a better verified plan" if inc.best is not before else "none better verified")
@@ -108,7 +110,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         if not warm_done and rnd and time.monotonic() > phase_end:  # the serpentines, then routing again
             warm_done = True
             _cp_turn(instance, oracle, arcs, space, inc, verify,
-                     time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()))
+                     time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()), tried=tried)
             if inc.best is not None:
                 return []
         budget = max(1.0, min(ROUTE_SHARE * left, 1.5 + len(instance.targets) / 40)) if rnd == 0 else \
@@ -192,7 +194,8 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     if not warm_done or (again and have_plan and len(instance.targets) <= SERPENTINE_HOLES):
         # with a plan: every serpentine, re-timed by CP-SAT where it must be, and the lazy loop, the best kept
         _cp_turn(instance, oracle, arcs, space, inc, verify, deadline if inc.best is None else
-                 time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()), every=inc.best is not None)
+                 time.monotonic() + SERPENTINE_SHARE * (deadline - time.monotonic()), every=inc.best is not None,
+                 tried=tried)
     return [] if inc.best is not None else stuck
 
 
@@ -295,26 +298,28 @@ def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Const
     return inc.best is not before
 
 
-def _cp_turn(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float, every: bool = False) -> None:
+def _cp_turn(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float, every: bool = False,
+             tried: set[int] | None = None) -> None:
     """The serpentines' turn with CP-SAT (:func:`_serpentines`, not quick), logged with its time."""
     t, before = time.monotonic(), inc.best
-    _serpentines(instance, oracle, arcs, space, inc, verify, deadline, every=every)
+    _serpentines(instance, oracle, arcs, space, inc, verify, deadline, every=every, tried=tried)
     if inc.log:
         inc.log(f"{t - inc.t0:6.1f} s  serpentines with CP-SAT ({time.monotonic() - t:.1f} s): "
                 + ("a better verified plan" if inc.best is not before else "none better verified"))
 
 
 def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                 quick: bool = False, every: bool = False) -> bool:
+                 quick: bool = False, every: bool = False, tried: set[int] | None = None) -> bool:
     """The serpentine constructions of a bench with rows as warm starts: each realised as it is,
     else timed by precedences, else re-timed by CP-SAT; the large benches' reverse-out runs routed
     and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT; else with no verified
     construction the CP-SAT lazy loop starts from the first one; ``every``: every construction and
     the lazy loop are tried even after a verified plan (the best kept). Whether another
     turn may help: False when every construction was tried, none gave a plan and (up to
-    ``SERPENTINE_HOLES`` holes) none was complete, so that none can seed CP-SAT either."""
+    ``SERPENTINE_HOLES`` holes) none was complete, so that none can seed CP-SAT either. ``tried``: the
+    row runs of a large bench timed in earlier turns, left out (and added to)."""
     if len(instance.targets) > SERPENTINE_HOLES:
-        return _timed_rows(instance, oracle, arcs, space, inc, verify, deadline) is not False
+        return _timed_rows(instance, oracle, arcs, space, inc, verify, deadline, tried=tried) is not False
     hint = None
     for snake in serpentines(instance, oracle, arcs, deadline=deadline - 1.0):
         hint = hint or snake.hint(instance, arcs)
@@ -340,13 +345,21 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
 
 
 def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                large: bool | None = None, stage: str = "serpentine") -> bool | None:
+                large: bool | None = None, stage: str = "serpentine", tried: set[int] | None = None) -> bool | None:
     """The constructions of :func:`.serpentine.candidates` (``large``: the large benches' row runs and
     blocks) routed and timed by :func:`.serpentine.timed_construction`, the first verified one into
-    ``inc`` (as ``stage``): True when one was, None when the deadline came first, False when none was."""
-    for cand in candidates(instance, large):
+    ``inc`` (as ``stage``): True when one was, None when the deadline came first, False when none was.
+    ``tried``: the indices of the constructions timed before (whether they ran to their end or to the
+    deadline), skipped; those timed now are added: a later turn goes on with the next ones rather than
+    giving its time to a construction that already had a turn's worth (on p600 the second of them
+    takes every turn it is given and fails; the third verifies in 28 s)."""
+    for k, cand in enumerate(candidates(instance, large)):
+        if tried is not None and k in tried:
+            continue
         if time.monotonic() > deadline - 1.0:
             return None
+        if tried is not None:
+            tried.add(k)
         got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
         if got is not None:
             rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)

@@ -253,6 +253,39 @@ def test_row_runs_are_not_timed_when_the_serpentines_plan(three_rows, oracle):
     assert not any("row runs" in n for n in notes)
 
 
+def test_a_later_turn_of_the_row_runs_goes_on_after_those_timed_before(three_rows, monkeypatch):
+    """The large benches' row runs are timed in turns (the quick one, then the serpentines' turn with
+    CP-SAT); a construction timed in an earlier turn, to its end or cut by the deadline, is not timed
+    again, so that one which takes every turn it is given does not starve the ones after it."""
+    import time as _time
+
+    from dp3_cp.cp import firstplan
+    from dp3_cp.cp.improve import Incumbent
+    from dp3_cp.cp.serpentine import candidates
+
+    n = len(list(candidates(three_rows, large=True)))
+    assert n >= 3
+    timed: list[dict] = []
+
+    def slow_first(instance, oracle, arcs, space, cand, deadline):
+        timed.append(cand)
+        if len(timed) == 1:  # the first construction runs to the deadline and fails
+            _time.sleep(max(0.0, deadline - _time.monotonic()))
+        return None
+
+    monkeypatch.setattr(firstplan, "timed_construction", slow_first)
+    inc = Incumbent(_time.monotonic(), 0.0)
+    tried: set[int] = set()
+    args = (three_rows, None, None, None, inc, None)
+    assert firstplan._timed_rows(*args, _time.monotonic() + 1.6, large=True, tried=tried) is None
+    assert tried == {0} and len(timed) == 1
+    assert firstplan._timed_rows(*args, _time.monotonic() + 30.0, large=True, tried=tried) is False
+    assert tried == set(range(n)) and len(timed) == n  # the first not again, every other once
+    assert timed[1] != timed[0]
+    assert firstplan._timed_rows(*args, _time.monotonic() + 30.0, large=True, tried=tried) is False
+    assert len(timed) == n  # nothing left to time
+
+
 def test_heading_search_asks_the_oracle_nothing_past_its_deadline(two_rows, oracle):
     """The depth-first heading search of the serpentines gives up at its deadline, and asks the oracle
     no new motion after it even within the hole it is at (each failing query is a full search: one
