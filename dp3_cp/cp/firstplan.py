@@ -345,10 +345,10 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
 
 
 def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                large: bool | None = None, stage: str = "serpentine", tried: set[int] | None = None) -> bool | None:
+                large: bool | None = None, tried: set[int] | None = None) -> bool | None:
     """The constructions of :func:`.serpentine.candidates` (``large``: the large benches' row runs and
     blocks) routed and timed by :func:`.serpentine.timed_construction`, the first verified one into
-    ``inc`` (as ``stage``): True when one was, None when the deadline came first, False when none was.
+    ``inc`` (as stage "serpentine"): True when one was, None when the deadline came first, False when none was.
     ``tried``: the indices of the constructions timed before (whether they ran to their end or to the
     deadline), skipped; those timed now are added: a later turn goes on with the next ones rather than
     giving its time to a construction that already had a turn's worth (on p600 the second of them
@@ -364,7 +364,7 @@ def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline:
         if got is not None:
             rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)
             if not problems:
-                inc.offer(rz, stage, got[0])
+                inc.offer(rz, "serpentine", got[0])
                 return True
     return False
 
