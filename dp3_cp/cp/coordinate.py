@@ -236,13 +236,15 @@ def _fewer_waits(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, ro
         tried.add((rig, hole))
         keep = routes.get(rig)
         forced[rig].add(hole)
-        if route(rig):
-            got = time_routes(instance, oracle, arcs, space, routes)
-            if got.schedules is not None and got.ttc_s < tm.ttc_s - 1.0:
-                if log:
-                    log(f"timed construction: {rig} routed around {hole}, TTC {tm.ttc_s:.0f} -> {got.ttc_s:.0f} s")
-                tm = got
-                continue
+        got = time_routes(instance, oracle, arcs, space, routes) if route(rig) else None
+        better = got is not None and got.schedules is not None and got.ttc_s < tm.ttc_s - 1.0
+        if log:
+            log(f"timed construction: {rig} around {hole}: " + (
+                "no route" if got is None else "no times (a cycle)" if got.schedules is None else
+                f"TTC {tm.ttc_s:.0f} -> {got.ttc_s:.0f} s" + ("" if better else ", not kept")))
+        if better:
+            tm = got
+            continue
         forced[rig].discard(hole)
         if keep is not None:
             routes[rig] = keep
