@@ -80,7 +80,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
         BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
     t_quick, before = time.monotonic(), inc.best
-    tried: set[int] = set()  # the large benches' row runs timed so far (a later turn goes on after them)
+    tried: dict[int, bool] = {}  # the large benches' row runs timed so far (a later turn goes on after them)
     again = _serpentines(instance, oracle, arcs, space, inc, verify, _quick_end(instance, deadline), quick=True,
                          tried=tried)
     if log:
@@ -299,7 +299,7 @@ def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Const
 
 
 def _cp_turn(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float, every: bool = False,
-             tried: set[int] | None = None) -> None:
+             tried: dict[int, bool] | None = None) -> None:
     """The serpentines' turn with CP-SAT (:func:`_serpentines`, not quick), logged with its time."""
     t, before = time.monotonic(), inc.best
     _serpentines(instance, oracle, arcs, space, inc, verify, deadline, every=every, tried=tried)
@@ -309,7 +309,7 @@ def _cp_turn(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: fl
 
 
 def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                 quick: bool = False, every: bool = False, tried: set[int] | None = None) -> bool:
+                 quick: bool = False, every: bool = False, tried: dict[int, bool] | None = None) -> bool:
     """The serpentine constructions of a bench with rows as warm starts: each realised as it is,
     else timed by precedences, else re-timed by CP-SAT; the large benches' reverse-out runs routed
     and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT; else with no verified
@@ -317,7 +317,7 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
     the lazy loop are tried even after a verified plan (the best kept). Whether another
     turn may help: False when every construction was tried, none gave a plan and (up to
     ``SERPENTINE_HOLES`` holes) none was complete, so that none can seed CP-SAT either. ``tried``: the
-    row runs of a large bench timed in earlier turns, left out (and added to)."""
+    row runs of a large bench timed in earlier turns (see :func:`_timed_rows`; added to)."""
     if len(instance.targets) > SERPENTINE_HOLES:
         return _timed_rows(instance, oracle, arcs, space, inc, verify, deadline, tried=tried) is not False
     hint = None
@@ -345,25 +345,33 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
 
 
 def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                large: bool | None = None, tried: set[int] | None = None) -> bool | None:
+                large: bool | None = None, tried: dict[int, bool] | None = None) -> bool | None:
     """The constructions of :func:`.serpentine.candidates` (``large``: the large benches' row runs and
     blocks) routed and timed by :func:`.serpentine.timed_construction`, the first verified one into
     ``inc`` (as stage "serpentine"): True when one was, None when the deadline came first, False when none was.
-    ``tried``: the indices of the constructions timed before (whether they ran to their end or to the
-    deadline), skipped; those timed now are added: a later turn goes on with the next ones rather than
-    giving its time to a construction that already had a turn's worth (on p600 the second of them
-    takes every turn it is given and fails; the third verifies in 28 s)."""
-    for k, cand in enumerate(candidates(instance, large)):
-        if tried is not None and k in tried:
-            continue
-        if time.monotonic() > deadline - 1.0:
-            return None
-        if tried is not None:
-            tried.add(k)
-        got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
-        if got is not None:
-            rz, problems = realise_checked(instance, oracle, got[1].schedules, verify)
-            if not problems:
+    ``tried``: the index of each construction timed before, True when it ran to its end (never
+    timed again), False when the deadline cut it (timed again after every construction not yet
+    timed); those timed now are added: a later turn goes on with the next ones rather than giving its
+    time to a construction that already had a turn's worth (on p600 the second of them takes every
+    turn it is given and fails; the third verifies in 28-40 s)."""
+    for again in ((False,) if tried is None else (False, True)):
+        for k, cand in enumerate(candidates(instance, large)):
+            if tried is not None and (tried.get(k, False) or (k in tried) != again):
+                continue
+            if time.monotonic() > deadline - 1.0:
+                return None
+            t = time.monotonic()
+            got = timed_construction(instance, oracle, arcs, space, cand, deadline=deadline - 0.5)
+            cut = got is None and time.monotonic() > deadline - 1.0
+            if tried is not None:
+                tried[k] = not cut
+            rz, problems = (None, None) if got is None else realise_checked(instance, oracle, got[1].schedules,
+                                                                            verify)
+            if inc.log:
+                inc.log(f"row runs: construction {k + 1} ({time.monotonic() - t:.1f} s): " + (
+                    ("out of time" if cut else "no timed routes") if got is None else
+                    f"{len(problems)} violations" if problems else f"verified, TTC {rz.plan.ttc_s:.1f} s"))
+            if got is not None and not problems:
                 inc.offer(rz, "serpentine", got[0])
                 return True
     return False

@@ -255,8 +255,9 @@ def test_row_runs_are_not_timed_when_the_serpentines_plan(three_rows, oracle):
 
 def test_a_later_turn_of_the_row_runs_goes_on_after_those_timed_before(three_rows, monkeypatch):
     """The large benches' row runs are timed in turns (the quick one, then the serpentines' turn with
-    CP-SAT); a construction timed in an earlier turn, to its end or cut by the deadline, is not timed
-    again, so that one which takes every turn it is given does not starve the ones after it."""
+    CP-SAT); a construction that ran to its end is not timed again, and one the deadline cut is timed
+    again only after every construction not yet timed, so that one which takes every turn it is
+    given does not starve the ones after it. Each construction's outcome is logged."""
     import time as _time
 
     from dp3_cp.cp import firstplan
@@ -274,16 +275,21 @@ def test_a_later_turn_of_the_row_runs_goes_on_after_those_timed_before(three_row
         return None
 
     monkeypatch.setattr(firstplan, "timed_construction", slow_first)
-    inc = Incumbent(_time.monotonic(), 0.0)
-    tried: set[int] = set()
+    lines: list[str] = []
+    inc = Incumbent(_time.monotonic(), 0.0, log=lines.append)
+    tried: dict[int, bool] = {}
     args = (three_rows, None, None, None, inc, None)
     assert firstplan._timed_rows(*args, _time.monotonic() + 1.6, large=True, tried=tried) is None
-    assert tried == {0} and len(timed) == 1
+    assert tried == {0: False} and len(timed) == 1
+    assert len(lines) == 1 and lines[0].startswith("row runs: construction 1 (") and lines[0].endswith("out of time")
     assert firstplan._timed_rows(*args, _time.monotonic() + 30.0, large=True, tried=tried) is False
-    assert tried == set(range(n)) and len(timed) == n  # the first not again, every other once
-    assert timed[1] != timed[0]
+    assert len(timed) == n + 1 and timed[1] != timed[0]  # every other one first, then the cut one again
+    assert timed[-1] == timed[0] and tried == {k: True for k in range(n)}
+    told = [ln.split(" (")[0] for ln in lines[1:]]
+    assert told == [f"row runs: construction {k + 1}" for k in (*range(1, n), 0)]
+    assert all(ln.endswith("no timed routes") for ln in lines[1:])
     assert firstplan._timed_rows(*args, _time.monotonic() + 30.0, large=True, tried=tried) is False
-    assert len(timed) == n  # nothing left to time
+    assert len(timed) == n + 1  # nothing left to time
 
 
 def test_heading_search_asks_the_oracle_nothing_past_its_deadline(two_rows, oracle):
