@@ -356,8 +356,10 @@ def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline:
     turn it is given and fails; the third verifies in 28-40 s)."""
     for again in ((False,) if tried is None else (False, True)):
         for k, cand in enumerate(candidates(instance, large)):
-            if tried is not None and (tried.get(k, False) or (k in tried) != again):
-                continue
+            if tried is not None:  # ran to its end: never again; cut by a deadline: in the second pass only
+                state = tried.get(k)  # None: not timed yet, True: ran to its end, False: cut
+                if state or (state is None) == again:
+                    continue
             if time.monotonic() > deadline - 1.0:
                 return None
             t = time.monotonic()
