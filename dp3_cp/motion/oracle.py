@@ -22,7 +22,7 @@ backing out); every other motion is checked in a world holding that pile as an o
 (:meth:`Oracle.world`).
 
 Data flows one way: ``api`` (types) < ``lazy`` (placed words) < ``store`` (cache)
-< ``tables`` < ``oracle``.
+< ``tables``, ``via`` (staging poses) < ``oracle``.
 
 Durations in seconds, lengths in metres, headings in radians.
 """
@@ -46,6 +46,7 @@ from .lazy import (LazyTransition, LocalPath, Placed, Word, sweep_arrays, to_wor
                    with_avoided, wrap as _wrap)
 from .planner import Candidate, LocalPlanner, PlannerParams
 from .tables import TableBuilder
+from .via import VIA, ViaMotions
 from .world import CollisionWorld
 
 TWO_PI = 2.0 * math.pi
@@ -72,7 +73,10 @@ class OracleParams:
     for poses off the grid that a table meets fewer than four times (0: always plan
     exactly); ``retarget_cache``: how many re-solved (and rounded) candidate samplings are kept;
     ``table_exact_fallback``: while building tables, also plan exactly when no re-solved
-    candidate passes (single queries always do).
+    candidate passes (single queries always do); ``via_positions``: staging positions (nearest to a
+    straight detour first, every heading at each) a start or park leg with no one-word motion is tried
+    through, and staging poses per lane for a move between far holes (:mod:`.via`; 0: none);
+    ``via_tries``: staging poses whose own half is searched per such query at most.
 
     The step and the margin: between two samples ``s`` m apart on a turn of radius ``R`` the
     footprint turns by ``s / R`` about the turn's centre, and a corner at ``(a, b)`` from that
@@ -105,10 +109,12 @@ class OracleParams:
     relpose_step: float = 1.0
     retarget_cache: int = 4000
     table_exact_fallback: bool = False
+    via_positions: int = 6
+    via_tries: int = 8
 
 
 
-class Oracle(TableBuilder):
+class Oracle(TableBuilder, ViaMotions):
     """Motion oracle of one instance; one planner and collision world per rig model."""
 
     def __init__(self, instance: Instance, *, cache_dir: str | Path | None = None,
@@ -138,6 +144,8 @@ class Oracle(TableBuilder):
         self._predicted: collections.OrderedDict[tuple, LocalPath] = collections.OrderedDict()  #: rounded poses
         self._memo: dict[tuple, tuple[Transition | None, int, int, bool]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
+        self._staging: dict[str, tuple] = {}  #: rig id -> its staging poses (:mod:`.via`)
+        self._via_memo: dict[tuple, Transition | None] = {}  #: motions through staging poses, by query
         self._hole_poses: dict[Endpoint, Pose] = {}
         self._tables: dict[str, TransitionTable] = {}
         self._hole_tables: dict[str, dict] = {}  #: model name -> hole part of its table
@@ -155,6 +163,8 @@ class Oracle(TableBuilder):
                 t = self.instance.target(endpoint.ref)
                 hit = self._hole_poses[endpoint] = Pose(t.x, t.y, self.grid[endpoint.heading])
             return hit
+        if endpoint.kind == VIA:
+            return self.via_pose(endpoint)
         rig = self.instance.rig(endpoint.ref)
         if endpoint.kind == START:
             return rig.start
@@ -227,15 +237,12 @@ class Oracle(TableBuilder):
     # -- single transitions ------------------------------------------------------------------
     def transition(self, rig_id: str, origin: Endpoint, dest: Endpoint,
                    piles: frozenset[str] = frozenset()) -> Transition | None:
-        """Fastest clear motion found from ``origin`` to ``dest`` avoiding ``piles`` (target ids), or None."""
-        model = self.model_of(rig_id)
-        piles = frozenset(piles) - {origin.ref if origin.is_hole else "", dest.ref if dest.is_hole else ""}
-        base = self._plan(model, origin, dest, frozenset(), self.params.max_tier)
-        if not piles:
-            return base
-        if base is not None and not (base.touches & piles):
-            return with_avoided(base, piles)
-        return self._plan(model, origin, dest, piles, self.params.max_tier)
+        """Fastest clear motion found from ``origin`` to ``dest`` avoiding ``piles`` (target ids), or None. A start
+        or park leg, or a move between far holes, with no motion of one word may go through a staging pose
+        (:mod:`.via`)."""
+        piles = frozenset(piles) - {e.ref for e in (origin, dest) if e.is_hole}
+        tr = self.direct(self.model_of(rig_id), origin, dest, piles, self.params.max_tier, self.params.max_checks)
+        return tr if tr is not None else self.via_motion(rig_id, origin, dest, piles)
 
     def _plan(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
               max_tier: int, max_checks: int | None = None, exact_fallback: bool = True) -> Transition | None:

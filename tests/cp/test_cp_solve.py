@@ -101,15 +101,30 @@ def test_boxed_in_drill_last_hole_is_named(oracle):
     assert any(d.startswith("hole T01: it must be drilled last") for d in res.diagnosis), res.diagnosis
 
 
-def test_no_drill_last_hole_can_be_the_final_one_is_named(oracle, root):
+def test_no_drill_last_hole_can_be_the_final_one_is_named(root):
     """The first corpus c11: drill-last T034 and T035 beside the fence's notch. Each can be left around the
     piles of the holes not drilled last, but the one drilled last of the two has the other's pile beside it
-    too, and from neither can a rig then reach its park pose: the diagnosis names both (exit 3's reason)."""
+    too, and from neither can a rig reach its park pose in one word: with the motions through staging poses
+    turned off the diagnosis names both (exit 3's reason)."""
     from dp3_cp.instance import load_instance
+    from dp3_cp.motion.oracle import Oracle, OracleParams
     inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
-    res = solve_cp(inst, time_limit=60.0, oracle=oracle(inst))
+    res = solve_cp(inst, time_limit=60.0, oracle=Oracle(inst, params=OracleParams(via_positions=0)))
     assert res.status == INFEASIBLE and res.plan is None
     assert any("T034, T035" in d and "park pose" in d for d in res.diagnosis), res.diagnosis
+
+
+def test_the_boxed_in_final_hole_is_left_for_the_park_pose_through_a_staging_pose(oracle, root):
+    """The same bench with the oracle as it is: the rig backs out of the last hole into the open, turns
+    there and drives to its park pose (two words joined at a staging pose, docs/MOTION.md): a verified plan."""
+    from dp3_cp.instance import load_instance
+    inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
+    orc = oracle(inst)
+    res = solve_cp(inst, time_limit=60.0, oracle=orc)
+    assert res.status in (FEASIBLE, OPTIMAL) and res.plan is not None
+    assert verify(inst, res.plan) == []
+    assert all(r.moves()[-1].dest == "park" for r in res.plan.rigs)
+    assert orc.counters.get("via", 0) >= 1  # some motion of the search went through a staging pose
 
 
 def test_infeasible_bench_exits_3_naming_the_hole(capsys, root):
