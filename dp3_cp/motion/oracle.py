@@ -241,8 +241,14 @@ class Oracle(TableBuilder, ViaMotions):
         or park leg, or a move between far holes, with no motion of one word may go through a staging pose
         (:mod:`.via`)."""
         piles = frozenset(piles) - {e.ref for e in (origin, dest) if e.is_hole}
-        tr = self.direct(self.model_of(rig_id), origin, dest, piles, self.params.max_tier, self.params.max_checks)
+        tr = self.one_word(rig_id, origin, dest, piles)
         return tr if tr is not None else self.via_motion(rig_id, origin, dest, piles)
+
+    def one_word(self, rig_id: str, origin: Endpoint, dest: Endpoint,
+                 piles: frozenset[str] = frozenset()) -> Transition | None:
+        """:meth:`transition` without staging poses: the fastest clear motion of one word, or None."""
+        return self.direct(self.model_of(rig_id), origin, dest, frozenset(piles), self.params.max_tier,
+                           self.params.max_checks)
 
     def _plan(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
               max_tier: int, max_checks: int | None = None, exact_fallback: bool = True) -> Transition | None:

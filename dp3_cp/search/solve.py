@@ -207,7 +207,11 @@ class HoleStepOracle:
     ``table_max_checks``): on a jittered 50-hole bench a failed hole-to-hole query costs 0.5 s
     there against 1.6 s with the single-query defaults (2-core machine, load 14), for 4 of 8
     headings found against 6 at a row end by the fence. The long start and park motions need
-    the deeper search of ``full``.
+    the deeper search of ``full``. Both plan motions of one word only, as the paper's planner does
+    (:meth:`~dp3_cp.motion.oracle.Oracle.one_word`: no staging poses, :mod:`dp3_cp.motion.via`): with
+    them the search took far holes and park legs through detours and spent its time on them (2026-12-24,
+    60 s, one after the other with the code before: c06 and c07 lost their plans, c19's TTC went from
+    1.9 to 3.1 times the bound).
     """
 
     def __init__(self, full: MotionOracle, quick: MotionOracle):
@@ -215,7 +219,7 @@ class HoleStepOracle:
 
     def transition(self, rig_id, origin, dest, piles=frozenset()):
         use = self.quick if origin.is_hole and dest.is_hole else self.full
-        return use.transition(rig_id, origin, dest, piles)
+        return use.one_word(rig_id, origin, dest, piles)
 
     def pose(self, endpoint):
         return self.full.pose(endpoint)
