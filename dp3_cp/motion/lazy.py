@@ -50,13 +50,17 @@ class Word:
         self.segments = segments if isinstance(segments, np.ndarray) else tuple(segments)
         self.bounds = self.times = self.hull_nverts = self.hull_coords = None
 
+    def segment_tuple(self) -> tuple[pth.Segment, ...]:
+        """The word's segments as :class:`~.path.Segment` (rows read from a table file converted)."""
+        segs = self.segments
+        if isinstance(segs, np.ndarray):  # rows (gear, alpha, length) read from a table file
+            return tuple(pth.Segment(int(g), float(a), float(ln)) for g, a, ln in segs)
+        return segs
+
     def local_path(self) -> np.ndarray:
         """(N, 5) samples in the origin's frame (bit at (0, 0), heading 0; last sample the word's end)."""
         if self.path is None:
-            segs = self.segments
-            if isinstance(segs, np.ndarray):  # rows (gear, alpha, length) read from a table file
-                segs = tuple(pth.Segment(int(g), float(a), float(ln)) for g, a, ln in segs)
-            self.path = pth.sample(segs, self.model, self.step)[0]
+            self.path = pth.sample(self.segment_tuple(), self.model, self.step)[0]
         return self.path
 
     def pieces(self) -> tuple[list[tuple[int, int]], np.ndarray]:

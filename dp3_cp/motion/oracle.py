@@ -144,6 +144,7 @@ class Oracle(TableBuilder, ViaMotions):
         self._predicted: collections.OrderedDict[tuple, LocalPath] = collections.OrderedDict()  #: rounded poses
         self._memo: dict[tuple, tuple[Transition | None, int, int, bool]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
+        self._radius: float | None = None  #: the tables' neighbour radius (m), once computed
         self._staging: dict[str, tuple] = {}  #: rig id -> its staging poses (:mod:`.via`)
         self._via_memo: dict[tuple, Transition | None] = {}  #: motions through staging poses, by query
         self._hole_poses: dict[Endpoint, Pose] = {}
@@ -244,11 +245,21 @@ class Oracle(TableBuilder, ViaMotions):
         tr = self.one_word(rig_id, origin, dest, piles)
         return tr if tr is not None else self.via_motion(rig_id, origin, dest, piles)
 
-    def one_word(self, rig_id: str, origin: Endpoint, dest: Endpoint,
-                 piles: frozenset[str] = frozenset()) -> Transition | None:
-        """:meth:`transition` without staging poses: the fastest clear motion of one word, or None."""
-        return self.direct(self.model_of(rig_id), origin, dest, frozenset(piles), self.params.max_tier,
-                           self.params.max_checks)
+    def one_word(self, rig_id: str, origin: Endpoint, dest: Endpoint, piles: frozenset[str] = frozenset(),
+                 max_tier: int | None = None, max_checks: int | None = None) -> Transition | None:
+        """:meth:`transition` without staging poses: the fastest clear motion of one word, or None, within
+        ``max_tier`` and ``max_checks`` (default: the single-query limits). The one planned with no piles
+        when it touches none of them, else one planned around them; None at once when there is none with no
+        piles (the search around piles tries the same candidates in the same order, each against more)."""
+        model = self.model_of(rig_id)
+        piles = frozenset(piles) - {e.ref for e in (origin, dest) if e.is_hole}
+        tier, checks = max_tier or self.params.max_tier, max_checks or self.params.max_checks
+        base = self._plan(model, origin, dest, frozenset(), tier, checks)
+        if base is None or not piles:
+            return base
+        if not (base.touches & piles):
+            return with_avoided(base, piles)
+        return self._plan(model, origin, dest, piles, tier, checks)
 
     def _plan(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
               max_tier: int, max_checks: int | None = None, exact_fallback: bool = True) -> Transition | None:

@@ -82,10 +82,12 @@ class TableBuilder:
 
     # -- tables ----------------------------------------------------------------------------
     def neighbour_radius(self) -> float:
-        """Neighbour radius (m) of the hole arcs: the parameter, else a multiple of the median spacing."""
-        if self.params.radius is not None:
-            return float(self.params.radius)
-        return neighbour_threshold(np.array([(t.x, t.y) for t in self.instance.targets]), self.params.radius_factor)
+        """Neighbour radius (m) of the hole arcs: the parameter, else a multiple of the median spacing (computed
+        once: the staging-pose search asks it for every hole-to-hole query that fails)."""
+        if self._radius is None:
+            self._radius = float(self.params.radius) if self.params.radius is not None else float(
+                neighbour_threshold(np.array([(t.x, t.y) for t in self.instance.targets]), self.params.radius_factor))
+        return self._radius
 
     def hole_arcs(self) -> list[tuple[str, str]]:
         """Ordered hole pairs (i, j) of the table: within the radius, and each hole's nearest ``min_arcs``."""

@@ -34,7 +34,7 @@ from ..geometry import footprint_polygons
 from ..instance import Pose, RigModel
 from .api import PARK, START, Endpoint, Transition
 from . import path as pth
-from .lazy import LazyTransition, Placed, Word, with_avoided
+from .lazy import LazyTransition, Placed, Word
 
 BLOCK = 1024  #: staging poses whose distances to every hole are computed at once
 VIA = "via"  #: endpoint kind of a staging pose: ref the rig's id, heading its index in the rig's list
@@ -81,12 +81,7 @@ def staging_poses(world, grid: list[float], spacing: float, stands: list = ()) -
 def segments_of(tr: Transition) -> tuple[pth.Segment, ...] | None:
     """The word of a transition the oracle made (None for one that keeps no word)."""
     src = tr.__dict__.get("_src")
-    if not isinstance(src, Placed):
-        return None
-    segs = src.word.segments
-    if isinstance(segs, np.ndarray):  # rows (gear, alpha, length) read from a table file
-        return tuple(pth.Segment(int(g), float(a), float(ln)) for g, a, ln in segs)
-    return tuple(segs)
+    return src.word.segment_tuple() if isinstance(src, Placed) else None
 
 
 def joined(first: Transition, second: Transition, model: RigModel, step: float, o: Pose, g: Pose,
@@ -167,7 +162,7 @@ class ViaMotions:
             found = []
             for i, (a, b, around) in enumerate(halves):
                 searched += i == int(shared)
-                tr = self.direct(model, a, b, around, *limits)
+                tr = self.one_word(rig_id, a, b, around, *limits)
                 if tr is None:
                     break
                 found.append(tr)
@@ -180,21 +175,6 @@ class ViaMotions:
         if best is not None:
             self.counters["via"] = self.counters.get("via", 0) + 1
         return best
-
-    def direct(self, model: RigModel, a: Endpoint, b: Endpoint, piles: frozenset[str], tier: int,
-               checks: int) -> Transition | None:
-        """The fastest motion of one word from ``a`` to ``b`` avoiding ``piles`` (the holes of ``a`` and ``b``
-        left out) within ``tier`` and ``checks``: the one planned with no piles when it touches none of
-        them, else one planned around them. None at once when there is none with no piles: the search
-        around piles tries the same candidates in the same order, each against more, so it finds none
-        either."""
-        piles = piles - {e.ref for e in (a, b) if e.is_hole}
-        base = self._plan(model, a, b, frozenset(), tier, checks)
-        if base is None or not piles:
-            return base
-        if not (base.touches & piles):
-            return with_avoided(base, piles)
-        return self._plan(model, a, b, piles, tier, checks)
 
 
 def detour_order(arr: np.ndarray, o: Pose, g: Pose, positions: int) -> list[tuple[int, float]]:

@@ -89,12 +89,10 @@ def test_lane_poses_are_behind_either_end_on_its_heading_nearest_first():
 
 
 def test_a_park_leg_with_no_one_word_motion_around_the_piles_goes_through_a_staging_pose(oracle, bench, mh):
-    model = bench.model_of("R1")
     every = frozenset(t.id for t in bench.targets)
     a, park = Endpoint.hole("T009", WEST), Endpoint.park("R1")
     piles = every - {"T009"}
-    p = oracle.params
-    assert oracle.direct(model, a, park, piles, p.max_tier, p.max_checks) is None  # one word does not do it
+    assert oracle.one_word("R1", a, park, piles) is None  # one word does not do it
     tr = oracle.transition("R1", a, park, piles)
     assert tr is not None and "|via|" in tr.family and tr.cusps >= 2
     assert tr.avoided == piles and not (tr.touches & piles)
@@ -107,9 +105,7 @@ def test_a_park_leg_with_no_one_word_motion_around_the_piles_goes_through_a_stag
 def test_a_rig_changes_rows_at_their_open_end_through_a_staging_pose_on_a_lane(oracle, mh):
     piles = frozenset(ROWS[0])
     a, b = Endpoint.hole("T009", WEST), Endpoint.hole("T010", WEST)
-    model = oracle.model_of("R1")
-    p = oracle.params
-    assert oracle.direct(model, a, b, piles, p.max_tier, p.max_checks) is None
+    assert oracle.one_word("R1", a, b, piles) is None
     tr = oracle.transition("R1", a, b, piles)
     assert tr is not None and "|via|" in tr.family
     _check_motion(tr, oracle, mh, piles - {"T009"})
