@@ -255,9 +255,10 @@ def test_row_runs_are_not_timed_when_the_serpentines_plan(three_rows, oracle):
 
 def test_a_later_turn_of_the_row_runs_goes_on_after_those_timed_before(three_rows, monkeypatch):
     """The large benches' row runs are timed in turns (the quick one, then the serpentines' turn with
-    CP-SAT); a construction that ran to its end is not timed again, and one the deadline cut is timed
-    again only after every construction not yet timed, so that one which takes every turn it is
-    given does not starve the ones after it. Each construction's outcome is logged."""
+    CP-SAT). Within a turn the constructions not timed yet share its time (each at most the time left
+    over the number still to come), and those cut short are timed again after them with all the time
+    left; a construction that ran to its end is never timed again, so that one which takes every turn
+    it is given does not starve the ones after it. Each construction's outcome is logged."""
     import time as _time
 
     from dp3_cp.cp import firstplan
@@ -267,29 +268,35 @@ def test_a_later_turn_of_the_row_runs_goes_on_after_those_timed_before(three_row
     n = len(list(candidates(three_rows, large=True)))
     assert n >= 3
     timed: list[dict] = []
+    given: list[float] = []  # the time each timing was given (s)
 
     def slow_first(instance, oracle, arcs, space, cand, deadline):
         timed.append(cand)
-        if len(timed) == 1:  # the first construction runs to the deadline and fails
+        given.append(deadline - _time.monotonic())
+        if len(timed) in (1, n + 1):  # the first construction runs to its deadline and fails, twice
             _time.sleep(max(0.0, deadline - _time.monotonic()))
         return None
 
     monkeypatch.setattr(firstplan, "timed_construction", slow_first)
     lines: list[str] = []
     inc = Incumbent(_time.monotonic(), 0.0, log=lines.append)
-    tried: dict[int, bool] = {}
+    tried = firstplan.RowRuns()
     args = (three_rows, None, None, None, inc, None)
-    assert firstplan._timed_rows(*args, _time.monotonic() + 1.6, large=True, tried=tried) is None
-    assert tried == {0: False} and len(timed) == 1
-    assert len(lines) == 1 and lines[0].startswith("row runs: construction 1 (") and lines[0].endswith("out of time")
+    turn = 3.0 * n
+    assert firstplan._timed_rows(*args, _time.monotonic() + turn, large=True, tried=tried) is None
+    assert len(timed) == n + 1 and timed[-1] == timed[0] and len(set(map(id, timed[:n]))) == n
+    assert given[0] <= turn / n - 0.5 + 1e-6  # its share, not the whole turn
+    assert given[-1] > turn - turn / n - 1.0  # cut, then timed again with all the time left
+    assert tried.state == {0: False, **{k: True for k in range(1, n)}}
+    told = [ln.split(" (")[0] for ln in lines]
+    assert told == [f"row runs: construction {k + 1}" for k in (*range(n), 0)]
+    assert lines[0].endswith("out of time") and lines[-1].endswith("out of time")
+    assert all(ln.endswith("no timed routes") for ln in lines[1:-1])
     assert firstplan._timed_rows(*args, _time.monotonic() + 30.0, large=True, tried=tried) is False
-    assert len(timed) == n + 1 and timed[1] != timed[0]  # every other one first, then the cut one again
-    assert timed[-1] == timed[0] and tried == {k: True for k in range(n)}
-    told = [ln.split(" (")[0] for ln in lines[1:]]
-    assert told == [f"row runs: construction {k + 1}" for k in (*range(1, n), 0)]
-    assert all(ln.endswith("no timed routes") for ln in lines[1:])
+    assert len(timed) == n + 2 and timed[-1] == timed[0]  # only the cut one, now to its end
+    assert tried.state == {k: True for k in range(n)}
     assert firstplan._timed_rows(*args, _time.monotonic() + 30.0, large=True, tried=tried) is False
-    assert len(timed) == n + 1  # nothing left to time
+    assert len(timed) == n + 2  # nothing left to time
 
 
 def test_heading_search_asks_the_oracle_nothing_past_its_deadline(two_rows, oracle):
