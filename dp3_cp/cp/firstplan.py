@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 from typing import Callable
 
 from ..instance import Instance
@@ -62,27 +61,14 @@ SERPENTINE_SHARE = 0.65
 QUICK_SHARE = 0.4  #: share of the time the serpentines may take first, realised or timed by precedences
 QUICK_S, QUICK_PER_HOLE_S = 4.0, 0.1  #: ... and at most this long (s, and s per hole): the routing's turn
 SERPENTINE_HOLES = 150  #: larger benches try the reverse-out serpentines (timed by precedences) only
+RUN_S, RUN_PER_HOLE_S = 3.0, 0.03  #: ... each for at most this long (s, and s per hole) before the next
+#: ones have a turn (p600: 6-7 s for one that verifies, c42 with 292 holes 7.3 s)
 BACKWARD_SHARE = 0.3  #: share of the time left that the routes built backwards may take, timed
 FIRST_S, FIRST_PER_HOLE_S = 1.0, 0.06  #: ... and at most this long (s, and s per hole) the first time
 #: the routes built backwards tried in turn (the first before the serpentines, the others after them when
 #: no plan was found): (oracle queries per hole, cost of a hole near another rig's, s)
 VARIANTS = ((0.25, 120.0), (1.0, 120.0), (0.25, 600.0), (1.0, 600.0))
 SWAPS = 4  #: first holes swapped between two rigs whose items no order fits, at most
-
-
-@dataclass
-class RowRuns:
-    """The large benches' row runs across the turns of one first-plan search: the constructions of
-    :func:`.serpentine.candidates` (listed once: 1.9 s on 600 holes) and, by index, True for one timed to
-    its end (never timed again), False for one a deadline cut (timed again after the others)."""
-
-    cands: list | None = None
-    state: dict[int, bool] = field(default_factory=dict)
-
-    def listed(self, instance: Instance, large: bool | None = None) -> list:
-        if self.cands is None:
-            self.cands = list(candidates(instance, large))
-        return self.cands
 
 
 def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Space, router: Router,
@@ -96,7 +82,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
         BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
     t_quick, before = time.monotonic(), inc.best
-    tried = RowRuns()  # the large benches' row runs timed so far (a later turn goes on after them)
+    tried: dict[int, bool] = {}  # the large benches' row runs timed so far (a later turn goes on after them)
     again = _serpentines(instance, oracle, arcs, space, inc, verify, _quick_end(instance, deadline), quick=True,
                          tried=tried)
     if log:
@@ -315,7 +301,7 @@ def _retimed(instance, oracle, arcs, space, inc: Incumbent, verify, built: Const
 
 
 def _cp_turn(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float, every: bool = False,
-             tried: "RowRuns | None" = None) -> None:
+             tried: dict[int, bool] | None = None) -> None:
     """The serpentines' turn with CP-SAT (:func:`_serpentines`, not quick), logged with its time."""
     t, before = time.monotonic(), inc.best
     _serpentines(instance, oracle, arcs, space, inc, verify, deadline, every=every, tried=tried)
@@ -325,7 +311,7 @@ def _cp_turn(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: fl
 
 
 def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                 quick: bool = False, every: bool = False, tried: "RowRuns | None" = None) -> bool:
+                 quick: bool = False, every: bool = False, tried: dict[int, bool] | None = None) -> bool:
     """The serpentine constructions of a bench with rows as warm starts: each realised as it is,
     else timed by precedences, else re-timed by CP-SAT; the large benches' reverse-out runs routed
     and timed by :func:`.serpentine.timed_construction`. ``quick``: no CP-SAT; else with no verified
@@ -361,32 +347,32 @@ def _serpentines(instance, oracle, arcs, space, inc: Incumbent, verify, deadline
 
 
 def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float,
-                large: bool | None = None, tried: "RowRuns | None" = None) -> bool | None:
+                large: bool | None = None, tried: dict[int, bool] | None = None) -> bool | None:
     """The constructions of :func:`.serpentine.candidates` (``large``: the large benches' row runs and
     blocks) routed and timed by :func:`.serpentine.timed_construction`, the first verified one into
     ``inc`` (as stage "serpentine"): True when one was, None when the deadline came first, False when none was.
-    ``tried``: the constructions timed in earlier turns (see :class:`RowRuns`; added to). With it, the
-    constructions not timed yet share the turn: each may take the time left over the number of them
-    still to come, those cut short are timed again after them with all the time left, and a later turn
-    goes on with the next ones rather than giving its time to one that already had a turn's worth (on
-    p600 the second of them takes every turn it is given and fails; the third verifies in 6-40 s)."""
-    cands = candidates(instance, large) if tried is None else tried.listed(instance, large)
+    ``tried``: the index of each construction timed before, True when it ran to its end (never
+    timed again), False when a deadline cut it (timed again after every construction not yet
+    timed); those timed now are added: a later turn goes on with the next ones rather than giving its
+    time to a construction that already had a turn's worth. With ``tried``, a construction not timed
+    yet may take ``RUN_S`` + ``RUN_PER_HOLE_S`` per hole at most, the time left going to the next
+    ones; those cut are timed again after them with all the time left (on p600 the second of them
+    takes every turn it is given and fails; the third verifies in 6-40 s)."""
+    cap = RUN_S + RUN_PER_HOLE_S * len(instance.targets)
     for again in ((False,) if tried is None else (False, True)):
-        for k, cand in enumerate(cands):
+        for k, cand in enumerate(candidates(instance, large)):
             if tried is not None:  # ran to its end: never again; cut by a deadline: in the second pass only
-                state = tried.state.get(k)  # None: not timed yet, True: ran to its end, False: cut
+                state = tried.get(k)  # None: not timed yet, True: ran to its end, False: cut
                 if state or (state is None) == again:
                     continue
             t = time.monotonic()
             if t > deadline - 1.0:
                 return None
-            end = deadline
-            if tried is not None and not again:  # a fair share of the turn
-                end = t + (deadline - t) / sum(tried.state.get(i) is None for i in range(k, len(cands)))
+            end = min(deadline, t + cap) if tried is not None and not again else deadline
             got = timed_construction(instance, oracle, arcs, space, cand, deadline=end - 0.5)
             cut = got is None and time.monotonic() > end - 1.0
             if tried is not None:
-                tried.state[k] = not cut
+                tried[k] = not cut
             rz, problems = (None, None) if got is None else realise_checked(instance, oracle, got[1].schedules,
                                                                             verify)
             if inc.log:
@@ -396,7 +382,7 @@ def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline:
             if got is not None and not problems:
                 inc.offer(rz, "serpentine", got[0])
                 return True
-    return None if tried is not None and False in tried.state.values() else False
+    return None if tried is not None and False in tried.values() else False
 
 
 def _row_runs(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float) -> Incumbent:

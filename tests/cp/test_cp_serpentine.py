@@ -255,10 +255,10 @@ def test_row_runs_are_not_timed_when_the_serpentines_plan(three_rows, oracle):
 
 def test_a_later_turn_of_the_row_runs_goes_on_after_those_timed_before(three_rows, monkeypatch):
     """The large benches' row runs are timed in turns (the quick one, then the serpentines' turn with
-    CP-SAT). Within a turn the constructions not timed yet share its time (each at most the time left
-    over the number still to come), and those cut short are timed again after them with all the time
-    left; a construction that ran to its end is never timed again, so that one which takes every turn
-    it is given does not starve the ones after it. Each construction's outcome is logged."""
+    CP-SAT). Within a turn a construction not timed yet may take ``RUN_S`` (+ ``RUN_PER_HOLE_S`` per
+    hole) at most, and those cut short are timed again after the others with all the time left; a
+    construction that ran to its end is never timed again, so that one which takes every turn it is
+    given does not starve the ones after it. Each construction's outcome is logged."""
     import time as _time
 
     from dp3_cp.cp import firstplan
@@ -278,23 +278,24 @@ def test_a_later_turn_of_the_row_runs_goes_on_after_those_timed_before(three_row
         return None
 
     monkeypatch.setattr(firstplan, "timed_construction", slow_first)
+    monkeypatch.setattr(firstplan, "RUN_S", 2.0)
+    monkeypatch.setattr(firstplan, "RUN_PER_HOLE_S", 0.0)
     lines: list[str] = []
     inc = Incumbent(_time.monotonic(), 0.0, log=lines.append)
-    tried = firstplan.RowRuns()
+    tried: dict[int, bool] = {}
     args = (three_rows, None, None, None, inc, None)
-    turn = 3.0 * n
-    assert firstplan._timed_rows(*args, _time.monotonic() + turn, large=True, tried=tried) is None
-    assert len(timed) == n + 1 and timed[-1] == timed[0] and len(set(map(id, timed[:n]))) == n
-    assert given[0] <= turn / n - 0.5 + 1e-6  # its share, not the whole turn
-    assert given[-1] > turn - turn / n - 1.0  # cut, then timed again with all the time left
-    assert tried.state == {0: False, **{k: True for k in range(1, n)}}
+    assert firstplan._timed_rows(*args, _time.monotonic() + 4.0, large=True, tried=tried) is None
+    assert len(timed) == n + 1 and timed[-1] == timed[0] and all(c != timed[0] for c in timed[1:n])
+    assert given[0] <= 2.0 - 0.5 + 1e-6  # at most RUN_S, not the whole turn
+    assert given[-1] > 4.0 - 2.0 - 1.0  # cut, then timed again with all the time left
+    assert tried == {0: False, **{k: True for k in range(1, n)}}
     told = [ln.split(" (")[0] for ln in lines]
     assert told == [f"row runs: construction {k + 1}" for k in (*range(n), 0)]
     assert lines[0].endswith("out of time") and lines[-1].endswith("out of time")
     assert all(ln.endswith("no timed routes") for ln in lines[1:-1])
     assert firstplan._timed_rows(*args, _time.monotonic() + 30.0, large=True, tried=tried) is False
     assert len(timed) == n + 2 and timed[-1] == timed[0]  # only the cut one, now to its end
-    assert tried.state == {k: True for k in range(n)}
+    assert tried == {k: True for k in range(n)}
     assert firstplan._timed_rows(*args, _time.monotonic() + 30.0, large=True, tried=tried) is False
     assert len(timed) == n + 2  # nothing left to time
 
