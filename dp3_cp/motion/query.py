@@ -255,7 +255,7 @@ class Queries:
         if len(avoid_idx):
             near = avoid_idx[np.hypot(world.tx[avoid_idx] - o.x, world.ty[avoid_idx] - o.y)
                              < lp.reach + world.touch_dist]
-            if len(near) and world.hole_distances(wpath, near).min() < world.touch_dist:
+            if len(near) and world.meets_holes(wpath, near, self.params.coarse_every):
                 return None
         if not world.path_ok(wpath[world.bits_unclear(wpath)]):
             return None

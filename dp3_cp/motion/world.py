@@ -225,6 +225,26 @@ class CollisionWorld:
         x, y, h = path[:, 1:2], path[:, 2:3], path[:, 3:4]
         return self._footprint_distance(self.tx[holes][None, :] - x, self.ty[holes][None, :] - y, np.cos(h), np.sin(h))
 
+    def _reachable(self, path: np.ndarray, holes: np.ndarray) -> np.ndarray:
+        """The holes of ``holes`` (indices) some footprint of ``path`` may come within the touch distance of:
+        the others are farther than the circumradius + touch distance from every bit position, tested on
+        every 4th sample and the last (samples are at most 0.5 m apart, so each is within 1 m of one tested)."""
+        sub = np.concatenate([path[::4], path[-1:]])
+        bit = np.hypot(self.tx[holes][None, :] - sub[:, 1:2], self.ty[holes][None, :] - sub[:, 2:3]).min(axis=0)
+        return holes[bit < self.circumradius + self.touch_dist + 1.0]
+
+    def meets_holes(self, path: np.ndarray, holes: np.ndarray, coarse: int = 8) -> bool:
+        """Whether a footprint of ``path`` comes within the touch distance of a hole of ``holes`` (indices):
+        ``hole_distances(path, holes).min() < touch_dist``, the same answer found faster: the holes out of
+        reach left out (:meth:`_reachable`), every ``coarse``-th sample tested first (a hit there is a hit),
+        then all of them."""
+        holes = self._reachable(path, holes)
+        if not len(holes):
+            return False
+        if coarse > 1 and self.hole_distances(path[::coarse], holes).min() < self.touch_dist:
+            return True
+        return bool(self.hole_distances(path, holes).min() < self.touch_dist)
+
     def _footprint_distance(self, px, py, c, s) -> np.ndarray:
         """Distances (m) from points at offsets (px, py) from the bit to the un-grown footprint of
         heading (cos, sin) = (c, s); arrays broadcast."""
@@ -242,11 +262,7 @@ class CollisionWorld:
         near = near[~np.isin(near, ex)]
         if len(near) == 0:
             return frozenset()
-        # holes farther from every bit position than circumradius + touch distance cannot be touched;
-        # tested on every 4th sample (samples are <= 0.5 m apart, so each is within 1 m of one tested)
-        sub = path[::4]
-        bit = np.hypot(self.tx[near][None, :] - sub[:, 1:2], self.ty[near][None, :] - sub[:, 2:3]).min(axis=0)
-        near = near[bit < self.circumradius + self.touch_dist + 1.0]
+        near = self._reachable(path, near)
         if len(near) == 0:
             return frozenset()
         d = self.hole_distances(path, near).min(axis=0)

@@ -36,3 +36,33 @@ def test_raster_cells_are_clear_at_every_heading_and_deep_cells_are_in_it(name):
     deep = inside & (shapely.distance(edges, shapely.points(x, y)) > world.circumradius + 2 * RASTER_CELL + 0.5)
     assert deep.sum() > 500
     assert clear[deep].all()
+
+
+@pytest.mark.parametrize("step", [0.25, 0.5])
+def test_the_fast_pile_test_answers_as_the_full_one(step):
+    """``meets_holes`` (holes out of reach dropped, every k-th sample first) gives the answer of the
+    full distance test on real candidate paths around every pile of a bench, hits and misses both, and
+    ``touched`` names exactly the holes the full test finds; at the coarsest sample step too."""
+    from dp3_cp.motion import path as pth
+    from dp3_cp.motion.planner import LocalPlanner
+
+    inst = load_instance(CORPUS / "c18_obstacles_87h4r.json")
+    model = inst.model_of(inst.rigs[0].id)
+    world = CollisionWorld(inst, model)
+    planner = LocalPlanner(model)
+    ts = inst.targets
+    everything = np.arange(len(ts))
+    met = missed = 0
+    for a, b in zip(ts[:40], ts[1:41]):
+        goal = (b.x - a.x, b.y - a.y, np.pi / 2)  # from a at heading 0 to b at 90 deg, in a's frame
+        for cand in planner.candidates(goal, True, 1)[:6]:
+            path, _ = pth.sample(cand.segments, model, step, start=(a.x, a.y, 0.0))
+            others = everything[[t.id not in (a.id, b.id) for t in ts]]
+            full = world.hole_distances(path, others).min(axis=0)
+            want = bool(full.min() < world.touch_dist)
+            assert world.meets_holes(path, others) == want
+            met, missed = met + want, missed + (not want)
+            touched = world.touched(path, float(np.hypot(path[:, 1] - a.x, path[:, 2] - a.y).max()) + world.circumradius,
+                                    (a.id, b.id))
+            assert touched == frozenset(ts[k].id for k in others[full < world.touch_dist])
+    assert met and missed  # both answers were tested
