@@ -111,11 +111,13 @@ class Queries:
     def _exact_tier(self, ctx, goal, lst, tier: int, max_checks: int, gkey: tuple | None) -> Transition | None:
         """The first clear one of the first ``max_checks`` candidates of one tier list, or None. Words the
         screen rejects (:class:`~.screen.TierScreen`) are not sampled; the others are sampled (kept in the
-        local cache under ``gkey``, or not kept when None: a pose met once) and checked exactly."""
-        model, origin, o = ctx[0], ctx[1], ctx[3]
+        local cache under ``gkey``, or not kept when None: a pose met once) and checked exactly. Around
+        piles, a word whose manoeuvre prefix already meets one of them is not sampled either (its sampled
+        pile test fails on the prefix's samples, :meth:`~.screen.PrefixKeys.piles_met`)."""
+        model, origin, o, avoid_idx = ctx[0], ctx[1], ctx[3], ctx[6]
         leave = self.leaves_pile(origin)
         scr = self._tier_screen(model, lst, leave)
-        blocked = None
+        blocked = met = None
         for idx in range(max_checks):
             j = lst.index(idx)
             if j is None:
@@ -126,6 +128,11 @@ class Queries:
                 blocked = scr.world_blocked(self._world_from(model, origin), o.x, o.y, o.heading)
             if blocked[j]:
                 continue
+            if len(avoid_idx):
+                if met is None:
+                    met = scr.pre.piles_met(self._world_from(model, origin), o, avoid_idx)
+                if met[lst.pk[j]]:
+                    continue
             cand = lst.get(idx)
             if gkey is None:
                 lp = self._sample_local(model, goal, leave, cand, self.params.step, screened=bool(scr.has_tail[j]))

@@ -97,7 +97,9 @@ class PrefixKeys:
     sampling begins with its prefix's, to the last bit), so a prefix that comes within the pile
     distance there fails the sampled origin test of every word made of it. More than half the origin
     failures of small rigs' words lie on their prefix (turns right after the back-out); this finds
-    them once per prefix instead of once per word sampled."""
+    them once per prefix instead of once per word sampled. ``samples`` (S, 3) and ``sample_owner`` (S,):
+    those samples ``x, y, h`` of every prefix but its last one (the last sample of a word is snapped to its
+    goal when placed; no other is), for the test of a query's piles (:meth:`piles_met`)."""
 
     def __init__(self, prefixes, model: RigModel, step: float):
         keys = [key_poses(pf.segments, step) for pf in prefixes]
@@ -109,12 +111,36 @@ class PrefixKeys:
         d = origin_pile_distance(self.x, self.y, self.h, model)
         self.origin_min = np.full(self.n, np.inf)
         np.minimum.at(self.origin_min, self.owner[self.after], d[self.after])
+        samples, owners = [np.zeros((0, 3))], [np.zeros(0, int)]
         for p, pf in enumerate(prefixes):
+            if not pth.clean(pf.segments):
+                continue
+            path, seg_of = pth.sample(pf.segments, model, step)
+            samples.append(path[:-1, 1:4])
+            owners.append(np.full(len(path) - 1, p))
             if len(pth.clean(pf.segments)) > pf.exempt:
-                path, seg_of = pth.sample(pf.segments, model, step)
                 past = path[seg_of >= pf.exempt]
                 self.origin_min[p] = min(self.origin_min[p],
                                          origin_pile_distance(past[:, 1], past[:, 2], past[:, 3], model).min())
+        self.samples, self.sample_owner = np.concatenate(samples), np.concatenate(owners)
+        self.sample_reach = float(np.hypot(self.samples[:, 0], self.samples[:, 1]).max()) if len(self.samples) else 0.0
+
+    def piles_met(self, world, o, holes: np.ndarray) -> np.ndarray:
+        """Per prefix (P,): whether its samples placed at origin pose ``o`` (as a placed word's are, to the
+        last bit) put the footprint within the touch distance of a hole of ``holes`` (indices into
+        ``world``): every word made of that prefix fails the pile test of a query avoiding those holes."""
+        met = np.zeros(self.n, bool)
+        near = holes[np.hypot(world.tx[holes] - o.x, world.ty[holes] - o.y)
+                     < self.sample_reach + world.circumradius + world.touch_dist]
+        if not len(near) or not len(self.samples):
+            return met
+        c, s = math.cos(o.heading), math.sin(o.heading)
+        lx, ly = self.samples[:, 0], self.samples[:, 1]
+        path = np.column_stack([np.zeros(len(lx)), o.x + c * lx - s * ly, o.y + s * lx + c * ly,
+                                o.heading + self.samples[:, 2]])
+        hit = world.hole_distances(path, near).min(axis=1) < world.touch_dist
+        met[np.unique(self.sample_owner[hit])] = True
+        return met
 
 
 _PREFIX_KEYS: dict[tuple, PrefixKeys] = {}

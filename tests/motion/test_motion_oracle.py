@@ -275,6 +275,39 @@ def test_quick_origin_pile_test_rejects_only_what_sampling_rejects(model_file, m
         assert on_prefix > 0  # words the key poses alone would have let through to the sampling
 
 
+def test_prefix_pile_screen_rejects_only_words_whose_samples_meet_a_pile(pv311, mh):
+    """Around piles, a word whose manoeuvre prefix meets a pile is not sampled: every word the prefix
+    screen rejects at an origin fails the sampled pile test there (its placed samples come within the
+    touch distance of a pile avoided), and it catches some; the oracle's answers around piles are those
+    of the full test, candidate by candidate."""
+    from dp3_cp.instance import Pose
+    from dp3_cp.motion.lazy import to_world
+
+    bench = mh.make_bench(pv311, rows=3, per_row=4)
+    o = Oracle(bench)
+    world, planner = o.world(pv311), o.planner(pv311)
+    every = np.arange(len(bench.targets))
+    rejected = failing = 0
+    for t in bench.targets[::2]:
+        for e in o.hole_endpoints(t.id)[::2]:
+            p = o.pose(e)
+            avoid = every[[u.id != t.id for u in bench.targets]]
+            for goal in [(-16.0, 0.0, 0.0), (8.0, 14.0, math.pi), (-8.0, -14.0, math.pi / 2)]:
+                lst = planner._tier_list(goal, True, 1)
+                scr = o._tier_screen(pv311, lst, True)
+                met = scr.pre.piles_met(world, p, avoid)
+                g = Pose(p.x + math.cos(p.heading) * goal[0] - math.sin(p.heading) * goal[1],
+                         p.y + math.sin(p.heading) * goal[0] + math.cos(p.heading) * goal[1], p.heading + goal[2])
+                for cand in planner.candidates(goal, True, 1)[:20]:
+                    wp = to_world(o._sample_local(pv311, goal, False, cand, o.params.step).path, p, g)
+                    fails = bool(world.hole_distances(wp, avoid).min() < world.touch_dist)
+                    screened = bool(met[lst.pk[cand.sol_index]])
+                    assert fails or not screened, (t.id, e.heading, goal, cand.family)
+                    rejected += screened
+                    failing += fails
+    assert rejected > 20 and failing > rejected
+
+
 def test_spiral_points_at_agree_with_the_sampling():
     from dp3_cp.motion import spiral
     for alpha, length in [(0.0, 5.0), (1.3, 14.0), (-3.9, 25.0)]:
