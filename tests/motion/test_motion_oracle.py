@@ -308,6 +308,38 @@ def test_prefix_pile_screen_rejects_only_words_whose_samples_meet_a_pile(pv311, 
     assert rejected > 20 and failing > rejected
 
 
+def test_queries_around_piles_answer_as_without_the_prefix_screen(monkeypatch):
+    """On an irregular bench (off the rounded poses' grid: the re-solved candidates' branch, then the exact
+    one), queries around piles give the very answers they give with the prefix screen off."""
+    from dp3_cp.instance import load_instance
+    from dp3_cp.motion import screen
+
+    inst = load_instance(Path(__file__).resolve().parents[2] / "instances" / "corpus" / "c24_random_26h2r.json")
+    rig = inst.rigs[0].id
+    ts = inst.targets
+    queries = []
+    for a in ts[:8]:
+        near = sorted(ts, key=lambda t: math.hypot(t.x - a.x, t.y - a.y))[1:6]
+        piles = frozenset(t.id for t in near[2:])
+        for b in near[:2]:
+            for ha in (0, 3):
+                queries.append((Endpoint.hole(a.id, ha), Endpoint.hole(b.id, (ha + 4) % 8), piles))
+
+    def answers():
+        o = Oracle(inst)
+        out = []
+        for a, b, piles in queries:
+            tr = o.one_word(rig, a, b, piles)
+            out.append(None if tr is None else (round(tr.duration_s, 9), tr.family, tr.cusps))
+        return out, o.counters["checks"]
+
+    screened, few = answers()
+    monkeypatch.setattr(screen.PrefixKeys, "piles_met", lambda self, world, o, holes: np.zeros(self.n, bool))
+    plain, many = answers()
+    assert screened == plain
+    assert sum(x is not None for x in plain) >= 5 and few < many  # answers found, and words left unsampled
+
+
 def test_spiral_points_at_agree_with_the_sampling():
     from dp3_cp.motion import spiral
     for alpha, length in [(0.0, 5.0), (1.3, 14.0), (-3.9, 25.0)]:
