@@ -120,7 +120,7 @@ def test_the_boxed_in_final_hole_is_left_for_the_park_pose_through_a_staging_pos
     from dp3_cp.instance import load_instance
     inst = load_instance(root / "tests" / "data" / "c11_final_hole_boxed_in.json")
     orc = oracle(inst)
-    res = solve_cp(inst, time_limit=60.0, oracle=orc)
+    res = solve_cp(inst, time_limit=60.0, oracle=orc, target_ttc_s=math.inf)  # (its first verified plan)
     assert res.status in (FEASIBLE, OPTIMAL) and res.plan is not None
     assert verify(inst, res.plan) == []
     assert all(r.moves()[-1].dest == "park" for r in res.plan.rigs)
