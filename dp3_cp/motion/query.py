@@ -75,14 +75,13 @@ class Queries:
         if not on_grid:
             qkey = (model.name, round(qgoal[0], 4), round(qgoal[1], 4), round(qgoal[2], 6), leave)
             for tier in range(1, max_tier + 1):
-                met = None  # around piles: the prefixes that meet one (every word of theirs fails, see _exact_tier)
+                # around piles: the prefixes that meet one (every word of theirs fails, see _exact_tier)
+                lst = planner._tier_list(qgoal, leave, tier)
+                met = screen.prefix_keys(lst, model, self.params.step).piles_met(world, o, ctx[6]) \
+                    if len(ctx[6]) else None
                 for idx, cq in enumerate(planner.iter_candidates(qgoal, leave, tier, max_checks)):
-                    if len(ctx[6]):
-                        lst = planner._tier_list(qgoal, leave, tier)
-                        if met is None:
-                            met = screen.prefix_keys(lst, model, self.params.step).piles_met(world, o, ctx[6])
-                        if met[lst.pk[cq.sol_index]]:  # (a re-solved candidate keeps its prefix)
-                            continue
+                    if met is not None and met[lst.pk[cq.sol_index]]:  # (a re-solved candidate keeps its prefix)
+                        continue
                     lpq = self._lru_get(self._predicted, (qkey, tier, idx))
                     if lpq is None:
                         lpq = self._lru_put(self._predicted, (qkey, tier, idx),

@@ -69,11 +69,9 @@ def staging_poses(world, grid: list[float], spacing: float, stands: list = ()) -
         x, y, h = x[keep], y[keep], h[keep]
     if len(world.tx) and len(x):  # in blocks of poses (a 600-hole bench has tens of thousands of them)
         keep = np.zeros(len(x), bool)
+        poses, every = np.column_stack([np.zeros(len(x)), x, y, h]), np.arange(len(world.tx))
         for a in range(0, len(x), BLOCK):
-            b = a + BLOCK
-            d = world._footprint_distance(world.tx[None, :] - x[a:b, None], world.ty[None, :] - y[a:b, None],
-                                          np.cos(h[a:b])[:, None], np.sin(h[a:b])[:, None])
-            keep[a:b] = d.min(axis=1) >= world.touch_dist
+            keep[a:a + BLOCK] = world.hole_distances(poses[a:a + BLOCK], every).min(axis=1) >= world.touch_dist
         x, y, h = x[keep], y[keep], h[keep]
     return [Pose(float(a), float(b), float(c)) for a, b, c in zip(x, y, h)]
 
@@ -182,7 +180,7 @@ def detour_order(arr: np.ndarray, o: Pose, g: Pose, positions: int) -> list[tupl
     ``positions`` nearest positions only."""
     if not len(arr):
         return []
-    detour = np.hypot(arr[:, 0] - o.x, arr[:, 1] - o.y) + np.hypot(g.x - arr[:, 0], g.y - arr[:, 1])
+    detour = _detours(arr, o, g)
     out, seen = [], set()
     for k in np.argsort(detour, kind="stable").tolist():
         key = (round(arr[k, 0], 6), round(arr[k, 1], 6))
@@ -209,6 +207,10 @@ def lane_poses(arr: np.ndarray, o: Pose, g: Pose, n: int, width: float) -> list[
         across = -dx * math.sin(p.heading) + dy * math.cos(p.heading)
         idx = np.flatnonzero(same & (along < 0) & (np.abs(across) <= width))
         out += idx[np.argsort(-along[idx], kind="stable")][:n].tolist()
-    detour = {k: float(math.hypot(arr[k, 0] - o.x, arr[k, 1] - o.y) + math.hypot(g.x - arr[k, 0], g.y - arr[k, 1]))
-              for k in out}
-    return sorted(detour.items(), key=lambda kv: (kv[1], kv[0]))
+    detour = _detours(arr, o, g)
+    return sorted(((k, float(detour[k])) for k in set(out)), key=lambda kv: (kv[1], kv[0]))
+
+
+def _detours(arr: np.ndarray, o: Pose, g: Pose) -> np.ndarray:
+    """Per staging pose (rows x, y, heading): the straight detour ``|o v| + |v g|`` (m)."""
+    return np.hypot(arr[:, 0] - o.x, arr[:, 1] - o.y) + np.hypot(g.x - arr[:, 0], g.y - arr[:, 1])
