@@ -24,8 +24,10 @@ and blocks are timed in a quick turn of their own (:func:`_row_runs`: on long ro
 the serpentines' turns at the tight end sweep over the neighbours' rows); their plan is held
 aside and taken only when the routing's first share of the time passed with no plan, or at the
 end, because a row run is a poor plan on benches of other shapes and a plan in hand cuts the
-routing's rounds short. What is left when
-time runs out is returned as a diagnosis naming the rigs and holes.
+routing's rounds short. With a ``target_s`` (the caller's ``target_ttc_s``; ``--first``: infinite),
+the first verified plan of at most that TTC ends the search at once, wherever it comes from (a
+plan held aside included). What is left when time runs out is returned as a diagnosis naming the
+rigs and holes.
 
 Units: seconds.
 """
@@ -79,8 +81,13 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     steps = Steps(arcs, oracle, reuse=True)
     size = len(instance.settings.heading_grid_deg())
     stuck: list[str] = []
+
+    def met() -> bool:  # the caller's target reached: stop here
+        return target_s is not None and inc.best is not None and inc.best.plan.ttc_s <= target_s + 1e-6
     initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
         BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
+    if met():
+        return []
     t_quick, before = time.monotonic(), inc.best
     tried: dict[int, bool] = {}  # the large benches' row runs timed so far (a later turn goes on after them)
     again = _serpentines(instance, oracle, arcs, space, inc, verify, _quick_end(instance, deadline), quick=True,
@@ -94,9 +101,14 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     aside = None  # a fallback plan, taken only when the routing's first share of the time gives none
     if inc.best is None and len(instance.targets) <= SERPENTINE_HOLES:  # (larger: in the quick turn)
         aside = _row_runs(instance, oracle, arcs, space, inc, verify, deadline)
+        if aside.best is not None and target_s is not None and aside.best.plan.ttc_s <= target_s + 1e-6:
+            _take(inc, aside)
+            return []
     if inc.best is None:
         initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[1:],
                             time.monotonic() + BACKWARD_SHARE * (deadline - time.monotonic())) or initial
+    if met():
+        return []
     have_plan = inc.best is not None  # then the routing's first plan, if it comes soon, is a second start
     if have_plan:
         initial = None
@@ -139,6 +151,8 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], until,
                   owner={h: r for r, seq in seqs.items() for h in seq})
         guided = inc.best is not before
+        if guided and met():
+            return []
         prefer = {r: prefer_routed(routes.headings(), size) for r in seqs}
         steps.failed = None
         asks = 0.0 if rnd < FAST_ROUNDS else 0.5 + 0.25 * (rnd - FAST_ROUNDS)
@@ -193,6 +207,8 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
         if not moved:
             initial = None  # start the routing afresh
     have_plan = _take(inc, aside) or have_plan
+    if met():
+        return []
     if not warm_done or (again and have_plan and len(instance.targets) <= SERPENTINE_HOLES):
         # with a plan: every serpentine, re-timed by CP-SAT where it must be, and the lazy loop, the best kept
         _cp_turn(instance, oracle, arcs, space, inc, verify, deadline if inc.best is None else

@@ -1,5 +1,5 @@
-"""CP-SAT on bundled Table 1 benches, stopped at the first verified plan (``target_ttc_s=inf``):
-the plan passes the verifier, drills every hole and respects the lower bound. The motion tables
+"""CP-SAT on bundled Table 1 benches, stopped at the first verified plan (``target_ttc_s=inf``, no
+improvement after it): the plan passes the verifier, drills every hole and respects the lower bound. The motion tables
 are built (or read from the test cache) before the solver's clock starts."""
 from __future__ import annotations
 
@@ -28,3 +28,4 @@ def test_first_verified_plan_of_a_bundled_bench(instances_dir, name):
     assert drilled == sorted(t.id for t in inst.targets)
     assert res.lower_bound_s is not None and res.lower_bound_s <= res.ttc_s + 1e-6
     assert res.wall_s < LIMIT_S - 1.0  # ended on the target, not on the time limit
+    assert sum(res.stats["stages"].values()) == 1  # ... at its first verified plan, whichever stage gave it

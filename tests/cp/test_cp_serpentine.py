@@ -246,8 +246,7 @@ def test_row_runs_are_not_timed_when_the_serpentines_plan(three_rows, oracle):
     """Where the quick serpentines give a plan, the first plan is theirs and the row runs take no time
     (the smaller benches' first plans stay what they were)."""
     notes: list[str] = []
-    res = solve_cp(three_rows, time_limit=10.0, workers=2, seed=0, oracle=oracle(three_rows), log=notes.append,
-                   target_ttc_s=math.inf)
+    res = solve_cp(three_rows, time_limit=10.0, workers=2, seed=0, oracle=oracle(three_rows), log=notes.append)
     assert res.plan is not None and verify(three_rows, res.plan) == []
     assert "serpentine" in res.stats["stages"]
     assert not any("row runs" in n for n in notes)
