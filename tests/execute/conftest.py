@@ -193,14 +193,14 @@ def interleave_instance() -> Instance:
 
 @pytest.fixture(scope="module")
 def interleave():
-    """(instance, plan): the interleave bench and a CP-SAT plan of it (the best within 30 s) in which
+    """(instance, plan): the interleave bench and a CP-SAT plan of it (the best within 10 s) in which
     A drills A1, A2 and B drills B1, B2, B3 (forbid rules of a copy of the instance fix the split)."""
     from dataclasses import replace
     from dp3_cp.cp.solve import solve_cp
     from dp3_cp.instance import Rules
     inst = interleave_instance()
     ruled = replace(inst, rules=Rules(forbid={"A": frozenset({"B1", "B2", "B3"}), "B": frozenset({"A1", "A2"})}))
-    res = solve_cp(ruled, time_limit=30.0, workers=1, seed=0)
+    res = solve_cp(ruled, time_limit=10.0, workers=1, seed=0)
     from dp3_cp.verify import verify
     assert res.plan is not None and verify(inst, res.plan) == []
     return inst, res.plan
