@@ -1,7 +1,7 @@
 """The general bench layout of ``dp3 generate``: random patterns, curved rows, notched fences, rigs on any side.
 
 Used by :func:`dp3_cp.generate.generate` whenever a parameter of
-:data:`dp3_cp.generate.GENERAL_KEYS` is set or the pattern is ``random``. Steps, in
+:data:`dp3_cp.generate_params.GENERAL_KEYS` is set or the pattern is ``random``. Steps, in
 the pattern frame (rows along +x, row k at ``y = k * burden``):
 
 1. holes: the row lattice of :func:`dp3_cp.generate.lattice_holes`, or for the
@@ -33,8 +33,8 @@ import shapely
 from scipy.stats import qmc
 from shapely.geometry import Polygon
 
-from .generate import (_ROUND, AUTO_RULES, INFEASIBLE_KINDS, SIDES, GeneratorParams, _fail, bench_doc, lattice_holes,
-                       obstacle_polygons, read_rings)
+from .generate import bench_doc, lattice_holes, obstacle_polygons
+from .generate_params import _ROUND, AUTO_RULES, INFEASIBLE_KINDS, SIDES, GeneratorParams, _fail, read_rings
 from .generate_poses import PoseRequest, place_poses
 from .generate_rules import apply_defect, auto_rules, merge_rules
 from .instance import Instance, Pose, RigModel, parse_instance

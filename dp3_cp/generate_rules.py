@@ -27,7 +27,7 @@ import numpy as np
 import shapely
 
 from .check import feasible_headings
-from .generate import GeneratorParams, _fail
+from .generate_params import GeneratorParams, _fail
 from .geometry import footprint_polygons
 from .instance import Instance, Pose, RigModel, angle_diff_deg
 

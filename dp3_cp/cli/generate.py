@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, Problem
-from ..generate import (AUTO_RULES, INFEASIBLE_KINDS, SIDES, bundled_params, generate, params_from_description,
-                        params_from_json, write_bench)
+from ..generate import bundled_params, generate, params_from_description, write_bench
+from ..generate_params import AUTO_RULES, INFEASIBLE_KINDS, SIDES, params_from_json
 from ..instance import parse_instance
 from ..validate import read_json
 from .common import add_force, output_path, help_text
