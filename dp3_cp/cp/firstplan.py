@@ -82,8 +82,12 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     size = len(instance.settings.heading_grid_deg())
     stuck: list[str] = []
 
-    def met() -> bool:  # the caller's target reached: stop here
-        return target_s is not None and inc.best is not None and inc.best.plan.ttc_s <= target_s + 1e-6
+    def meets(best) -> bool:  # a verified plan within the caller's target: stop here
+        return target_s is not None and best is not None and best.plan.ttc_s <= target_s + 1e-6
+
+    def met() -> bool:
+        return meets(inc.best)
+
     initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], time.monotonic() + min(
         BACKWARD_SHARE * (deadline - time.monotonic()), FIRST_S + FIRST_PER_HOLE_S * len(instance.targets)))
     if met():
@@ -101,7 +105,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     aside = None  # a fallback plan, taken only when the routing's first share of the time gives none
     if inc.best is None and len(instance.targets) <= SERPENTINE_HOLES:  # (larger: in the quick turn)
         aside = _row_runs(instance, oracle, arcs, space, inc, verify, deadline)
-        if aside.best is not None and target_s is not None and aside.best.plan.ttc_s <= target_s + 1e-6:
+        if meets(aside.best):
             _take(inc, aside)
             return []
     if inc.best is None:

@@ -243,8 +243,8 @@ def test_smaller_benches_time_the_row_runs_when_the_serpentines_fail_and_hold_th
 
 
 def test_row_runs_are_not_timed_when_the_serpentines_plan(three_rows, oracle):
-    """Where the quick serpentines give a plan, the first plan is theirs and the row runs take no time
-    (the smaller benches' first plans stay what they were)."""
+    """Where the quick serpentines give a plan, the row runs take no time (the smaller benches' first
+    plans stay what they were): in a whole run, the serpentines give a plan and no row run is timed."""
     notes: list[str] = []
     res = solve_cp(three_rows, time_limit=10.0, workers=2, seed=0, oracle=oracle(three_rows), log=notes.append)
     assert res.plan is not None and verify(three_rows, res.plan) == []
