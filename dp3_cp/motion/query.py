@@ -77,8 +77,7 @@ class Queries:
             for tier in range(1, max_tier + 1):
                 # around piles: the prefixes that meet one (every word of theirs fails, see _exact_tier)
                 lst = planner._tier_list(qgoal, leave, tier)
-                met = screen.prefix_keys(lst, model, self.params.step).piles_met(world, o, ctx[6]) \
-                    if len(ctx[6]) else None
+                met = self._prefixes_met(ctx, lst)
                 for idx, cq in enumerate(planner.iter_candidates(qgoal, leave, tier, max_checks)):
                     if met is not None and met[lst.pk[cq.sol_index]]:  # (a re-solved candidate keeps its prefix)
                         continue
@@ -136,8 +135,7 @@ class Queries:
                 continue
             if len(avoid_idx):
                 if met is None:
-                    met = screen.prefix_keys(lst, model, self.params.step).piles_met(
-                        self._world_from(model, origin), o, avoid_idx)
+                    met = self._prefixes_met(ctx, lst)
                 if met[lst.pk[j]]:
                     continue
             cand = lst.get(idx)
@@ -149,6 +147,15 @@ class Queries:
             if tr is not None:
                 return tr
         return None
+
+    def _prefixes_met(self, ctx, lst) -> np.ndarray | None:
+        """Per manoeuvre prefix of tier list ``lst``: whether its samples meet a pile the query avoids
+        (:meth:`~.screen.PrefixKeys.piles_met`; every word of such a prefix fails); None when it avoids none."""
+        model, origin, o, avoid_idx = ctx[0], ctx[1], ctx[3], ctx[6]
+        if not len(avoid_idx):
+            return None
+        return screen.prefix_keys(lst, model, self.params.step).piles_met(self._world_from(model, origin), o,
+                                                                         avoid_idx)
 
     def _tier_screen(self, model: RigModel, lst, leave: bool) -> screen.TierScreen:
         screen.screen_lists([lst], model, self.params.step, model.pile_radius + self.params.margin, leave)
