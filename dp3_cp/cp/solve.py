@@ -32,7 +32,8 @@ from .firstplan import first_plan
 from .space import build_space
 
 SOLVER_NAME = "cp-sat"
-TABLE_SHARE = 0.5  #: share of the time limit the hole-to-hole tables may take (then they are cut short)
+TABLE_SHARE = 0.35  #: share of the time limit the hole-to-hole tables may take (then they are cut short;
+#: 0.35 rather than 0.5: more benches of the corpus verified and p150 in 3 runs of 3 at 60 s, README 2026-12-25)
 MAX_OPTIONS = 60_000  #: hole-to-hole options kept in the model (the fastest per arc and origin heading)
 #: events for ``progress``: {"stage": "tables", "done", "total"} and {"stage": "search", "elapsed_s",
 #: "ttc_s", "bound_s", "improved_at_s"}
