@@ -31,6 +31,7 @@ from ..instance import Pose, RigModel
 from ..topology import near_pairs, neighbour_threshold
 from .api import Endpoint, Transition, TransitionTable
 from . import screen, store
+from .spiral import unit_integrals
 
 BATCH = 32  #: queries whose candidate lists are solved in one call
 CHUNK = 4 * BATCH  #: queries a worker process answers per task (``workers`` > 1) at most
@@ -135,9 +136,7 @@ class TableBuilder:
         self._done, self._total, self._told = 0, 0, time.perf_counter()
         short = 0
         if model.name not in self._hole_tables:
-            for r in self.instance.rigs:
-                if self.model_of(r.id).name == model.name:
-                    self._rig_part(r.id)
+            self._rig_parts_of([r.id for r in self.instance.rigs if self.model_of(r.id).name == model.name])
             part = self._hole_part(model)
             short = int(part["stats"].get("unanswered", 0))  # (a cut part read from the cache is resumed)
         hole_part, rig_part = self._hole_tables[model.name], self._rig_part(rig_id)
@@ -169,17 +168,31 @@ class TableBuilder:
         return part
 
     def _rig_part(self, rig_id: str) -> dict:
-        """A rig's start and park legs: read from the cache or built (and written there); kept in memory."""
-        if rig_id not in self._rig_parts:
-            part = store.load_rig_part(self, rig_id) if self.cache_dir else None
-            if part is None:
-                pairs = self._rig_pairs(rig_id)
-                self._total += len(pairs)
-                part = self._build_rig_part(rig_id, pairs)
+        """A rig's start and park legs (see :meth:`_rig_parts_of`)."""
+        return self._rig_parts_of([rig_id])[rig_id]
+
+    def _rig_parts_of(self, rig_ids: list[str]) -> dict[str, dict]:
+        """The start and park legs of rigs of one model: each read from the cache or, those not there,
+        built together (one fan-out) and written there; kept in memory."""
+        todo = []
+        for rid in rig_ids:
+            if rid not in self._rig_parts:
+                part = store.load_rig_part(self, rid) if self.cache_dir else None
+                if part is None:
+                    todo.append(rid)
+                else:
+                    self._rig_parts[rid] = part
+        if todo:
+            t0 = time.perf_counter()
+            pairs = {rid: self._rig_pairs(rid) for rid in todo}
+            self._total += sum(map(len, pairs.values()))
+            self._answer_all(self.model_of(todo[0]), [("legs", [q for rid in todo for q in pairs[rid]])])
+            for rid in todo:
+                part = self._build_rig_part(rid, pairs[rid], t0)
                 if self.cache_dir:
-                    store.save_rig_part(self, rig_id, part)
-            self._rig_parts[rig_id] = part
-        return self._rig_parts[rig_id]
+                    store.save_rig_part(self, rid, part)
+                self._rig_parts[rid] = part
+        return {rid: self._rig_parts[rid] for rid in rig_ids}
 
     def _build_hole_part(self, model: RigModel) -> dict:
         t0 = time.perf_counter()
@@ -203,11 +216,12 @@ class TableBuilder:
             (groups[k] if k in self._repeated else singles).append(q)
         singles.sort(key=lambda q: self._relkey(q[2], True))  # near poses in one worker chunk (its caches)
         turn = self._turn
-        for r in sorted({turn(q) for q in queries}):  # smallest heading change first (a deadline cuts the rest)
-            if self._late():
-                break
-            self._answer_all("groups", model, [g for g in groups.values() if turn(g[0]) == r], stop=True)
-            self._answer_all("holes", model, [q for q in singles if turn(q) == r], stop=True)
+        jobs = []  # smallest heading change first (a deadline cuts the rest), one pool for every round
+        for r in sorted({turn(q) for q in queries}):
+            jobs += [("groups", [g for g in groups.values() if turn(g[0]) == r]),
+                     ("holes", [q for q in singles if turn(q) == r])]
+        if not self._late():
+            self._answer_all(model, jobs, stop=True)
         cut = self._late()
         unanswered, none = 0, []
         for i, j in arcs:
@@ -275,11 +289,11 @@ class TableBuilder:
             pairs += [(e, p) for e in self.hole_endpoints(tid)]
         return pairs
 
-    def _build_rig_part(self, rig_id: str, pairs: list[tuple[Endpoint, Endpoint]]) -> dict:
-        t0 = time.perf_counter()
+    def _build_rig_part(self, rig_id: str, pairs: list[tuple[Endpoint, Endpoint]], t0: float) -> dict:
+        """A rig's part from its legs answered in the memo; ``rig_build_s``: since ``t0`` (the start of the
+        build its legs shared with the other rigs of its model)."""
         model = self.model_of(rig_id)
         transitions = {}
-        self._answer_all("legs", model, list(pairs))
         for a, b in pairs:  # answered: read from the memo
             tr = self._plan(model, a, b, frozenset(), self.params.max_tier)
             if tr is not None:
@@ -322,45 +336,56 @@ class TableBuilder:
         for a, b, _ in todo:
             self._memo[(model.name, a, b, frozenset())] = (None, max_tier, max_checks, exact_fallback)
 
-    def _answer_all(self, kind: str, model: RigModel, queries: list, stop: bool = False) -> None:
-        """Answer ``queries`` (see :func:`_answer`) into the memo, on worker processes when
-        :meth:`_fan_out` takes them, else here: batches of ``BATCH`` exact queries or legs, one group at a
-        time; ``progress`` told as they are answered. ``stop``: start nothing after the table deadline."""
-        if self._fan_out(kind, model, queries, stop):
+    def _answer_all(self, model: RigModel, jobs: list[tuple[str, list]], stop: bool = False) -> None:
+        """Answer the queries of ``jobs`` ([(kind, queries)], see :func:`_answer`; in this order) into the
+        memo, on worker processes when :meth:`_fan_out` takes them, else here: batches of ``BATCH`` exact
+        queries or legs, one group at a time; ``progress`` told as they are answered. ``stop``: start
+        nothing after the table deadline."""
+        if self._fan_out(model, jobs, stop):
             return
-        step = 1 if kind == "groups" else BATCH
-        for k in range(0, len(queries), step):
-            if stop and self._late():
-                return
-            chunk = queries[k:k + step]
-            _answer(self, kind, model, chunk)
-            self._tell(sum(map(_size(kind), chunk)))
+        for kind, queries in jobs:
+            step = 1 if kind == "groups" else BATCH
+            for k in range(0, len(queries), step):
+                if stop and self._late():
+                    return
+                chunk = queries[k:k + step]
+                _answer(self, kind, model, chunk)
+                self._tell(sum(map(_size(kind), chunk)))
 
-    def _fan_out(self, kind: str, model: RigModel, queries: list, stop: bool = False) -> bool:
-        """Answer ``queries`` (see :func:`_answer_chunk`) into the memo on ``self.workers`` forked
-        processes, in chunks of at most ``CHUNK``; False (nothing done) when there are too few, one worker, or
-        no fork (another platform, or a daemon process such as a Dask worker). ``stop``: the chunks not
-        started by the table deadline are dropped.
+    def _fan_out(self, model: RigModel, jobs: list[tuple[str, list]], stop: bool = False) -> bool:
+        """Answer the queries of ``jobs`` (see :func:`_answer_chunk`) into the memo on ``self.workers``
+        forked processes, in chunks of at most ``CHUNK`` (at least 4 per worker and job), all of them
+        submitted at once in the jobs' order to one pool (no worker waits for the end of a job); False
+        (nothing done) when there are too few, one worker, or no fork (another platform, or a daemon
+        process such as a Dask worker). ``stop``: the chunks not started by the table deadline are dropped.
 
         Each query's answer depends on the query alone (the planner and the collision checks are
         deterministic and their caches are keyed by the pose), so the tables are those of a serial
         build. The standard library's process pool is used: the queries are small, the oracle is
         inherited at the fork instead of being sent."""
         global _SHARED
-        size = _size(kind)
-        total = sum(map(size, queries))
+        total = sum(sum(map(_size(kind), qs)) for kind, qs in jobs)
         if self.workers < 2 or total < MIN_FAN_OUT or multiprocessing.current_process().daemon \
                 or "fork" not in multiprocessing.get_all_start_methods():
             return False
-        chunks: list[list] = [[]]
-        for q in queries:  # about CHUNK queries each, at least 4 chunks per worker
-            if chunks[-1] and sum(map(size, chunks[-1])) >= min(CHUNK, total / (4 * self.workers)):
-                chunks.append([])
-            chunks[-1].append(q)
+        chunks: list[tuple[str, list]] = []
+        for kind, queries in jobs:
+            size = _size(kind)
+            cap = min(CHUNK, sum(map(size, queries)) / (4 * self.workers))
+            part: list = []
+            for q in queries:
+                if part and sum(map(size, part)) >= cap:
+                    chunks.append((kind, part))
+                    part = []
+                part.append(q)
+            if part:
+                chunks.append((kind, part))
+        unit_integrals(np.zeros(1))  # the spirals' expansion table built once here, not in every worker
         _SHARED = self
         try:
             with ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork")) as pool:
-                futures = {pool.submit(_answer_chunk, (kind, model.name, c)): sum(map(size, c)) for c in chunks}
+                futures = {pool.submit(_answer_chunk, (kind, model.name, c)): sum(map(_size(kind), c))
+                           for kind, c in chunks}
                 for fut in as_completed(futures):
                     if stop and self._late():
                         for f in futures:

@@ -107,9 +107,9 @@ def test_tables_on_two_processes_are_those_of_one(pv311, mh, monkeypatch):
     fanned = []
     real = tables.TableBuilder._fan_out
 
-    def spy(self, kind, model, queries, stop=False):
-        done = real(self, kind, model, queries, stop)
-        fanned.append((kind, done))
+    def spy(self, model, jobs, stop=False):
+        done = real(self, model, jobs, stop)
+        fanned.extend((kind, done) for kind, queries in jobs if queries)
         return done
     monkeypatch.setattr(tables.TableBuilder, "_fan_out", spy)
     calls = []
@@ -133,17 +133,18 @@ def test_table_cut_by_its_deadline_holds_answers_only_and_resumes_from_the_cache
 
     import dp3_cp.motion.tables as tables
     bench = replace(mh.make_bench(pv311, rows=2, per_row=2), settings=Settings(headings=4), name="cut-test")
-    real = tables.TableBuilder._answer_all
+    real = tables._answer
 
-    def late_after_first_round(self, kind, model, queries, stop=False):
-        real(self, kind, model, queries, stop)
-        if kind == "holes" and stop:
-            self.table_deadline = time.monotonic() - 1.0
-    monkeypatch.setattr(tables.TableBuilder, "_answer_all", late_after_first_round)
+    def late_after_first_round(o, kind, model, chunk):
+        if kind != "legs" and o._turn(chunk[0] if kind == "holes" else chunk[0][0]) > 0:
+            o.table_deadline = time.monotonic() - 1.0  # it passes as the second round would start
+            return chunk
+        return real(o, kind, model, chunk)
+    monkeypatch.setattr(tables, "_answer", late_after_first_round)
     cut = Oracle(bench, params=PARAMS, cache_dir=tmp_path)
     cut.table_deadline = time.monotonic() + 3600.0
     part = cut.table("R1")
-    monkeypatch.setattr(tables.TableBuilder, "_answer_all", real)
+    monkeypatch.setattr(tables, "_answer", real)
     holes = {k: t for k, t in part.transitions.items() if k[0].is_hole and k[1].is_hole}
     assert holes and all(a.heading == b.heading for a, b in holes)
     uncut = Oracle(bench, params=PARAMS)
