@@ -220,3 +220,31 @@ def test_live_display_on_a_pseudo_terminal_without_a_size() -> None:
     finally:
         os.close(slave)
         os.close(master)
+
+
+def test_solve_closes_the_table_bar_when_the_search_starts(monkeypatch, instances_dir) -> None:
+    """With the tables cut short (done < total at their end), solve_cp's first search event comes as soon
+    as they are, so the display prints its table line then (not at the first plan, with a later time)."""
+    import dp3_cp.cp.solve as cp_solve
+    from dp3_cp.instance import load_instance
+    from dp3_cp.verify import verify
+    monkeypatch.setattr(cp_solve, "TABLE_SHARE", 1e-9)  # the hole part is cut before it starts
+    events, out = [], io.StringIO()
+    status = SolveStatus(time_limit_s=5.0, stream=out)
+
+    def progress(event: dict) -> None:
+        events.append(dict(event))
+        status(event)
+    inst = load_instance(instances_dir / "tiny8.json")
+    res = cp_solve.solve_cp(inst, time_limit=5.0, workers=1, progress=progress, target_ttc_s=math.inf)
+    status.close()
+    if res.plan is not None:
+        assert verify(inst, res.plan) == []
+    assert res.stats["tables_unanswered"] > 0
+    first = next(k for k, e in enumerate(events) if e["stage"] == "search")
+    assert all(e["stage"] == "tables" for e in events[:first]) and first > 0
+    assert events[first]["ttc_s"] is None and events[first]["elapsed_s"] < 5.0
+    lines = out.getvalue().splitlines()
+    table = next(k for k, ln in enumerate(lines) if " built in " in ln)
+    assert "left unanswered at the time limit's share" in lines[table]
+    assert not any(ln.startswith("searching") for ln in lines[:table])

@@ -85,6 +85,8 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
                 "DIR (a cut table is kept there and the next run goes on building it), gives the planner all")
     if log:
         log(f"motion tables: {arcs.count()} motions in {t_tables:.1f} s" + (f"; {cut_note}" if cut else ""))
+    if progress:  # the search starts: a display closes its table bar now, also when the tables were cut
+        progress({"stage": "search", "elapsed_s": t_tables, "ttc_s": None, "bound_s": None, "improved_at_s": None})
     if time.monotonic() > deadline and initial is None:
         return Result(SOLVER_NAME, NO_PLAN, None, None, None, time.monotonic() - t0, stats={"tables_s": t_tables},
                       diagnosis=[f"the motion tables alone took {t_tables:.0f} s of the {time_limit:g} s time limit; "
