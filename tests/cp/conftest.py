@@ -17,11 +17,11 @@ CACHE = ROOT / ".dp3_cache" / "oracle"  #: git-ignored; the oracle's tables pers
 
 def oracle_for(instance: Instance):
     """One oracle per bench name for the session, its tables built (or read from the disk cache)
-    before the solver's clock starts."""
+    before the solver's clock starts, on two processes (the tables of one: tests/motion)."""
     from dp3_cp.motion.oracle import Oracle
 
     if instance.name not in _ORACLES:
-        o = Oracle(instance, cache_dir=CACHE)
+        o = Oracle(instance, cache_dir=CACHE, workers=2)
         for rig in instance.rigs:
             o.table(rig.id)
         _ORACLES[instance.name] = o
