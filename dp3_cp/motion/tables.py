@@ -368,24 +368,24 @@ class TableBuilder:
         if self.workers < 2 or total < MIN_FAN_OUT or multiprocessing.current_process().daemon \
                 or "fork" not in multiprocessing.get_all_start_methods():
             return False
-        chunks: list[tuple[str, list]] = []
+        chunks: list[tuple[str, list, int]] = []  # (kind, items, queries in them)
         for kind, queries in jobs:
             size = _size(kind)
             cap = min(CHUNK, sum(map(size, queries)) / (4 * self.workers))
-            part: list = []
+            part, n = [], 0
             for q in queries:
-                if part and sum(map(size, part)) >= cap:
-                    chunks.append((kind, part))
-                    part = []
+                if part and n >= cap:
+                    chunks.append((kind, part, n))
+                    part, n = [], 0
                 part.append(q)
+                n += size(q)
             if part:
-                chunks.append((kind, part))
+                chunks.append((kind, part, n))
         unit_integrals(np.zeros(1))  # the spirals' expansion table built once here, not in every worker
         _SHARED = self
         try:
             with ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork")) as pool:
-                futures = {pool.submit(_answer_chunk, (kind, model.name, c)): sum(map(_size(kind), c))
-                           for kind, c in chunks}
+                futures = {pool.submit(_answer_chunk, (kind, model.name, c)): n for kind, c, n in chunks}
                 for fut in as_completed(futures):
                     if stop and self._late():
                         for f in futures:
