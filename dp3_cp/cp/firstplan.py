@@ -22,9 +22,10 @@ re-times the same routes (:mod:`.improve`'s ``times`` step). On a bench of at mo
 ``SERPENTINE_HOLES`` holes with no plan after the quick serpentines, the large benches' row runs
 and blocks are timed in a quick turn of their own (:func:`_row_runs`: on long rows of small rigs
 the serpentines' turns at the tight end sweep over the neighbours' rows); their plan is held
-aside and taken only when the routing's first share of the time passed with no plan, or at the
-end, because a row run is a poor plan on benches of other shapes and a plan in hand cuts the
-routing's rounds short. With a ``target_s`` (the caller's ``target_ttc_s``; ``--first``: infinite),
+aside (``Incumbent.show``: the user has it at once, in the progress and the history) and taken
+only when the routing's first share of the time passed with no plan, or at the end when no stage
+found a better one, because a row run is a poor plan on benches of other shapes and a plan in
+hand cuts the routing's rounds short. With a ``target_s`` (the caller's ``target_ttc_s``; ``--first``: infinite),
 the first verified plan of at most that TTC ends the search at once, wherever it comes from (a
 plan held aside included). What is left when time runs out is returned as a diagnosis naming the
 rigs and holes.
@@ -102,11 +103,10 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             + ("" if again or inc.best is not None else ", and no complete construction: not tried again"))
     if inc.best is not before:
         return []
-    aside = None  # a fallback plan, taken only when the routing's first share of the time gives none
     if inc.best is None and len(instance.targets) <= SERPENTINE_HOLES:  # (larger: in the quick turn)
-        aside = _row_runs(instance, oracle, arcs, space, inc, verify, deadline)
-        if meets(aside.best):
-            _take(inc, aside)
+        _row_runs(instance, oracle, arcs, space, inc, verify, deadline)  # a plan held aside (inc.shown)
+        if meets(inc.shown):
+            inc.take_shown()
             return []
     if inc.best is None:
         initial = _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[1:],
@@ -121,7 +121,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
     warm_done = not again or have_plan
     for rnd in range(ROUNDS):
         if not have_plan and rnd and time.monotonic() > phase_end:  # the routing's share passed with no plan
-            have_plan = _take(inc, aside)
+            have_plan = inc.take_shown()
         left = deadline - time.monotonic()
         if left < 1.0 or (have_plan and time.monotonic() > phase_end):
             break
@@ -149,7 +149,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
                 f"{routes.makespan_s:.0f} s, {len(routes.far)} hole pairs beyond the motion tables")
         seqs = routes.sequences()
         until = min(deadline - 0.5, time.monotonic() + max(5.0, COORDINATE_SHARE * left))
-        if have_plan or (aside is not None and aside.best is not None):  # a plan in hand, or held aside
+        if have_plan or inc.shown is not None:  # a plan in hand, or held aside
             until = min(until, max(phase_end, time.monotonic() + 1.0))
         before = inc.best  # the routing's allocation ordered backwards, then its own order
         _backward(instance, oracle, arcs, space, steps, inc, verify, VARIANTS[:1], until,
@@ -210,7 +210,7 @@ def first_plan(instance: Instance, oracle: MotionOracle, arcs: Arcs, space: Spac
             log(f"coordination: {stuck[0]}; " + (f"giving {', '.join(moved)}" if moved else "routing again"))
         if not moved:
             initial = None  # start the routing afresh
-    have_plan = _take(inc, aside) or have_plan
+    have_plan = inc.take_shown() or have_plan
     if met():
         return []
     if not warm_done or (again and have_plan and len(instance.targets) <= SERPENTINE_HOLES):
@@ -405,23 +405,19 @@ def _timed_rows(instance, oracle, arcs, space, inc: Incumbent, verify, deadline:
     return None if tried is not None and False in tried.values() else False
 
 
-def _row_runs(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float) -> Incumbent:
+def _row_runs(instance, oracle, arcs, space, inc: Incumbent, verify, deadline: float) -> None:
     """The fallback of a bench of at most ``SERPENTINE_HOLES`` holes with no plan after the quick
     serpentines: the large benches' row runs and blocks (:func:`_timed_rows`), in a quick turn of
-    their own; their plan held aside (see :func:`_take`)."""
+    their own; their plan held aside (``Incumbent.show``: the user has it at once, the stages go on as
+    if there were none, and it is taken when the routing's first share of the time gave none, or at
+    the end when it is better)."""
     t, aside = time.monotonic(), Incumbent(inc.t0, inc.bound_s)
     _timed_rows(instance, oracle, arcs, space, aside, verify, _quick_end(instance, deadline), large=True)
     if inc.log:
         inc.log(f"{t - inc.t0:6.1f} s  row runs ({time.monotonic() - t:.1f} s): " + (
             f"a verified plan, TTC {aside.best.plan.ttc_s:.1f} s, held aside" if aside.best else "none verified"))
-    return aside
-
-
-def _take(inc: Incumbent, aside: Incumbent | None) -> bool:
-    """Offer the row runs' plan held ``aside`` to ``inc`` when it has none; whether ``inc`` has one."""
-    if aside is not None and aside.best is not None and inc.best is None:
-        inc.offer(aside.best, "row runs", aside.construction)
-    return inc.best is not None
+    if aside.best is not None:
+        inc.show(aside.best, "row runs", aside.construction)
 
 
 def _quick_end(instance: Instance, deadline: float) -> float:

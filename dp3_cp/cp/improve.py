@@ -69,34 +69,71 @@ class Incumbent:
     pool: list[Realised] = field(default_factory=list)
     iterations: int = 0
     stages: dict[str, int] = field(default_factory=dict)  #: improvements found per stage
+    #: a verified plan the search holds aside (:meth:`show`): in the history and the progress, not ``best``
+    shown: Realised | None = None
+    shown_construction: Construction | None = None
+    shown_stage: str = ""
 
     def offer(self, rz: Realised, stage: str, construction: Construction | None = None) -> bool:
         """Take a verified plan; True when it is the new best."""
-        now = time.monotonic() - self.t0
-        ttc = rz.plan.ttc_s
+        self._pool(rz)
+        if self.best is not None and rz.plan.ttc_s >= self.best.plan.ttc_s - 1e-6:
+            self.tick()
+            return False
+        self.best, self.construction = rz, construction
+        self.stages[stage] = self.stages.get(stage, 0) + 1
+        self._record(rz, stage)
+        return True
+
+    def show(self, rz: Realised, stage: str, construction: Construction | None = None) -> None:
+        """A verified plan the search holds aside: the stages go on as if it had none (``best`` is not
+        changed until :meth:`take_shown`), but the user has it at once: the history, the time to the
+        first plan, the pool and the progress count it from now."""
+        self._pool(rz)
+        if self.shown is None or rz.plan.ttc_s < self.shown.plan.ttc_s - 1e-6:
+            self.shown, self.shown_construction, self.shown_stage = rz, construction, stage
+            self._record(rz, f"{stage}, held aside")
+
+    def take_shown(self) -> bool:
+        """Offer the plan held aside when there is no best or a worse one; whether there is a best."""
+        if self.shown is not None and (self.best is None or self.shown.plan.ttc_s < self.best.plan.ttc_s - 1e-6):
+            self.offer(self.shown, self.shown_stage, self.shown_construction)
+            if self.log:
+                self.log(f"{time.monotonic() - self.t0:6.1f} s  the plan held aside taken, TTC "
+                         f"{self.shown.plan.ttc_s:.1f} s  [{self.shown_stage}]")
+        return self.best is not None
+
+    def ttc_s(self) -> float | None:
+        """The TTC (s) of the best plan the user has: ``best`` or the one held aside."""
+        got = [p.plan.ttc_s for p in (self.best, self.shown) if p is not None]
+        return min(got) if got else None
+
+    def _pool(self, rz: Realised) -> None:
         sig = _signature(rz)
         if all(_signature(p) != sig for p in self.pool):
             self.pool = sorted(self.pool + [rz], key=lambda p: p.plan.ttc_s)[:self.keep]
-        if self.best is not None and ttc >= self.best.plan.ttc_s - 1e-6:
-            self.tick()
-            return False
-        self.best, self.construction, self.improved_s = rz, construction, now
+
+    def _record(self, rz: Realised, stage: str) -> None:
+        """The history, first-plan time, log line and progress of a plan taken or held aside, when it
+        improves on the best the user has."""
+        now, ttc = time.monotonic() - self.t0, rz.plan.ttc_s
+        if self.history and self.history[-1][1] is not None and ttc >= self.history[-1][1] - 1e-6:
+            self.tick()  # the user has a better one already (held aside)
+            return
+        self.improved_s = now
         if self.first_s is None:
             self.first_s = now
         self.history.append((now, ttc, self.bound_s))
-        self.stages[stage] = self.stages.get(stage, 0) + 1
         if self.log:
             gap = "" if not self.bound_s else f", gap {100 * max(0.0, ttc - self.bound_s) / ttc:.1f} %"
             self.log(f"{now:6.1f} s  verified plan, TTC {ttc:.1f} s ({_hm(ttc)}){gap}  [{stage}]")
         self.tick()
-        return True
 
     def tick(self) -> None:
         """Report the search state to ``progress``."""
         if self.progress is not None:
             self.progress({"stage": "search", "elapsed_s": time.monotonic() - self.t0,
-                           "ttc_s": None if self.best is None else self.best.plan.ttc_s,
-                           "bound_s": self.bound_s, "improved_at_s": self.improved_s})
+                           "ttc_s": self.ttc_s(), "bound_s": self.bound_s, "improved_at_s": self.improved_s})
 
 
 def _hm(s: float) -> str:

@@ -110,6 +110,7 @@ def solve_cp(instance: Instance, time_limit: float = 60.0, workers: int = 2, see
     router = Router(instance, arcs)
     stuck = first_plan(instance, oracle, arcs, space, router, inc, verify, deadline, seed=seed,
                        target_s=target_ttc_s)
+    inc.take_shown()  # a plan held aside that the stages after it did not better
     if not _done(inc, target_ttc_s):
         improve(instance, oracle, arcs, space, router, inc, verify, deadline, workers=workers, seed=seed)
     wall = time.monotonic() - t0

@@ -3,6 +3,7 @@ plan on a generated two-rig bench (every plan through the verifier)."""
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 
@@ -230,7 +231,7 @@ def test_smaller_benches_time_the_row_runs_when_the_serpentines_fail_and_hold_th
     monkeypatch.setattr(firstplan, "serpentines", lambda *a, **k: iter(()))
     monkeypatch.setattr(firstplan, "_backward", lambda *a, **k: None)
     routed = []
-    monkeypatch.setattr(Router, "solve", lambda self, *a, **k: routed.append(a) and None)
+    monkeypatch.setattr(Router, "solve", lambda self, *a, **k: routed.append(a) or time.sleep(0.1))  # (no routes)
     notes: list[str] = []
     res = solve_cp(inst, time_limit=10.0, workers=2, seed=0, oracle=oracle(inst), log=notes.append)
     assert res.plan is not None and verify(inst, res.plan) == []
@@ -240,6 +241,41 @@ def test_smaller_benches_time_the_row_runs_when_the_serpentines_fail_and_hold_th
     assert held < taken and routed  # the routing had its turn in between
     start = float(notes[taken].split("TTC ")[1].split(" s")[0])
     assert res.ttc_s <= start + 0.1  # the improvement starts from it
+    # the user had it from the moment it was verified, before the routing's turn: the progress line, the
+    # history and the time to the first plan count it from then
+    shown = next(k for k, n in enumerate(notes) if "[row runs, held aside]" in n)
+    assert shown < taken
+    shown_s, taken_s = (float(notes[k].split(" s ")[0]) for k in (shown, taken))
+    assert shown_s < taken_s
+    assert res.time_to_first_s == pytest.approx(shown_s, abs=0.05)
+    assert res.history[0][1] == pytest.approx(start, abs=0.1) and res.history[0][0] == pytest.approx(shown_s, abs=0.05)
+
+
+def test_a_plan_held_aside_is_shown_at_once_and_taken_when_no_stage_betters_it():
+    """``Incumbent.show``: a plan held aside is in the history, the first-plan time, the pool and the
+    progress at once, but not the search's best (the stages go on as if it had none); ``take_shown``
+    makes it the best when there is none or a worse one, never over a better one."""
+    from types import SimpleNamespace
+
+    from dp3_cp.cp.improve import Incumbent
+
+    def plan(ttc: float, hole: str) -> SimpleNamespace:
+        return SimpleNamespace(plan=SimpleNamespace(ttc_s=ttc), transitions={"R1": [
+            SimpleNamespace(dest=SimpleNamespace(ref=hole, heading=0))]})
+
+    seen: list[dict] = []
+    inc = Incumbent(t0=0.0, bound_s=90.0, keep=3, progress=seen.append)
+    aside, worse, better = plan(100.0, "A"), plan(120.0, "B"), plan(95.0, "C")
+    inc.show(aside, "row runs", construction="its routes")
+    assert inc.best is None and inc.first_s is not None and [h[1] for h in inc.history] == [100.0]
+    assert seen[-1]["ttc_s"] == 100.0 and inc.pool == [aside]
+    assert inc.offer(worse, "routing") and inc.best is worse  # the stages see only their own plans ...
+    assert [h[1] for h in inc.history] == [100.0] and seen[-1]["ttc_s"] == 100.0  # ... the user the best
+    assert inc.take_shown() and inc.best is aside and inc.construction == "its routes"
+    assert inc.stages == {"routing": 1, "row runs": 1} and [h[1] for h in inc.history] == [100.0]
+    assert inc.offer(better, "improvement") and [h[1] for h in inc.history] == [100.0, 95.0]
+    assert inc.take_shown() and inc.best is better  # never over a better plan
+    assert [p.plan.ttc_s for p in inc.pool] == [95.0, 100.0, 120.0]
 
 
 def test_row_runs_are_not_timed_when_the_serpentines_plan(three_rows, oracle):
