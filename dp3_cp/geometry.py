@@ -49,6 +49,27 @@ def footprint_polygons(x: np.ndarray, y: np.ndarray, heading: np.ndarray, model:
     return shapely.polygons(corners)
 
 
+def segments_meet_boxes(u0: np.ndarray, v0: np.ndarray, u1: np.ndarray, v1: np.ndarray, rear: float,
+                        front: float, half: float) -> np.ndarray:
+    """Per segment ``(u0, v0) -> (u1, v1)`` (arrays, m): it meets the closed box
+    ``[rear, front] x [-half, half]`` (touching and collinear count).
+
+    Separating axes: the box's two axes (the segment's bounding box against the box) and the
+    segment's normal (the box's corners not all strictly on one side of its line). With the
+    segments in each footprint's own frame this is the footprint-against-ring-edge test: with every
+    corner of a footprint strictly inside a simple polygon, the footprint lies in the polygon exactly
+    when no edge of its ring meets it (shapely's ``contains`` also accepts the degenerate touches,
+    which count as leaving here). By hand in numpy: it runs on thousands of (footprint, edge) pairs
+    per call, where shapely would build a polygon for each footprint."""
+    hit = (np.maximum(u0, u1) >= rear) & (np.minimum(u0, u1) <= front) & \
+        (np.maximum(v0, v1) >= -half) & (np.minimum(v0, v1) <= half)
+    du, dv = u1 - u0, v1 - v0
+    c0 = du * v0 - dv * u0
+    side = [du * cv - dv * cu - c0 for cu, cv in ((rear, -half), (rear, half), (front, -half), (front, half))]
+    lo, hi = np.minimum.reduce(side), np.maximum.reduce(side)
+    return hit & (lo <= 0) & (hi >= 0)
+
+
 def footprint(pose: Pose, model: RigModel, inflate: float = 0.0) -> Polygon:
     """The footprint polygon of one pose."""
     return footprint_polygons(np.array([pose.x]), np.array([pose.y]), np.array([pose.heading]), model, inflate)[0]

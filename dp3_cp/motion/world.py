@@ -5,11 +5,14 @@ that its 1 mm tolerances never decide: footprints grown by ``margin`` must lie
 inside the geofence and off the obstacles; a pile counts as touched when a
 footprint comes within ``pile_radius + margin`` of its hole.
 
-Footprints are checked on whole arrays at once: shapely 2's vectorised
-``contains`` / ``intersects`` on prepared geometries for fence and obstacles
-(only for the samples whose bit is closer to the fence or an obstacle than the
-footprint's circumradius: a raster of the fence shrunk by it, the obstacles grown),
-and an STRtree over the hole points to find the piles near a path. The distance from a hole to a footprint is the
+Footprints are checked on whole arrays at once (only for the samples whose bit is
+closer to the fence or an obstacle than the footprint's circumradius: a raster of the
+fence shrunk by it, the obstacles grown): their corners by shapely 2's vectorised
+``contains_xy`` / ``intersects_xy`` on the prepared fence and obstacles, then, for a
+fence that is not convex and for obstacles, the ring edges near each footprint against
+it in its own frame (a separating-axis test by hand in numpy, the same answers as shapely's
+``contains`` / ``intersects`` on the footprint polygons, without building them: they cost
+most of the fence tests), and an STRtree over the hole points to find the piles near a path. The distance from a hole to a footprint is the
 point-to-rectangle distance in the footprint's own frame, computed by hand in
 numpy because it is needed for every (sample, hole) pair at once and is a few
 lines of arithmetic (shapely would build one polygon per pair). The ``_many``
@@ -25,11 +28,12 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from ..geometry import footprint_corners, footprint_polygons
+from ..geometry import footprint_corners, segments_meet_boxes
 from ..instance import Instance, RigModel
 
 RASTER_CELL = 0.5  #: m, cell of the raster of certainly clear bit positions
 QUAD_SEGS = 8  #: segments per quarter circle of the buffers that bound the raster's clear region
+TREE_EDGES = 48  #: ring edges above which the footprint tests look the edges near each bit up in an STRtree
 
 
 class CollisionWorld:
@@ -47,6 +51,8 @@ class CollisionWorld:
         self.obstacles = shapely.union_all(obs) if obs else None
         if obs:
             shapely.prepare(self.obstacles)
+        self._fence_edges = _Edges([self.fence]) if not self.convex_fence else None
+        self._obstacle_edges = _Edges(obs) if obs else None
         self.ids = [t.id for t in instance.targets]
         self.index = {tid: k for k, tid in enumerate(self.ids)}
         self.tx = np.array([t.x for t in instance.targets])
@@ -64,18 +70,22 @@ class CollisionWorld:
     def footprints_ok(self, x, y, h, slack: float = 0.0) -> np.ndarray:
         """Per pose: the footprint grown by the margin (less ``slack`` m) is inside the fence and off every obstacle.
 
-        With a convex fence and no obstacles a rectangle is inside when its four corners are
-        (shapely ``contains_xy``, no polygons built); otherwise shapely tests the polygons.
+        A rectangle is inside the fence when its four corners are (shapely ``contains_xy``, no
+        polygons built) and, with a fence that is not convex, the fence's ring does not meet it; it
+        meets an obstacle when a corner lies in one or an obstacle's ring meets it
+        (:func:`~dp3_cp.geometry.segments_meet_boxes`, on the ring edges near each bit).
         """
         grow = self.margin - slack
-        if self.convex_fence and self.obstacles is None:
-            c = footprint_corners(x, y, h, self.model, grow)
-            inside = shapely.contains_xy(self.fence, c[..., 0].ravel(), c[..., 1].ravel())
-            return inside.reshape(-1, 4).all(axis=1)
-        polys = footprint_polygons(x, y, h, self.model, grow)
-        ok = shapely.contains(self.fence, polys)
-        if self.obstacles is not None:
-            ok &= ~shapely.intersects(self.obstacles, polys)
+        x, y, h = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, h))
+        c = footprint_corners(x, y, h, self.model, grow)
+        cx, cy = c[..., 0].ravel(), c[..., 1].ravel()
+        ok = shapely.contains_xy(self.fence, cx, cy).reshape(-1, 4).all(axis=1)
+        box = (-(self.model.bit_to_rear + grow), self.model.bit_to_front + grow, self.model.width / 2.0 + grow)
+        if self._fence_edges is not None and ok.any():
+            ok[ok] = ~self._fence_edges.meet(x[ok], y[ok], h[ok], *box)
+        if self._obstacle_edges is not None and ok.any():
+            ok[ok] = ~(shapely.intersects_xy(self.obstacles, cx, cy).reshape(-1, 4)[ok].any(axis=1)
+                       | self._obstacle_edges.meet(x[ok], y[ok], h[ok], *box))
         return ok
 
     def _build_raster(self) -> None:
@@ -272,3 +282,33 @@ class CollisionWorld:
         """Holes whose piles the footprint standing at ``(x, y, h)`` touches (other than ``exclude``)."""
         pose = np.array([[0.0, x, y, h, 1.0]])
         return self.touched(pose, self.model.length, (exclude,))
+
+
+class _Edges:
+    """The ring edges of polygons (their exterior rings); an STRtree over them when there are more than
+    ``TREE_EDGES`` (fewer: every footprint is paired with every edge)."""
+
+    def __init__(self, polygons) -> None:
+        rings = [np.asarray(pg.exterior.coords)[:-1] for pg in polygons]
+        self.p = np.concatenate(rings)
+        self.q = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
+        self.tree = shapely.STRtree(shapely.linestrings(np.stack([self.p, self.q], axis=1))) \
+            if len(self.p) > TREE_EDGES else None
+
+    def meet(self, x: np.ndarray, y: np.ndarray, h: np.ndarray, rear: float, front: float, half: float) -> np.ndarray:
+        """Per footprint (bit at ``x, y``, heading ``h``; the box ``[rear, front] x [-half, half]`` in its
+        frame, m): some edge meets it (:func:`~dp3_cp.geometry.segments_meet_boxes`)."""
+        n = len(x)
+        if self.tree is None:
+            foot, edge = np.repeat(np.arange(n), len(self.p)), np.tile(np.arange(len(self.p)), n)
+        else:  # the edges within reach of each bit (every corner is this close to it)
+            reach = float(np.hypot(max(-rear, front), half)) + 1e-6
+            foot, edge = self.tree.query(shapely.points(x, y), predicate="dwithin", distance=reach)
+        c, s = np.cos(h[foot]), np.sin(h[foot])
+        px, py = self.p[edge, 0] - x[foot], self.p[edge, 1] - y[foot]
+        qx, qy = self.q[edge, 0] - x[foot], self.q[edge, 1] - y[foot]
+        meet = segments_meet_boxes(c * px + s * py, c * py - s * px, c * qx + s * qy, c * qy - s * qx,
+                                   rear, front, half)
+        out = np.zeros(n, bool)
+        out[foot[meet]] = True
+        return out

@@ -38,6 +38,50 @@ def test_raster_cells_are_clear_at_every_heading_and_deep_cells_are_in_it(name):
     assert clear[deep].all()
 
 
+@pytest.mark.parametrize("name", ["c06_curved_63h4r", "c15_l_fence_43h3r", "c16_obstacles_55h2r",
+                                  "c41_large_240h5r"])
+def test_the_footprint_test_answers_as_shapely_on_its_polygons(name):
+    """``footprints_ok`` (corners in the fence, then the ring edges near each bit against the rectangle,
+    by hand) gives shapely's answer on the footprint polygons (inside the fence, off every obstacle):
+    curved and L-shaped fences and obstacles, footprints scattered over the bench and crowded round
+    every boundary, at the slacks the screens use."""
+    from dp3_cp.geometry import footprint_polygons
+
+    inst = load_instance(CORPUS / f"{name}.json")
+    model = inst.model_of(inst.rigs[0].id)
+    world = CollisionWorld(inst, model)
+    rng = np.random.default_rng(11)
+    x0, y0, x1, y1 = world.fence.bounds
+    xs, ys = [rng.uniform(x0, x1, 4000)], [rng.uniform(y0, y1, 4000)]
+    rings = [world.fence.exterior] + ([g.exterior for g in getattr(world.obstacles, "geoms", [world.obstacles])]
+                                      if world.obstacles is not None else [])
+    for ring in rings:
+        pts = shapely.line_interpolate_point(ring, rng.uniform(0, ring.length, 4000))
+        xs.append(shapely.get_x(pts) + rng.normal(0, 6, 4000))
+        ys.append(shapely.get_y(pts) + rng.normal(0, 6, 4000))
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    h = rng.uniform(-np.pi, np.pi, len(x))
+    for slack in (0.0, 0.05):
+        polys = footprint_polygons(x, y, h, model, world.margin - slack)
+        want = shapely.contains(world.fence, polys)
+        if world.obstacles is not None:
+            want &= ~shapely.intersects(world.obstacles, polys)
+        assert 0.1 * len(x) < want.sum() < 0.9 * len(x)  # both answers well represented
+        assert (world.footprints_ok(x, y, h, slack) == want).all()
+
+
+def test_a_segment_meets_a_box_when_it_crosses_touches_or_lies_in_it():
+    """``segments_meet_boxes`` on hand-made segments against the box [-1, 2] x [-1, 1]: crossing it,
+    inside it, touching a corner, beside it, and one whose bounding box overlaps the box's while the
+    segment passes the corner by (only the third separating axis, the segment's normal, tells)."""
+    from dp3_cp.geometry import segments_meet_boxes
+
+    seg = np.array([[-3.0, 0.0, 3.0, 0.2], [0.5, 0.5, 0.6, 0.7], [3.0, 2.0, 2.0, 1.0], [3.0, -3.0, 3.0, 3.0],
+                    [1.5, 2.0, 3.0, 0.5], [-1.0, 1.0, 2.0, 1.0]])
+    got = segments_meet_boxes(seg[:, 0], seg[:, 1], seg[:, 2], seg[:, 3], -1.0, 2.0, 1.0)
+    assert got.tolist() == [True, True, True, False, False, True]
+
+
 @pytest.mark.parametrize("step", [0.25, 0.5])
 def test_the_fast_pile_test_answers_as_the_full_one(step):
     """``meets_holes`` (holes out of reach dropped, every k-th sample first) gives the answer of the
