@@ -28,11 +28,12 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from ..geometry import footprint_corners, segments_meet_boxes
+from ..geometry import footprint_corners, footprint_polygons, segments_meet_boxes
 from ..instance import Instance, RigModel
 
 RASTER_CELL = 0.5  #: m, cell of the raster of certainly clear bit positions
 QUAD_SEGS = 8  #: segments per quarter circle of the buffers that bound the raster's clear region
+FEW = 64  #: footprints per call below which shapely tests their polygons (its per-call cost is lower there)
 TREE_EDGES = 48  #: ring edges above which the footprint tests look the edges near each bit up in an STRtree
 
 
@@ -73,10 +74,18 @@ class CollisionWorld:
         A rectangle is inside the fence when its four corners are (shapely ``contains_xy``, no
         polygons built) and, with a fence that is not convex, the fence's ring does not meet it; it
         meets an obstacle when a corner lies in one or an obstacle's ring meets it
-        (:func:`~dp3_cp.geometry.segments_meet_boxes`, on the ring edges near each bit).
+        (:func:`~dp3_cp.geometry.segments_meet_boxes`, on the ring edges near each bit). Calls on fewer
+        than ``FEW`` footprints test their shapely polygons instead (the same answers; numpy's
+        per-step overhead is larger there).
         """
         grow = self.margin - slack
         x, y, h = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, h))
+        if len(x) < FEW and (self._fence_edges is not None or self._obstacle_edges is not None):
+            polys = footprint_polygons(x, y, h, self.model, grow)  # few: shapely's calls cost less
+            ok = shapely.contains(self.fence, polys)
+            if self.obstacles is not None:
+                ok &= ~shapely.intersects(self.obstacles, polys)
+            return ok
         c = footprint_corners(x, y, h, self.model, grow)
         cx, cy = c[..., 0].ravel(), c[..., 1].ravel()
         ok = shapely.contains_xy(self.fence, cx, cy).reshape(-1, 4).all(axis=1)

@@ -42,9 +42,10 @@ def test_raster_cells_are_clear_at_every_heading_and_deep_cells_are_in_it(name):
                                   "c41_large_240h5r"])
 def test_the_footprint_test_answers_as_shapely_on_its_polygons(name):
     """``footprints_ok`` (corners in the fence, then the ring edges near each bit against the rectangle,
-    by hand) gives shapely's answer on the footprint polygons (inside the fence, off every obstacle):
-    curved and L-shaped fences and obstacles, footprints scattered over the bench and crowded round
-    every boundary, at the slacks the screens use."""
+    by hand; calls on few footprints: shapely on their polygons) gives shapely's answer on the footprint
+    polygons (inside the fence, off every obstacle): curved and L-shaped fences and obstacles,
+    footprints scattered over the bench and crowded round every boundary, at the slacks the screens
+    use, in one call and in calls of ten."""
     from dp3_cp.geometry import footprint_polygons
 
     inst = load_instance(CORPUS / f"{name}.json")
@@ -68,6 +69,8 @@ def test_the_footprint_test_answers_as_shapely_on_its_polygons(name):
             want &= ~shapely.intersects(world.obstacles, polys)
         assert 0.1 * len(x) < want.sum() < 0.9 * len(x)  # both answers well represented
         assert (world.footprints_ok(x, y, h, slack) == want).all()
+        few = [world.footprints_ok(x[k:k + 10], y[k:k + 10], h[k:k + 10], slack) for k in range(0, 2000, 10)]
+        assert (np.concatenate(few) == want[:2000]).all()  # calls on few footprints (shapely's polygons)
 
 
 def test_a_segment_meets_a_box_when_it_crosses_touches_or_lies_in_it():
