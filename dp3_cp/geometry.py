@@ -23,6 +23,12 @@ def wrap_angle(a):
         (float(a) + math.pi) % (2 * math.pi) - math.pi
 
 
+def footprint_box(model: RigModel, inflate: float = 0.0) -> tuple[float, float, float]:
+    """The footprint in the bit's own frame, ``(rear, front, half)`` (m): it spans ``[rear, front]`` along the
+    heading and ``[-half, half]`` across; ``inflate`` grows each side."""
+    return -(model.bit_to_rear + inflate), model.bit_to_front + inflate, model.width / 2.0 + inflate
+
+
 def footprint_corners(x: np.ndarray, y: np.ndarray, heading: np.ndarray, model: RigModel,
                       inflate: float = 0.0) -> np.ndarray:
     """Corners (N, 4, 2) of the footprints at bit poses; ``inflate`` grows each side (m).
@@ -32,9 +38,7 @@ def footprint_corners(x: np.ndarray, y: np.ndarray, heading: np.ndarray, model: 
     x = np.atleast_1d(np.asarray(x, dtype=float))
     y = np.atleast_1d(np.asarray(y, dtype=float))
     h = np.atleast_1d(np.asarray(heading, dtype=float))
-    front = model.bit_to_front + inflate
-    rear = -(model.bit_to_rear + inflate)
-    half = model.width / 2.0 + inflate
+    rear, front, half = footprint_box(model, inflate)
     local = np.array([[front, half], [rear, half], [rear, -half], [front, -half]])  # (4, 2)
     c, s = np.cos(h)[:, None], np.sin(h)[:, None]
     cx = x[:, None] + c * local[None, :, 0] - s * local[None, :, 1]

@@ -28,7 +28,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon
 
-from ..geometry import footprint_corners, footprint_polygons, segments_meet_boxes
+from ..geometry import footprint_box, footprint_corners, footprint_polygons, segments_meet_boxes
 from ..instance import Instance, RigModel
 
 RASTER_CELL = 0.5  #: m, cell of the raster of certainly clear bit positions
@@ -89,7 +89,7 @@ class CollisionWorld:
         c = footprint_corners(x, y, h, self.model, grow)
         cx, cy = c[..., 0].ravel(), c[..., 1].ravel()
         ok = shapely.contains_xy(self.fence, cx, cy).reshape(-1, 4).all(axis=1)
-        box = (-(self.model.bit_to_rear + grow), self.model.bit_to_front + grow, self.model.width / 2.0 + grow)
+        box = footprint_box(self.model, grow)
         if self._fence_edges is not None and ok.any():
             ok[ok] = ~self._fence_edges.meet(x[ok], y[ok], h[ok], *box)
         if self._obstacle_edges is not None and ok.any():
