@@ -8,7 +8,7 @@ import pytest
 
 from dp3_cp.instance import Instance, Target
 from dp3_cp.patterns import bundled_patterns
-from dp3_cp.search.engine import SearchStats, Timeout, backtrack
+from dp3_cp.search.engine import SearchStats, Stalled, Timeout, backtrack
 from dp3_cp.search.heuristics import rank_headings, rank_successors
 from dp3_cp.topology import hole_points, instance_rows, row_end_distances
 
@@ -80,6 +80,44 @@ def test_backtracking_exhausts_and_times_out():
     assert st == []  # every value taken out again
     with pytest.raises(Timeout):
         backtrack([], [Queens(12)], time.monotonic() - 1.0)
+
+
+class Shallow:
+    """Five decisions of 40 values each, where every value of the fourth fails (a dead end found
+    anew under each of the 40**3 first three): the search never gets deeper than three."""
+
+    name = "shallow"
+
+    def variables(self, st):
+        return [len(st)] if len(st) < 5 else []
+
+    def choose(self, st, vs):
+        return vs[0]
+
+    def values(self, st, var):
+        return iter(range(40))
+
+    def apply(self, st, var, v):
+        if var >= 3:
+            return None
+        st.append(v)
+        return v
+
+    def undo(self, st, token):
+        assert st.pop() == token
+
+
+def test_a_search_that_goes_no_deeper_stalls_and_one_that_does_not_runs_on():
+    stats = SearchStats()
+    t0 = time.monotonic()
+    with pytest.raises(Stalled):
+        backtrack([], [Shallow()], t0 + 30.0, stats, stall_s=0.2)
+    assert stats.max_depth == 3 and time.monotonic() - t0 < 30.0  # stalled, not timed out
+    with pytest.raises(Timeout) as got:  # without a stall time: on to the deadline
+        backtrack([], [Shallow()], time.monotonic() + 0.3)
+    assert not isinstance(got.value, Stalled)
+    st: list[int] = []
+    assert backtrack(st, [Queens(8)], time.monotonic() + 30.0, stall_s=5.0) and len(st) == 8
 
 
 def two_rows() -> Instance:

@@ -60,3 +60,25 @@ def test_row_plan_is_checked(instances_dir):
     with pytest.raises(InputError, match="unknown rigs"):
         solve_search(inst, time_limit=5, row_plan={"R1": [1], "R9": [2]})
 
+
+
+def test_a_stalled_phase_leaves_its_time_to_the_next(tiny1, monkeypatch):
+    """The forward phases stall (faked here: the engine raises Stalled at once); each is given a stall
+    time, the last phase none, and the backward phase that follows plans tiny1, verified."""
+    from dp3_cp.search import solve as search_solve
+    from dp3_cp.search.engine import Stalled
+
+    real, seen = search_solve.backtrack, []
+
+    def fake(st, problems, deadline, stats, progress=None, stall_s=None):
+        seen.append((st.backward, stall_s))
+        if not st.backward:
+            raise Stalled()
+        return real(st, problems, deadline, stats, progress, stall_s=stall_s)
+    monkeypatch.setattr(search_solve, "backtrack", fake)
+    res = solve_search(tiny1, time_limit=60, patterns=True, seed=0)
+    assert res.status == FEASIBLE and verify(tiny1, res.plan) == []
+    assert [b for b, _ in seen] == [False, False, True]
+    assert all(s is not None and 0 < s <= search_solve.STALL_SHARE * 60 for _, s in seen[:2]) and seen[2][1] is None
+    assert res.stats["direction"] == "backward"
+    assert sum("its time left to the next" in d for d in res.diagnosis) == 2

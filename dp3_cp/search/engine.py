@@ -108,6 +108,10 @@ class Timeout(Exception):
     """The search ran out of time."""
 
 
+class Stalled(Timeout):
+    """The search went no deeper than its deepest partial assignment for ``stall_s`` seconds."""
+
+
 class Backjump(Exception):
     """Raised by a sub-problem's ``values`` when the variable can have no value whatever the
     decisions of the sub-problems in ``skip`` were: the engine undoes those decisions at once
@@ -120,16 +124,17 @@ class Backjump(Exception):
 
 def backtrack(state: Any, problems: Sequence[SubProblem], deadline: float,
               stats: SearchStats | None = None, progress: Callable[[SearchStats], None] | None = None,
-              progress_every_s: float = 5.0) -> bool:
+              progress_every_s: float = 5.0, stall_s: float | None = None) -> bool:
     """Run the search; True when no variable is left (a solution), False when the space is exhausted.
 
-    Raises :class:`Timeout` when ``time.monotonic()`` passes ``deadline``; the state is then
+    Raises :class:`Timeout` when ``time.monotonic()`` passes ``deadline``, and :class:`Stalled`
+    when ``stall_s`` seconds passed since the search last went deeper than ever before; the state is then
     left as it was at that moment (a partial assignment). ``progress`` is called with the
     statistics at most every ``progress_every_s`` seconds.
     """
     stats = stats if stats is not None else SearchStats()
     stack: list[_Frame] = []
-    last_report = time.monotonic()
+    last_report = deeper_at = time.monotonic()
 
     def timed(name: str, fn, *args):
         t0 = time.monotonic()
@@ -161,6 +166,8 @@ def backtrack(state: Any, problems: Sequence[SubProblem], deadline: float,
         now = time.monotonic()
         if now > deadline:
             raise Timeout()
+        if stall_s is not None and now - deeper_at > stall_s:
+            raise Stalled()
         if progress is not None and now - last_report >= progress_every_s:
             progress(stats)
             last_report = now
@@ -194,4 +201,5 @@ def backtrack(state: Any, problems: Sequence[SubProblem], deadline: float,
             if name not in skip:
                 skip = frozenset()
         stack.append(frame)
-        stats.max_depth = max(stats.max_depth, len(stack))
+        if len(stack) > stats.max_depth:
+            stats.max_depth, deeper_at = len(stack), time.monotonic()

@@ -22,7 +22,7 @@ from ..plan import Plan
 from ..realise import RigSchedule, Visit, realise
 from ..result import FEASIBLE, NO_PLAN, Result
 from ..topology import hole_points, instance_rows, open_holes, row_end_distances
-from .engine import SearchStats, Timeout, backtrack
+from .engine import SearchStats, Stalled, Timeout, backtrack
 from .allocation import AllocationProblem
 from .coordination import Coordination
 from .motion import Motion
@@ -31,6 +31,7 @@ from .sequencing import Sequencing
 from .temporal import Temporal
 
 SOLVER_NAME = "search"
+STALL_SHARE = 0.25  #: a phase with a phase after it ends when it went no deeper for this share of its time
 
 
 def solve_search(instance: Instance, time_limit: float = 60.0,
@@ -55,7 +56,9 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     :mod:`.motion`), ``"backward"`` (from its last hole, the paper's own formulation, see
     :mod:`.sequencing`), or ``"both"`` (the default): forward as above in ``forward_share`` of the
     time limit, then, without a plan, backward in the time left (each phase a fresh search; the
-    oracle's motions are kept). A row plan is always driven forward, without breaks.
+    oracle's motions are kept; a phase with another after it ends, its time going to the next, once it
+    went no deeper than before for ``STALL_SHARE`` of its time: on c42 of the corpus the forward
+    phases stall at 241-245 of 292 holes within 7 s). A row plan is always driven forward, without breaks.
     Status FEASIBLE with a verified
     plan, or NO_PLAN (time limit reached, search space exhausted, or a plan that failed the
     verifier; ``diagnosis`` says which).
@@ -82,7 +85,8 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
         left = max(0.0, deadline - time.monotonic())
         phase_deadline = min(deadline, time.monotonic() + (share / rest if rest > 0 else 1.0) * left)
         ph = _Phase(instance, counting, pats, seed, row_plan, backward, breaks, phase_deadline)
-        ph.run(log, t_start)
+        last = i == len(legs) - 1
+        ph.run(log, t_start, None if last else STALL_SHARE * (phase_deadline - time.monotonic()))
         if ph.found:
             plan, problems_found = realise_plan(instance, oracle, ph.st, {
                 "name": SOLVER_NAME, "status": FEASIBLE, "wall_s": round(time.monotonic() - t_start, 3),
@@ -149,9 +153,9 @@ class _Phase:
         self.t0 = time.monotonic()
         self.wall_s = 0.0
 
-    def run(self, log: Callable[[str], None] | None, t_start: float) -> None:
-        """Search until a solution, an exhausted space or the deadline; the outcome in ``found`` and
-        ``diagnosis``."""
+    def run(self, log: Callable[[str], None] | None, t_start: float, stall_s: float | None = None) -> None:
+        """Search until a solution, an exhausted space, the deadline or (``stall_s``) ``stall_s`` seconds
+        without going deeper than before; the outcome in ``found`` and ``diagnosis``."""
         st, stats, n = self.st, self.stats, len(self.instance.targets)
         problems = [self.motion, self.seq, self.alloc, Temporal(), Coordination()]
 
@@ -163,10 +167,16 @@ class _Phase:
                     f"oracle calls {self.counting.calls}")
 
         try:
-            self.found = backtrack(st, problems, self.deadline, stats, progress if log is not None else None)
+            self.found = backtrack(st, problems, self.deadline, stats, progress if log is not None else None,
+                                   stall_s=stall_s)
             if not self.found:
                 self.diagnosis.append("search space exhausted: no combination of the heuristics' values is feasible")
                 self.diagnosis += stats.stuck()
+        except Stalled:
+            self.diagnosis.append(f"no deeper than {stats.max_depth} decisions for {stall_s:.3g} s: the phase "
+                                  f"ended after {time.monotonic() - self.t0:.3g} s ({len(st.order)}/{n} holes "
+                                  f"sequenced), its time left to the next")
+            self.diagnosis += stats.stuck()
         except Timeout:
             self.diagnosis.append(f"time limit of {self.deadline - self.t0:.3g} s reached "
                                   f"({len(st.order)}/{n} holes sequenced, {len(st.heading)} with a heading"
