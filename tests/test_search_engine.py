@@ -116,6 +116,9 @@ def test_a_search_that_goes_no_deeper_stalls_and_one_that_does_not_runs_on():
     with pytest.raises(Timeout) as got:  # without a stall time: on to the deadline
         backtrack([], [Shallow()], time.monotonic() + 0.3)
     assert not isinstance(got.value, Stalled)
+    with pytest.raises(Timeout) as got:  # a state that counts as advanced (here: depth 3) restarts the clock
+        backtrack([], [Shallow()], time.monotonic() + 0.5, stall_s=0.1, advanced=lambda st: len(st) == 3)
+    assert not isinstance(got.value, Stalled)
     st: list[int] = []
     assert backtrack(st, [Queens(8)], time.monotonic() + 30.0, stall_s=5.0) and len(st) == 8
 

@@ -70,11 +70,12 @@ def test_a_stalled_phase_leaves_its_time_to_the_next(tiny1, monkeypatch):
 
     real, seen = search_solve.backtrack, []
 
-    def fake(st, problems, deadline, stats, progress=None, stall_s=None):
+    def fake(st, problems, deadline, stats, progress=None, stall_s=None, advanced=None):
         seen.append((st.backward, stall_s))
+        assert advanced(st) is False  # nothing sequenced yet: the order is not complete
         if not st.backward:
             raise Stalled()
-        return real(st, problems, deadline, stats, progress, stall_s=stall_s)
+        return real(st, problems, deadline, stats, progress, stall_s=stall_s, advanced=advanced)
     monkeypatch.setattr(search_solve, "backtrack", fake)
     res = solve_search(tiny1, time_limit=60, patterns=True, seed=0)
     assert res.status == FEASIBLE and verify(tiny1, res.plan) == []

@@ -124,11 +124,13 @@ class Backjump(Exception):
 
 def backtrack(state: Any, problems: Sequence[SubProblem], deadline: float,
               stats: SearchStats | None = None, progress: Callable[[SearchStats], None] | None = None,
-              progress_every_s: float = 5.0, stall_s: float | None = None) -> bool:
+              progress_every_s: float = 5.0, stall_s: float | None = None,
+              advanced: Callable[[Any], bool] | None = None) -> bool:
     """Run the search; True when no variable is left (a solution), False when the space is exhausted.
 
     Raises :class:`Timeout` when ``time.monotonic()`` passes ``deadline``, and :class:`Stalled`
-    when ``stall_s`` seconds passed since the search last went deeper than ever before; the state is then
+    when ``stall_s`` seconds passed since the search last went deeper than ever before or stood in a
+    state where ``advanced(state)`` holds (the solve's: every hole sequenced); the state is then
     left as it was at that moment (a partial assignment). ``progress`` is called with the
     statistics at most every ``progress_every_s`` seconds.
     """
@@ -166,8 +168,11 @@ def backtrack(state: Any, problems: Sequence[SubProblem], deadline: float,
         now = time.monotonic()
         if now > deadline:
             raise Timeout()
-        if stall_s is not None and now - deeper_at > stall_s:
-            raise Stalled()
+        if stall_s is not None:
+            if advanced is not None and advanced(state):
+                deeper_at = now
+            elif now - deeper_at > stall_s:
+                raise Stalled()
         if progress is not None and now - last_report >= progress_every_s:
             progress(stats)
             last_report = now

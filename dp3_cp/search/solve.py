@@ -56,9 +56,11 @@ def solve_search(instance: Instance, time_limit: float = 60.0,
     :mod:`.motion`), ``"backward"`` (from its last hole, the paper's own formulation, see
     :mod:`.sequencing`), or ``"both"`` (the default): forward as above in ``forward_share`` of the
     time limit, then, without a plan, backward in the time left (each phase a fresh search; the
-    oracle's motions are kept; a phase with another after it ends, its time going to the next, once it
-    went no deeper than before for ``STALL_SHARE`` of its time: on c42 of the corpus the forward
-    phases stall at 241-245 of 292 holes within 7 s). A row plan is always driven forward, without breaks.
+    oracle's motions are kept; a phase with another after it ends, its time going to the next, once for
+    ``STALL_SHARE`` of its time it went no deeper than before and held no complete order: on c42 of the
+    corpus the forward phases stall at 241-245 of 292 holes within 7 s; on c37 the forward phase holds
+    a complete order for seconds at a time while it searches the coordination, and plans it at 19 s).
+    A row plan is always driven forward, without breaks.
     Status FEASIBLE with a verified
     plan, or NO_PLAN (time limit reached, search space exhausted, or a plan that failed the
     verifier; ``diagnosis`` says which).
@@ -155,7 +157,8 @@ class _Phase:
 
     def run(self, log: Callable[[str], None] | None, t_start: float, stall_s: float | None = None) -> None:
         """Search until a solution, an exhausted space, the deadline or (``stall_s``) ``stall_s`` seconds
-        without going deeper than before; the outcome in ``found`` and ``diagnosis``."""
+        without going deeper than before nor holding a complete order; the outcome in ``found`` and
+        ``diagnosis``."""
         st, stats, n = self.st, self.stats, len(self.instance.targets)
         problems = [self.motion, self.seq, self.alloc, Temporal(), Coordination()]
 
@@ -168,12 +171,13 @@ class _Phase:
 
         try:
             self.found = backtrack(st, problems, self.deadline, stats, progress if log is not None else None,
-                                   stall_s=stall_s)
+                                   stall_s=stall_s, advanced=lambda s: len(s.order) == n)
             if not self.found:
                 self.diagnosis.append("search space exhausted: no combination of the heuristics' values is feasible")
                 self.diagnosis += stats.stuck()
         except Stalled:
-            self.diagnosis.append(f"no deeper than {stats.max_depth} decisions for {stall_s:.3g} s: the phase "
+            self.diagnosis.append(f"no deeper than {stats.max_depth} decisions nor a complete order for "
+                                  f"{stall_s:.3g} s: the phase "
                                   f"ended after {time.monotonic() - self.t0:.3g} s ({len(st.order)}/{n} holes "
                                   f"sequenced), its time left to the next")
             self.diagnosis += stats.stuck()
