@@ -93,7 +93,8 @@ def test_both_directions_fall_back_to_backward():
     phases = res.stats["phases"]
     assert [p["direction"] for p in phases] == ["forward", "forward with breaks", "backward"]
     assert not phases[0]["found"] and not phases[1]["found"] and phases[2]["found"]
-    assert any(d.startswith("forward: time limit of") for d in res.diagnosis)
+    # the forward phase ended at its time limit, or stalled and left its time to the next phases
+    assert any(d.startswith(("forward: time limit of", "forward: no deeper than")) for d in res.diagnosis)
 
 
 class _Oracle:
