@@ -61,7 +61,6 @@ def test_row_plan_is_checked(instances_dir):
         solve_search(inst, time_limit=5, row_plan={"R1": [1], "R9": [2]})
 
 
-
 def test_a_stalled_phase_leaves_its_time_to_the_next(tiny1, monkeypatch):
     """The forward phases stall (faked here: the engine raises Stalled at once); each is given a stall
     time, the last phase none, and the backward phase that follows plans tiny1, verified."""

@@ -109,7 +109,8 @@ class Timeout(Exception):
 
 
 class Stalled(Timeout):
-    """The search went no deeper than its deepest partial assignment for ``stall_s`` seconds."""
+    """For ``stall_s`` seconds the search went no deeper than its deepest partial assignment and stood
+    in no state its caller counts as advanced (see :func:`backtrack`)."""
 
 
 class Backjump(Exception):

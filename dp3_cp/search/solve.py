@@ -31,7 +31,8 @@ from .sequencing import Sequencing
 from .temporal import Temporal
 
 SOLVER_NAME = "search"
-STALL_SHARE = 0.25  #: a phase with a phase after it ends when it went no deeper for this share of its time
+STALL_SHARE = 0.25  #: a phase with a phase after it ends when, for this share of its time, it went no deeper
+#: and held no complete order
 
 
 def solve_search(instance: Instance, time_limit: float = 60.0,
@@ -177,9 +178,8 @@ class _Phase:
                 self.diagnosis += stats.stuck()
         except Stalled:
             self.diagnosis.append(f"no deeper than {stats.max_depth} decisions nor a complete order for "
-                                  f"{stall_s:.3g} s: the phase "
-                                  f"ended after {time.monotonic() - self.t0:.3g} s ({len(st.order)}/{n} holes "
-                                  f"sequenced), its time left to the next")
+                                  f"{stall_s:.3g} s: the phase ended after {time.monotonic() - self.t0:.3g} s "
+                                  f"({len(st.order)}/{n} holes sequenced), its time left to the next")
             self.diagnosis += stats.stuck()
         except Timeout:
             self.diagnosis.append(f"time limit of {self.deadline - self.t0:.3g} s reached "
