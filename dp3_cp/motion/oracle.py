@@ -135,8 +135,11 @@ class Oracle(Queries, TableBuilder, ViaMotions):
         self._retargeted: collections.OrderedDict[tuple, tuple] = collections.OrderedDict()
         self._repeated: set[tuple] = set()  #: relative poses a table meets more than once
         self._predicted: collections.OrderedDict[tuple, LocalPath] = collections.OrderedDict()  #: rounded poses
+        #: per manoeuvre prefix, whether it meets the piles of a query (:meth:`~.query.Queries._prefixes_met`)
+        self._met: collections.OrderedDict[tuple, object] = collections.OrderedDict()
         self._memo: dict[tuple, tuple[Transition | None, int, int, bool]] = {}
         self._endpoint_ok: dict[tuple, bool] = {}
+        self._dwell: dict[tuple, frozenset[str]] = {}  #: (model name, endpoint) -> holes its footprint touches
         self._radius: float | None = None  #: the tables' neighbour radius (m), once computed
         self._staging: dict[str, tuple] = {}  #: rig id -> its staging poses (:mod:`.via`)
         self._via_memo: dict[tuple, Transition | None] = {}  #: motions through staging poses, by query
@@ -225,8 +228,14 @@ class Oracle(Queries, TableBuilder, ViaMotions):
         return self._endpoint_ok[key]
 
     def dwell_touches(self, endpoint: Endpoint, model: RigModel) -> frozenset[str]:
-        p = self.pose(endpoint)
-        return self.world(model).dwell_touches(p.x, p.y, p.heading, endpoint.ref)
+        """The holes (ids, not the endpoint's own) whose piles the footprint standing on the endpoint touches
+        (kept: every query around piles asks it of both its ends)."""
+        key = (model.name, endpoint)
+        hit = self._dwell.get(key)
+        if hit is None:
+            p = self.pose(endpoint)
+            hit = self._dwell[key] = self.world(model).dwell_touches(p.x, p.y, p.heading, endpoint.ref)
+        return hit
 
     # -- single transitions ------------------------------------------------------------------
     def transition(self, rig_id: str, origin: Endpoint, dest: Endpoint,

@@ -57,6 +57,8 @@ class Queries:
         scales and winding) and checked exactly. Only if none passes, and ``exact_fallback``,
         are the exact candidates of the true pose planned and checked.
         """
+        if avoid and (self.dwell_touches(origin, model) | self.dwell_touches(dest, model)) & avoid:
+            return None  # every word's first sample is the origin pose and its last the destination's
         o, g = self.pose(origin), self.pose(dest)
         c, s = math.cos(o.heading), math.sin(o.heading)
         dx, dy = g.x - o.x, g.y - o.y
@@ -154,8 +156,13 @@ class Queries:
         model, origin, o, avoid_idx = ctx[0], ctx[1], ctx[3], ctx[6]
         if not len(avoid_idx):
             return None
-        return screen.prefix_keys(lst, model, self.params.step).piles_met(self._world_from(model, origin), o,
-                                                                         avoid_idx)
+        pk = screen.prefix_keys(lst, model, self.params.step)
+        # kept (least recently used dropped first): a search from one origin asks it of every destination
+        key = (pk, model.name, origin, avoid_idx.tobytes())  # pk itself: kept alive, its identity not reused
+        hit = self._lru_get(self._met, key)
+        if hit is None:
+            hit = self._lru_put(self._met, key, pk.piles_met(self._world_from(model, origin), o, avoid_idx))
+        return hit
 
     def _tier_screen(self, model: RigModel, lst, leave: bool) -> screen.TierScreen:
         screen.screen_lists([lst], model, self.params.step, model.pile_radius + self.params.margin, leave)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import shapely
 
 from ..instance import RigModel
 from . import path as pth
@@ -124,23 +125,46 @@ class PrefixKeys:
                                          origin_pile_distance(past[:, 1], past[:, 2], past[:, 3], model).min())
         self.samples, self.sample_owner = np.concatenate(samples), np.concatenate(owners)
         self.sample_reach = float(np.hypot(self.samples[:, 0], self.samples[:, 1]).max()) if len(self.samples) else 0.0
+        self._tree: tuple | None = None  #: (footprint size, STRtree over footprint centres, half diagonal)
 
     def piles_met(self, world, o, holes: np.ndarray) -> np.ndarray:
         """Per prefix (P,): whether its samples placed at origin pose ``o`` (as a placed word's are, to the
         last bit) put the footprint within the touch distance of a hole of ``holes`` (indices into
-        ``world``): every word made of that prefix fails the pile test of a query avoiding those holes."""
+        ``world``): every word made of that prefix fails the pile test of a query avoiding those holes.
+
+        Only the (sample, hole) pairs whose footprint centre lies within the footprint's half diagonal plus
+        the touch distance of the hole can meet (an STRtree over the samples' footprint centres in the
+        origin's frame finds them); those are measured as before, in the world frame."""
         met = np.zeros(self.n, bool)
         near = holes[np.hypot(world.tx[holes] - o.x, world.ty[holes] - o.y)
                      < self.sample_reach + world.circumradius + world.touch_dist]
         if not len(near) or not len(self.samples):
             return met
         c, s = math.cos(o.heading), math.sin(o.heading)
-        lx, ly = self.samples[:, 0], self.samples[:, 1]
-        path = np.column_stack([np.zeros(len(lx)), o.x + c * lx - s * ly, o.y + s * lx + c * ly,
-                                o.heading + self.samples[:, 2]])
-        hit = world.hole_distances(path, near).min(axis=1) < world.touch_dist
-        met[np.unique(self.sample_owner[hit])] = True
+        dx, dy = world.tx[near] - o.x, world.ty[near] - o.y
+        tree, reach = self._centre_tree(world)
+        hole, smp = tree.query(shapely.points(c * dx + s * dy, -s * dx + c * dy), predicate="dwithin",
+                               distance=reach + world.touch_dist + 1e-3)
+        if not len(smp):
+            return met
+        lx, ly, lh = self.samples[smp, 0], self.samples[smp, 1], self.samples[smp, 2]
+        x, y, h = o.x + c * lx - s * ly, o.y + s * lx + c * ly, o.heading + lh
+        d = world.pair_distances(near[hole], x, y, h)
+        met[np.unique(self.sample_owner[smp[d < world.touch_dist]])] = True
         return met
+
+    def _centre_tree(self, world) -> tuple[shapely.STRtree, float]:
+        """An STRtree over the samples' footprint centres (origin's frame) and the footprint's half
+        diagonal (m), of ``world``'s footprint (built once per footprint size)."""
+        m = world.model
+        key = (m.bit_to_front, m.bit_to_rear, m.width)
+        if self._tree is None or self._tree[0] != key:
+            mid = (m.bit_to_front - m.bit_to_rear) / 2.0
+            cx = self.samples[:, 0] + mid * np.cos(self.samples[:, 2])
+            cy = self.samples[:, 1] + mid * np.sin(self.samples[:, 2])
+            half = math.hypot((m.bit_to_front + m.bit_to_rear) / 2.0, m.width / 2.0)
+            self._tree = (key, shapely.STRtree(shapely.points(cx, cy)), half)
+        return self._tree[1], self._tree[2]
 
 
 _PREFIX_KEYS: dict[tuple, PrefixKeys] = {}

@@ -244,6 +244,10 @@ class CollisionWorld:
         x, y, h = path[:, 1:2], path[:, 2:3], path[:, 3:4]
         return self._footprint_distance(self.tx[holes][None, :] - x, self.ty[holes][None, :] - y, np.cos(h), np.sin(h))
 
+    def pair_distances(self, holes: np.ndarray, x: np.ndarray, y: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """(K,) distances (m) from hole ``holes[k]`` (indices) to the footprint at pose ``x[k], y[k], h[k]``."""
+        return self._footprint_distance(self.tx[holes] - x, self.ty[holes] - y, np.cos(h), np.sin(h))
+
     def _reachable(self, path: np.ndarray, holes: np.ndarray) -> np.ndarray:
         """The holes of ``holes`` (indices) some footprint of ``path`` may come within the touch distance of:
         the others are farther than the circumradius + touch distance from every bit position, tested on

@@ -340,6 +340,78 @@ def test_queries_around_piles_answer_as_without_the_prefix_screen(monkeypatch):
     assert sum(x is not None for x in plain) >= 5 and few < many  # answers found, and words left unsampled
 
 
+def test_prefix_pile_test_finds_what_every_sample_against_every_hole_finds(pv311, mh):
+    """The prefix pile test measures only the (sample, hole) pairs its STRtree of footprint centres pairs
+    up; its answer is that of every prefix sample measured against every hole, at origins all over the
+    bench, for a Pit Viper and a small rig."""
+    from dp3_cp.instance import Pose, load_instance
+    from dp3_cp.motion import screen
+
+    small = load_instance(Path(__file__).resolve().parents[2] / "instances" / "corpus" / "c54_small_rigs_43h2r.json")
+    rng = np.random.default_rng(5)
+    met_any = 0
+    for bench in (mh.make_bench(pv311, rows=3, per_row=4), small):
+        model = bench.model_of(bench.rigs[0].id)
+        o = Oracle(bench)
+        world, planner = o.world(model), o.planner(model)
+        for tier in (1, 2):
+            pk = screen.prefix_keys(planner._tier_list((9.0, 4.0, 1.0), True, tier), model, o.params.step)
+            for _ in range(40):
+                t = bench.targets[int(rng.integers(len(bench.targets)))]
+                p = Pose(t.x + rng.uniform(-2, 2), t.y + rng.uniform(-2, 2), rng.uniform(-math.pi, math.pi))
+                holes = np.sort(rng.choice(len(bench.targets), size=len(bench.targets) // 2, replace=False))
+                c, s = math.cos(p.heading), math.sin(p.heading)
+                lx, ly = pk.samples[:, 0], pk.samples[:, 1]
+                path = np.column_stack([np.zeros(len(lx)), p.x + c * lx - s * ly, p.y + s * lx + c * ly,
+                                        p.heading + pk.samples[:, 2]])
+                every = np.zeros(pk.n, bool)
+                every[np.unique(pk.sample_owner[world.hole_distances(path, holes).min(axis=1) < world.touch_dist])] = True
+                met = pk.piles_met(world, p, holes)
+                assert (met == every).all()
+                met_any += int(met.any() and not met.all())
+    assert met_any > 10  # origins where some prefixes meet a pile and others do not
+
+
+def test_a_query_whose_end_stands_on_a_pile_avoided_fails_at_once(monkeypatch):
+    """Every word starts at its origin pose and ends at its destination's, so a query around piles whose
+    origin or destination footprint touches one of them has no answer: the oracle says so without
+    sampling a word, and gives the answers of the full search to every query."""
+    from dp3_cp.instance import load_instance
+
+    inst = load_instance(Path(__file__).resolve().parents[2] / "instances" / "corpus" / "c54_small_rigs_43h2r.json")
+    rig = inst.rigs[0].id
+    ts = inst.targets
+    queries = []
+    for a in ts[:8]:
+        near = sorted(ts, key=lambda t: math.hypot(t.x - a.x, t.y - a.y))[1:7]
+        for b in near[:3]:
+            for ha in range(0, 8, 3):
+                for hb in range(0, 8, 3):
+                    queries.append((Endpoint.hole(a.id, ha), Endpoint.hole(b.id, hb), frozenset(t.id for t in near[3:])))
+
+    def answers():
+        o = Oracle(inst)
+        model, out, stood, sampled = o.model_of(rig), [], 0, 0
+        for a, b, piles in queries:
+            o.one_word(rig, a, b)  # the query with no piles first: the one around them starts from it
+            before = o.counters["local_paths"]
+            tr = o.one_word(rig, a, b, piles)
+            out.append(None if tr is None else (round(tr.duration_s, 9), tr.family, tr.cusps))
+            p, q = o.pose(a), o.pose(b)
+            world = o.world(model)
+            if (world.dwell_touches(p.x, p.y, p.heading, a.ref) | world.dwell_touches(q.x, q.y, q.heading, b.ref)) & piles:
+                stood += 1
+                sampled += o.counters["local_paths"] - before
+        return out, stood, sampled
+
+    quick, stood, sampled_quick = answers()
+    monkeypatch.setattr(Oracle, "dwell_touches", lambda self, endpoint, model: frozenset())
+    full, _, sampled_full = answers()
+    assert quick == full
+    assert sum(x is not None for x in full) >= 5 and stood >= 5
+    assert sampled_full > 0 and sampled_quick == 0
+
+
 def test_spiral_points_at_agree_with_the_sampling():
     from dp3_cp.motion import spiral
     for alpha, length in [(0.0, 5.0), (1.3, 14.0), (-3.9, 25.0)]:
