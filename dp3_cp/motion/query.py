@@ -49,7 +49,8 @@ class Queries:
 
     def _search(self, model: RigModel, origin: Endpoint, dest: Endpoint, avoid: frozenset[str],
                 max_tier: int, max_checks: int, exact_fallback: bool = True) -> Transition | None:
-        """Fastest clear candidate, tier by tier.
+        """Fastest clear candidate, tier by tier; None at once when the footprint on either end touches a pile
+        avoided (every word begins and ends there).
 
         When a hole-to-hole relative pose is not on the ``relpose_step`` grid (jittered benches), the
         candidates of the rounded pose are tried first: each one whose sampling (placed at the
