@@ -316,6 +316,29 @@ def _last_nearer(fence: Polygon, pos: Mapping[str, np.ndarray], rows: Sequence[S
     return bool(last < first)
 
 
+def cross_rows(pos: Mapping[str, np.ndarray], rows: Rows) -> list[list[str]]:
+    """The lines across ``rows``: chains of holes (:func:`chain_rows`) along ``rows.direction + pi / 2``,
+    ordered by their mean offset along ``rows.direction`` (the columns of a grid; zigzags on a
+    staggered pattern)."""
+    u = np.array([math.cos(rows.direction), math.sin(rows.direction)])
+    lines = chain_rows(pos, rows.direction + math.pi / 2)
+    lines.sort(key=lambda line: float(np.mean([pos[h] @ u for h in line])))
+    return lines
+
+
+def row_gap(pos: Mapping[str, np.ndarray], rows: Sequence[Sequence[str]], direction: float) -> float:
+    """The median distance (m) between adjacent rows of two holes or more (their mean offsets along
+    the normal of ``direction``, rad), pieces of one line (offsets within a quarter of the median
+    nearest-hole distance, as where an obstacle cuts a row) counted once; ``inf`` with fewer than
+    two such lines."""
+    n = np.array([-math.sin(direction), math.cos(direction)])
+    offsets = sorted(float(np.mean([pos[h] @ n for h in row])) for row in rows if len(row) >= 2)
+    steps = np.diff(offsets)
+    if steps.size:
+        steps = steps[steps > 0.25 * float(np.median(nearest_distances(np.array(list(pos.values())))))]
+    return float(np.median(steps)) if steps.size else math.inf
+
+
 def listed_rows(pos: Mapping[str, np.ndarray], cone: float = math.radians(35.0),
                 gap_factor: float = 1.6) -> list[list[str]]:
     """Rows from the order the holes are listed in (``pos`` in that order), as drill plans number

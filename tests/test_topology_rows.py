@@ -142,3 +142,36 @@ def test_order_rows_boustrophedon():
     seq = order_rows(rows, order=[1, 0])
     assert seq[:6] == list(rows.rows[1]) and seq[6:] == list(rows.rows[0])[::-1]
     assert len(order_rows(rows)) == 24
+
+
+def square(n_rows: int, per_row: int, spacing: float, burden: float, rot_deg: float, jitter: float, seed: int):
+    """Hole ids and positions of a square pattern (rows along +x of the pattern frame), and the true columns."""
+    rng = np.random.default_rng(seed)
+    ids, pts = [], []
+    for k in range(n_rows):
+        for i in range(per_row):
+            ids.append(f"H{k}_{i}")
+            pts.append((i * spacing + rng.uniform(-jitter, jitter), k * burden + rng.uniform(-jitter, jitter)))
+    cols = [[f"H{k}_{i}" for k in range(n_rows)] for i in range(per_row)]
+    return ids, np.array(rotate(pts, rot_deg)), cols
+
+
+@settings(max_examples=10, deadline=None)
+@given(rot=st.floats(0.0, 360.0), jitter=st.floats(0.0, 0.4), seed=st.integers(0, 1000))
+def test_cross_rows_are_the_columns_in_order_and_row_gaps_the_burden(rot, jitter, seed):
+    ids, pts, cols = square(4, 10, 3.6, 3.0, rot, jitter, seed)
+    rows = find_rows(neighbour_graph(ids, pts), seed=seed)
+    pos = dict(zip(ids, pts))
+    lines = topology.cross_rows(pos, rows)
+    assert sorted(map(frozenset, lines), key=sorted) == sorted(map(frozenset, cols), key=sorted)
+    order = [next(j for j, c in enumerate(cols) if set(c) == set(line)) for line in lines]
+    assert order in (list(range(10)), list(range(9, -1, -1)))  # in order along the rows
+    assert abs(topology.row_gap(pos, rows.rows, rows.direction) - 3.0) < 0.3
+    assert abs(topology.row_gap(pos, lines, rows.direction + math.pi / 2) - 3.6) < 0.3
+
+
+def test_row_gap_counts_the_pieces_of_one_line_once():
+    pos = {h: np.array(p, float) for h, p in {"a": (0, 0), "b": (4, 0), "c": (20, 0), "d": (24, 0),
+                                              "e": (0, 5), "f": (4, 5), "g": (0, 10), "h": (4, 10)}.items()}
+    assert topology.row_gap(pos, [["a", "b"], ["c", "d"], ["e", "f"], ["g", "h"]], 0.0) == 5.0  # a-b, c-d: one line
+    assert topology.row_gap(pos, [["a", "b"]], 0.0) == math.inf

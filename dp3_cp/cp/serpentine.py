@@ -44,9 +44,11 @@ import math
 import time
 from typing import Mapping
 
+import numpy as np
+
 from ..instance import Instance
 from ..motion.api import MotionOracle
-from ..topology import instance_rows
+from ..topology import cross_rows, instance_rows, row_gap
 from .arcs import Arcs, Option
 from .coordinate import Construction, coordinate
 from .headings import Steps, route_headings
@@ -57,22 +59,28 @@ MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in o
 BLOCK_IMBALANCE = 0.3  #: row blocks with a larger (max - min) / mean hole count are tried late
 LATE_BLOCKS = 2  #: ... after this many allocations of the serpentine order
 LARGE_HOLES = 150  #: benches with more holes get balanced serpentine runs instead of the search's allocations
+PILE_MARGIN = 0.08  #: m kept from a pile beside a rig when reading whether its rows are tight (the oracle's margin)
 POOL_SHARE = 0.25  #: share of the time to the deadline that gathering candidates may take
 
 
-def _oriented_rows(instance: Instance) -> tuple[list[list[str]], float] | None:
+def _oriented_rows(instance: Instance, across: bool = False) -> tuple[list[list[str]], float] | None:
     """Rows across the bench, each from its open end to its tight end, and the direction (rad) from
-    the open to the tight end (along which :func:`_preferred` reads "pointing back")."""
+    the open to the tight end (along which :func:`_preferred` reads "pointing back"); ``across``: the
+    lines across the rows instead (:func:`dp3_cp.topology.cross_rows`)."""
     if len(instance.targets) < 2:
         return None
     _, rows = instance_rows(instance)
     pos = {t.id: (t.x, t.y) for t in instance.targets}
+    lines, theta = rows.rows, rows.direction
+    if across:
+        lines = cross_rows({h: np.array(p) for h, p in pos.items()}, rows)
+        theta = rows.direction + math.pi / 2
     cx = sum(p.x for r in instance.rigs for p in (r.start, r.park)) / (2 * len(instance.rigs))
     cy = sum(p.y for r in instance.rigs for p in (r.start, r.park)) / (2 * len(instance.rigs))
     out = []
-    along = 0.0  # open -> tight displacement projected on the topology's row direction (m)
-    ux, uy = math.cos(rows.direction), math.sin(rows.direction)
-    for row in rows.rows:
+    along = 0.0  # open -> tight displacement projected on the lines' direction (m)
+    ux, uy = math.cos(theta), math.sin(theta)
+    for row in lines:
         row = list(row)
         a, b = pos[row[0]], pos[row[-1]]
         if math.hypot(b[0] - cx, b[1] - cy) < math.hypot(a[0] - cx, a[1] - cy):
@@ -81,7 +89,38 @@ def _oriented_rows(instance: Instance) -> tuple[list[list[str]], float] | None:
         along += (b[0] - a[0]) * ux + (b[1] - a[1]) * uy
         out.append(row)
     # the topology's direction points away from the fence; here it must point open -> tight end
-    return out, rows.direction if along >= 0.0 else rows.direction + math.pi
+    return out, theta if along >= 0.0 else theta + math.pi
+
+
+def _row_sets(instance: Instance) -> list[tuple[list[list[str]], float]]:
+    """The row sets the constructions run along, in order: the oriented rows (:func:`_oriented_rows`);
+    on a tight pattern, where a rig standing on a row with both its neighbour rows drilled would touch
+    their piles (row gap under the rig's width plus twice the pile radius and ``PILE_MARGIN``), and
+    the lines across the rows lie farther apart, those lines first. On such a bench a rig driving
+    along a row sweeps over the neighbour rows' piles whenever a collar off the line makes it steer
+    (12 m rigs on a surveyed 3.6 x 3 m grid); along the lines across it has room to."""
+    got = _oriented_rows(instance)
+    if got is None:
+        return []
+    pos = {t.id: np.array((t.x, t.y)) for t in instance.targets}
+    models = [instance.model_of(r.id) for r in instance.rigs]
+    reach = max(m.width + 2.0 * (m.pile_radius + PILE_MARGIN) for m in models)
+    gap = row_gap(pos, got[0], got[1])
+    if gap >= reach:
+        return [got]
+    across = _oriented_rows(instance, across=True)
+    if across is None or len(across[0]) in (1, len(instance.targets)) or row_gap(pos, *across) <= gap:
+        return [got]
+    return [across, got]
+
+
+def _rows_of(sets: list[tuple[list[list[str]], float]], cand: Mapping[str, list[str]]) -> int | None:
+    """The index in ``sets`` (:func:`_row_sets`) of the row set a candidate runs along: the one holding the
+    most of its consecutive holes in one row (the last, the topology's rows, on a tie); None with no sets."""
+    def along(rows: list[list[str]]) -> int:
+        row_of = {h: k for k, row in enumerate(rows) for h in row}
+        return sum(row_of[a] == row_of[b] for seq in cand.values() for a, b in zip(seq, seq[1:]))
+    return max(reversed(range(len(sets))), key=lambda k: along(sets[k][0]), default=None)
 
 
 def _split_rows(instance: Instance, rows: list[list[str]], m: int) -> list[list[list[str]]]:
@@ -332,10 +371,7 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
 
     Each rig's holes come from :func:`_candidates`; a candidate is skipped when the heading search
     finds no motions for some rig (or leaves a hole to no rig)."""
-    got = _oriented_rows(instance)
-    if got is None:
-        return
-    rows, direction = got
+    sets = _row_sets(instance)
     steps = Steps(arcs, oracle)
     everything = {t.id for t in instance.targets}
     from .model import _same_pose
@@ -350,19 +386,20 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
     pool = []
     now = time.monotonic()
     gather_until = None if deadline is None else now + POOL_SHARE * max(0.0, deadline - now)
-    for cand in itertools.islice(_candidates(instance, rows), 20 * limit):
+    for cand, got in itertools.islice(_in_turn(instance), 20 * limit * len(sets)):
         if gather_until is not None and time.monotonic() > gather_until and pool:
             break  # the search's allocations are slow to enumerate on large benches
-        if cand in pool or any(not seq and not idle_ok(r) for r, seq in cand.items()):
+        if any(cand == c for c, _ in pool) or any(not seq and not idle_ok(r) for r, seq in cand.items()):
             continue
         if set().union(*cand.values()) != everything or any(
                 not instance.may_drill(r, h) for r, seq in cand.items() for h in seq):
             continue
-        pool.append(cand)
-    lo = min((work(c) for c in pool), default=0.0)
-    pool.sort(key=lambda c: round((work(c) - lo) / max(1.0, 0.05 * lo)))  # balanced first, stable
+        pool.append((cand, got))
+    lo = min((work(c) for c, _ in pool), default=0.0)
+    pool.sort(key=lambda item: round((work(item[0]) - lo) / max(1.0, 0.05 * lo)))  # balanced first, stable
     seen: set = set()
-    for cand, facing in itertools.product(pool[:limit], (direction, direction + math.pi)):
+    for (cand, (rows, direction)), flip in itertools.product(pool[:limit], (0.0, math.pi)):
+        facing = direction + flip
         if deadline is not None and time.monotonic() > deadline:
             return
         opts, parks, ok = {}, {}, True
@@ -396,9 +433,23 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
 def candidates(instance: Instance, large: bool | None = None):
     """Rig id -> holes in drilling order, best first (:func:`_candidates` over the oriented rows;
     ``large`` True: the large benches' row runs and blocks, whatever the bench's size)."""
-    got = _oriented_rows(instance)
-    if got is not None:
-        yield from _candidates(instance, got[0], large)
+    for cand, _ in _in_turn(instance, large):
+        yield cand
+
+
+def _in_turn(instance: Instance, large: bool | None = None):
+    """``(candidate, (rows, direction))``: the candidates of each row set of :func:`_row_sets` in turn."""
+    def tagged(got):
+        for cand in _candidates(instance, got[0], large):
+            yield cand, got
+    streams = [tagged(got) for got in _row_sets(instance)]
+    while streams:
+        for stream in list(streams):
+            item = next(stream, None)
+            if item is None:
+                streams.remove(stream)
+            else:
+                yield item
 
 
 def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, space, cand: dict[str, list[str]],
@@ -408,15 +459,20 @@ def timed_construction(instance: Instance, oracle: MotionOracle, arcs: Arcs, spa
     at the drilled holes), and where that gives no timed routes (on long routes it runs out of its
     node budget), by the coordination's dynamic programme (exact for each rig's own piles, the
     preferences breaking ties; it takes the fastest park legs, which may cross each other's park
-    poses); ``dp`` True or False: that one only."""
-    got = _oriented_rows(instance)
-    if got is None:
+    poses); ``dp`` True or False: that one only. A candidate along the lines across the rows
+    (:func:`_row_sets`) has its headings by the dynamic programme first: on a surveyed 3.6 x 3 m
+    grid of 12 m rigs the depth-first search took 7-9 s per candidate and timed one of five, the
+    programme 0.3-8 s and timed two, with a TTC 0.59x the search's."""
+    sets = _row_sets(instance)
+    k = _rows_of(sets, cand)
+    if k is None:
         return None
-    rows, direction = got
+    rows, direction = sets[k]
+    order = (False, True) if k == len(sets) - 1 else (True, False)
     heads = arcs.headings
     senses = {r: _sense_of(instance, rows, seq, direction) for r, seq in cand.items()}
     prefer = {r: (lambda i, h, sense=senses[r]: _preferred(instance, heads[h], direction, sense[i])) for r in cand}
-    for by_dp in ((False, True) if dp is None else (dp,)):
+    for by_dp in (order if dp is None else (dp,)):
         if deadline is not None and time.monotonic() > deadline:
             break
         out = coordinate(instance, oracle, arcs, space, {r: list(seq) for r, seq in cand.items()}, prefer,
