@@ -308,18 +308,28 @@ def test_prefix_pile_screen_rejects_only_words_whose_samples_meet_a_pile(pv311, 
     assert rejected > 20 and failing > rejected
 
 
+def _corpus(name: str):
+    """A bench of the corpus in the repository."""
+    from dp3_cp.instance import load_instance
+    return load_instance(Path(__file__).resolve().parents[2] / "instances" / "corpus" / name)
+
+
+def _nearest(targets, a, n: int) -> list:
+    """The ``n`` targets nearest to target ``a`` (not ``a``), nearest first."""
+    return sorted(targets, key=lambda t: math.hypot(t.x - a.x, t.y - a.y))[1:n + 1]
+
+
 def test_queries_around_piles_answer_as_without_the_prefix_screen(monkeypatch):
     """On an irregular bench (off the rounded poses' grid: the re-solved candidates' branch, then the exact
     one), queries around piles give the very answers they give with the prefix screen off."""
-    from dp3_cp.instance import load_instance
     from dp3_cp.motion import screen
 
-    inst = load_instance(Path(__file__).resolve().parents[2] / "instances" / "corpus" / "c24_random_26h2r.json")
+    inst = _corpus("c24_random_26h2r.json")
     rig = inst.rigs[0].id
     ts = inst.targets
     queries = []
     for a in ts[:8]:
-        near = sorted(ts, key=lambda t: math.hypot(t.x - a.x, t.y - a.y))[1:6]
+        near = _nearest(ts, a, 5)
         piles = frozenset(t.id for t in near[2:])
         for b in near[:2]:
             for ha in (0, 3):
@@ -344,10 +354,10 @@ def test_prefix_pile_test_finds_what_every_sample_against_every_hole_finds(pv311
     """The prefix pile test measures only the (sample, hole) pairs its STRtree of footprint centres pairs
     up; its answer is that of every prefix sample measured against every hole, at origins all over the
     bench, for a Pit Viper and a small rig."""
-    from dp3_cp.instance import Pose, load_instance
+    from dp3_cp.instance import Pose
     from dp3_cp.motion import screen
 
-    small = load_instance(Path(__file__).resolve().parents[2] / "instances" / "corpus" / "c54_small_rigs_43h2r.json")
+    small = _corpus("c54_small_rigs_43h2r.json")
     rng = np.random.default_rng(5)
     met_any = 0
     for bench in (mh.make_bench(pv311, rows=3, per_row=4), small):
@@ -376,14 +386,12 @@ def test_a_query_whose_end_stands_on_a_pile_avoided_fails_at_once(monkeypatch):
     """Every word starts at its origin pose and ends at its destination's, so a query around piles whose
     origin or destination footprint touches one of them has no answer: the oracle says so without
     sampling a word, and gives the answers of the full search to every query."""
-    from dp3_cp.instance import load_instance
-
-    inst = load_instance(Path(__file__).resolve().parents[2] / "instances" / "corpus" / "c54_small_rigs_43h2r.json")
+    inst = _corpus("c54_small_rigs_43h2r.json")
     rig = inst.rigs[0].id
     ts = inst.targets
     queries = []
     for a in ts[:8]:
-        near = sorted(ts, key=lambda t: math.hypot(t.x - a.x, t.y - a.y))[1:7]
+        near = _nearest(ts, a, 6)
         for b in near[:3]:
             for ha in range(0, 8, 3):
                 for hb in range(0, 8, 3):
