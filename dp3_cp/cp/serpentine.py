@@ -48,6 +48,7 @@ import numpy as np
 
 from ..instance import Instance
 from ..motion.api import MotionOracle
+from ..motion.oracle import OracleParams
 from ..topology import cross_rows, instance_rows, row_gap
 from .arcs import Arcs, Option
 from .coordinate import Construction, coordinate
@@ -59,7 +60,6 @@ MAX_SPLITS = 20_000  #: row splits scored at most (cut positions enumerated in o
 BLOCK_IMBALANCE = 0.3  #: row blocks with a larger (max - min) / mean hole count are tried late
 LATE_BLOCKS = 2  #: ... after this many allocations of the serpentine order
 LARGE_HOLES = 150  #: benches with more holes get balanced serpentine runs instead of the search's allocations
-PILE_MARGIN = 0.08  #: m kept from a pile beside a rig when reading whether its rows are tight (the oracle's margin)
 POOL_SHARE = 0.25  #: share of the time to the deadline that gathering candidates may take
 
 
@@ -95,8 +95,8 @@ def _oriented_rows(instance: Instance, across: bool = False) -> tuple[list[list[
 def _row_sets(instance: Instance) -> list[tuple[list[list[str]], float]]:
     """The row sets the constructions run along, in order: the oriented rows (:func:`_oriented_rows`);
     on a tight pattern, where a rig standing on a row with both its neighbour rows drilled would touch
-    their piles (row gap under the rig's width plus twice the pile radius and ``PILE_MARGIN``), and
-    the lines across the rows lie farther apart, those lines first. On such a bench a rig driving
+    their piles (row gap under the rig's width plus twice the pile radius and the oracle's default
+    margin), and the lines across the rows lie farther apart, those lines first. On such a bench a rig driving
     along a row sweeps over the neighbour rows' piles whenever a collar off the line makes it steer
     (12 m rigs on a surveyed 3.6 x 3 m grid); along the lines across it has room to."""
     got = _oriented_rows(instance)
@@ -104,7 +104,8 @@ def _row_sets(instance: Instance) -> list[tuple[list[list[str]], float]]:
         return []
     pos = {t.id: np.array((t.x, t.y)) for t in instance.targets}
     models = [instance.model_of(r.id) for r in instance.rigs]
-    reach = max(m.width + 2.0 * (m.pile_radius + PILE_MARGIN) for m in models)
+    margin = OracleParams().margin
+    reach = max(m.width + 2.0 * (m.pile_radius + margin) for m in models)
     gap = row_gap(pos, got[0], got[1])
     if gap >= reach:
         return [got]
