@@ -366,3 +366,25 @@ def test_heading_search_asks_the_oracle_nothing_past_its_deadline(two_rows, orac
     assert asked == []
     route_headings(inst, steps, rig.id, seq, lambda i, h: heads, deadline=time.monotonic() + 60.0)
     assert asked and asked[0][1] == Endpoint.start(rig.id)  # with time, the same search asks for the start leg
+
+
+def test_tight_rows_add_the_lines_across_first_and_a_candidate_keeps_its_own_set():
+    """On c54 (2.9 m wide rigs, rows 3.0 m apart: a rig on a row touches both neighbour rows' piles) the lines
+    across the rows come first, then the rows; on a Pit Viper bench with room between its rows the rows
+    alone. A candidate runs along the set holding most of its consecutive holes, the rows on a tie."""
+    from pathlib import Path
+
+    from dp3_cp.cp.serpentine import _row_sets, _rows_of
+    from dp3_cp.instance import load_instance
+
+    corpus = Path(__file__).resolve().parents[2] / "instances" / "corpus"
+    tight = load_instance(corpus / "c54_small_rigs_43h2r.json")
+    sets = _row_sets(tight)
+    assert len(sets) == 2 and sets[1] == _oriented_rows(tight)
+    across, rows = sets[0][0], sets[1][0]
+    assert {h for line in across for h in line} == {t.id for t in tight.targets}
+    assert _rows_of(sets, {"R1": list(across[0]) + list(across[1])}) == 0
+    assert _rows_of(sets, {"R1": list(rows[0])}) == 1
+    assert _rows_of(sets, {"R1": [rows[0][0]]}) == 1  # nothing consecutive: a tie
+    roomy = load_instance(corpus / "c02_rotated_35h3r.json")
+    assert _row_sets(roomy) == [_oriented_rows(roomy)]
