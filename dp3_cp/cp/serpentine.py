@@ -387,7 +387,7 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
     pool = []
     now = time.monotonic()
     gather_until = None if deadline is None else now + POOL_SHARE * max(0.0, deadline - now)
-    for cand, got in itertools.islice(_in_turn(instance), 20 * limit * len(sets)):
+    for cand, got in itertools.islice(_in_turn(instance, sets), 20 * limit * len(sets)):
         if gather_until is not None and time.monotonic() > gather_until and pool:
             break  # the search's allocations are slow to enumerate on large benches
         if any(cand == c for c, _ in pool) or any(not seq and not idle_ok(r) for r, seq in cand.items()):
@@ -434,16 +434,17 @@ def serpentines(instance: Instance, oracle: MotionOracle, arcs: Arcs, limit: int
 def candidates(instance: Instance, large: bool | None = None):
     """Rig id -> holes in drilling order, best first (:func:`_candidates` over the oriented rows;
     ``large`` True: the large benches' row runs and blocks, whatever the bench's size)."""
-    for cand, _ in _in_turn(instance, large):
+    for cand, _ in _in_turn(instance, _row_sets(instance), large):
         yield cand
 
 
-def _in_turn(instance: Instance, large: bool | None = None):
-    """``(candidate, (rows, direction))``: the candidates of each row set of :func:`_row_sets` in turn."""
+def _in_turn(instance: Instance, sets: list[tuple[list[list[str]], float]], large: bool | None = None):
+    """``(candidate, (rows, direction))``: the candidates of each row set of ``sets`` (:func:`_row_sets`) in
+    turn."""
     def tagged(got):
         for cand in _candidates(instance, got[0], large):
             yield cand, got
-    streams = [tagged(got) for got in _row_sets(instance)]
+    streams = [tagged(got) for got in sets]
     while streams:
         for stream in list(streams):
             item = next(stream, None)
