@@ -126,32 +126,39 @@ def test_tables_on_two_processes_are_those_of_one(pv311, mh, monkeypatch):
 
 
 def test_table_cut_by_its_deadline_holds_answers_only_and_resumes_from_the_cache(pv311, mh, monkeypatch, tmp_path):
-    """The deadline passes after the first round (same heading at both holes): the cut table holds only
-    motions of that round, counts the rest as unanswered, and from the cache the next build answers the
-    rest and gives the very table of an uncut build."""
+    """The deadline passes after the first round (same heading at both holes, each among the other's
+    nearest): the cut table holds only motions of that round, counts the rest as unanswered, and from
+    the cache the next build answers the rest and gives the very table of an uncut build."""
     import time
 
     import dp3_cp.motion.tables as tables
-    bench = replace(mh.make_bench(pv311, rows=2, per_row=2), settings=Settings(headings=4), name="cut-test")
+    bench = replace(mh.make_bench(pv311, rows=2, per_row=3), settings=Settings(headings=4), name="cut-test")
     real = tables._answer
+    cut = Oracle(bench, params=replace(PARAMS, min_arcs=2, radius_factor=1.5), cache_dir=tmp_path)
+    arcs = cut.hole_arcs()
+    rank = cut._round_of(arcs)
+    near = {(i, j) for i, j in arcs if rank((Endpoint.hole(i, 0), Endpoint.hole(j, 0))) == 0}
+    assert near and len(near) < len(arcs)  # the diagonals are farther than each hole's two nearest
+    assert {rank((Endpoint.hole(i, 0), Endpoint.hole(j, h))) for i, j in arcs for h in range(4)} == {0, 2, 4, 3, 5, 7}
 
     def late_after_first_round(o, kind, model, chunk):
-        if kind != "legs" and o._turn(chunk[0] if kind == "holes" else chunk[0][0]) > 0:
+        if kind != "legs" and rank(chunk[0] if kind == "holes" else chunk[0][0]) > 0:
             o.table_deadline = time.monotonic() - 1.0  # it passes as the second round would start
             return chunk
         return real(o, kind, model, chunk)
     monkeypatch.setattr(tables, "_answer", late_after_first_round)
-    cut = Oracle(bench, params=PARAMS, cache_dir=tmp_path)
     cut.table_deadline = time.monotonic() + 3600.0
     part = cut.table("R1")
     monkeypatch.setattr(tables, "_answer", real)
     holes = {k: t for k, t in part.transitions.items() if k[0].is_hole and k[1].is_hole}
-    assert holes and all(a.heading == b.heading for a, b in holes)
-    uncut = Oracle(bench, params=PARAMS)
+    assert holes and all(a.heading == b.heading for a, b in holes)  # (a far pair may share a near one's group)
+    uncut = Oracle(bench, params=cut.params)
     full = uncut.table("R1")
-    turned = [k for k in full.transitions if k[0].is_hole and k[1].is_hole and k[0].heading != k[1].heading]
-    assert turned and 0 < len(turned) <= cut.unanswered() == part.stats["unanswered"]
-    resumed = Oracle(bench, params=PARAMS, cache_dir=tmp_path)
+    first = {k for k in full.transitions if k[0].is_hole and k[1].is_hole and rank(k) == 0}
+    assert first and first <= holes.keys()
+    later = [k for k in full.transitions if k[0].is_hole and k[1].is_hole and k not in holes]
+    assert later and 0 < len(later) <= cut.unanswered() == part.stats["unanswered"]
+    resumed = Oracle(bench, params=cut.params, cache_dir=tmp_path)
     again = resumed.table("R1")
     assert resumed.unanswered() == 0 and again.stats["hole_part_from_disk"] == 0.0
     assert again.transitions.keys() == full.transitions.keys()
