@@ -172,15 +172,20 @@ def meeting_spans(geoms: list, owner: list[int], item_of: list, win: list, *, st
     Returns ``{(a, b): [span_a, span_b]}`` for a motion against a stand (the hull of the windows of
     the pieces that meet; None for the stand) and ``{(a, b, w_a, w_b): [w_a, w_b]}`` for two
     motions, piece by piece (so rigs may follow each other down a lane); ``a`` orders before ``b``
-    by (kind, a, b). Stand against stand pairs only with ``stands``. One bulk STRtree query."""
+    by (kind, a, b). Stand against stand pairs only with ``stands``. One bulk STRtree query of the
+    bounding boxes; the polygons tested only for the pairs of different owners (most boxes that meet are
+    one rig's consecutive pieces), in the query's order."""
     if not geoms:
         return {}
     g = np.array(geoms, dtype=object)
-    left, right = STRtree(g).query(g, predicate="intersects")
+    left, right = STRtree(g).query(g)
     own = np.array(owner)
     keep = (left < right) & (own[left] != own[right])
+    left, right = left[keep], right[keep]
+    shapely.prepare(g[np.unique(left)])  # (in place, once per polygon: the sweeps recur from call to call)
+    meet = shapely.intersects(g[left], g[right])
     spans: dict[tuple, list] = {}
-    for p, q in zip(left[keep].tolist(), right[keep].tolist()):
+    for p, q in zip(left[meet].tolist(), right[meet].tolist()):
         a, b = item_of[p], item_of[q]
         if not stands and a.kind == "dwell" and b.kind == "dwell":
             continue
