@@ -24,6 +24,7 @@ import collections
 import math
 import multiprocessing
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
@@ -260,14 +261,15 @@ class TableBuilder:
                  "endpoints": float(sum(len(v) for v in eps.values()))}
         return {"transitions": transitions, "dwell": dwell, "stats": stats, "none": none if unanswered else []}
 
-    def _round_of(self, arcs: list[tuple[str, str]]):
+    def _round_of(self, arcs: list[tuple[str, str]]) -> Callable[[tuple], int]:
         """The round of a hole-to-hole query (origin, dest, ...) of the table of ``arcs``: 2 x its heading
         change in grid steps, plus 3 when neither hole is among the other's ``min_arcs`` nearest. Rounds
         answer the motions plans use most first: of 573 moves in eight verified corpus plans (60 s each),
         55 % join near holes at one heading, 18 % near holes 45 deg apart, then 6 % farther holes at one
         heading, 5 % near holes 90 deg apart, 4 % farther holes 45 deg apart."""
         ts = self.instance.targets
-        near = set(near_pairs(np.array([(t.x, t.y) for t in ts]), 0.0, self.params.min_arcs)) if len(ts) > 1 else set()
+        xy = np.array([(t.x, t.y) for t in ts])
+        near = set(near_pairs(xy, 0.0, self.params.min_arcs)) if len(ts) > 1 else set()
         index = {t.id: k for k, t in enumerate(ts)}
         far = {(i, j) for i, j in arcs if (index[i], index[j]) not in near and (index[j], index[i]) not in near}
         n = len(self.grid)
