@@ -182,8 +182,10 @@ def meeting_spans(geoms: list, owner: list[int], item_of: list, win: list, *, st
     own = np.array(owner)
     keep = (left < right) & (own[left] != own[right])
     left, right = left[keep], right[keep]
-    shapely.prepare(g[np.unique(left)])  # (in place, once per polygon: the sweeps recur from call to call)
+    tested = g[np.unique(left)]
+    shapely.prepare(tested)  # (in place: undone after, so that the sweeps the plan keeps hold no index)
     meet = shapely.intersects(g[left], g[right])
+    shapely.destroy_prepared(tested)
     spans: dict[tuple, list] = {}
     for p, q in zip(left[meet].tolist(), right[meet].tolist()):
         a, b = item_of[p], item_of[q]
