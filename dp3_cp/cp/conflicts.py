@@ -163,6 +163,9 @@ def add_polygons(geoms: list, owner: list[int], item_of: list, win: list, ri: in
     item_of += [item] * len(polys)
 
 
+QUERY_BLOCK = 1024  #: polygons whose bounding boxes :func:`meeting_spans` queries at once
+
+
 def meeting_spans(geoms: list, owner: list[int], item_of: list, win: list, *, stands: bool = False
                   ) -> dict[tuple, list]:
     """Pairs of items of different owners whose polygons meet, with the stretch of each that meets.
@@ -178,16 +181,20 @@ def meeting_spans(geoms: list, owner: list[int], item_of: list, win: list, *, st
     if not geoms:
         return {}
     g = np.array(geoms, dtype=object)
-    left, right = STRtree(g).query(g)
-    own = np.array(owner)
-    keep = (left < right) & (own[left] != own[right])
-    left, right = left[keep], right[keep]
-    tested = g[np.unique(left)]
-    shapely.prepare(tested)  # (in place: undone after, so that the sweeps the plan keeps hold no index)
-    meet = shapely.intersects(g[left], g[right])
-    shapely.destroy_prepared(tested)
+    tree, own = STRtree(g), np.array(owner)
+    pairs = []
+    for k in range(0, len(g), QUERY_BLOCK):  # blocks of the query's own order (its memory bounded)
+        left, right = tree.query(g[k:k + QUERY_BLOCK])
+        left += k
+        keep = (left < right) & (own[left] != own[right])
+        left, right = left[keep], right[keep]
+        tested = g[np.unique(left)]
+        shapely.prepare(tested)  # (in place: undone after, so that the sweeps the plan keeps hold no index)
+        meet = shapely.intersects(g[left], g[right])
+        shapely.destroy_prepared(tested)
+        pairs += zip(left[meet].tolist(), right[meet].tolist())
     spans: dict[tuple, list] = {}
-    for p, q in zip(left[meet].tolist(), right[meet].tolist()):
+    for p, q in pairs:
         a, b = item_of[p], item_of[q]
         if not stands and a.kind == "dwell" and b.kind == "dwell":
             continue

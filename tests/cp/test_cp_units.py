@@ -81,10 +81,12 @@ def test_row_sweep_is_a_serpentine_split_into_contiguous_blocks():
     assert blocks["R1"][0][1] == "0" or blocks["R1"][-1][1] == "0"  # R1 (bottom) sweeps the bottom half
 
 
-def test_meeting_spans_are_every_pair_of_other_owners_whose_polygons_meet():
+def test_meeting_spans_are_every_pair_of_other_owners_whose_polygons_meet(monkeypatch):
     """Crowded polygons of three rigs (long overlapping pieces of one rig's motion, stands, rotated boxes
     whose bounding boxes meet where they do not): the spans equal those of testing every pair of
-    polygons of different owners, widened the same way, with and without stand pairs."""
+    polygons of different owners, widened the same way, with and without stand pairs, and the same in
+    the same order when the query goes in small blocks."""
+    import dp3_cp.cp.conflicts as conflicts
     rng = np.random.default_rng(7)
     geoms, owner, item_of, win = [], [], [], []
     for r in range(3):
@@ -120,5 +122,8 @@ def test_meeting_spans_are_every_pair_of_other_owners_whose_polygons_meet():
                     sp[k] = None if w is None else w if sp[k] is None else (min(sp[k][0], w[0]), max(sp[k][1], w[1]))
         got = meeting_spans(geoms, owner, item_of, win, stands=stands)
         assert got == want
+        with monkeypatch.context() as m:
+            m.setattr(conflicts, "QUERY_BLOCK", 7)
+            assert list(meeting_spans(geoms, owner, item_of, win, stands=stands).items()) == list(got.items())
         assert any(k[0].kind == k[1].kind == "move" for k in got) and any(len(k) == 2 for k in got)
         assert any(k[0].kind == k[1].kind == "dwell" for k in got) == stands
