@@ -175,9 +175,9 @@ def meeting_spans(geoms: list, owner: list[int], item_of: list, win: list, *, st
     Returns ``{(a, b): [span_a, span_b]}`` for a motion against a stand (the hull of the windows of
     the pieces that meet; None for the stand) and ``{(a, b, w_a, w_b): [w_a, w_b]}`` for two
     motions, piece by piece (so rigs may follow each other down a lane); ``a`` orders before ``b``
-    by (kind, a, b). Stand against stand pairs only with ``stands``. One bulk STRtree query of the
-    bounding boxes; the polygons tested only for the pairs of different owners (most boxes that meet are
-    one rig's consecutive pieces), in the query's order."""
+    by (kind, a, b). Stand against stand pairs only with ``stands``. STRtree queries of the bounding
+    boxes, in blocks of ``QUERY_BLOCK`` polygons; the polygons tested only for the pairs of different
+    owners (most boxes that meet are one rig's consecutive pieces), in the query's order."""
     if not geoms:
         return {}
     g = np.array(geoms, dtype=object)
